@@ -1,0 +1,10 @@
+<library path="lib/libv2x_perception_nodelets">
+  <class name="v2x_perception/OccupancyBandsNodelet"
+         type="v2x_perception::OccupancyBandsNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>
+      Re-quantizes any probability grid (nav_msgs/OccupancyGrid in percent) into the paper's
+      Table 1 bands, so rviz shows it in the costmap colours.
+    </description>
+  </class>
+</library>

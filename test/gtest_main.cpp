@@ -1,0 +1,8 @@
+// Shared main of every gtest executable (Debian's catkin does not link gtest_main).
+#include <gtest/gtest.h>
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
