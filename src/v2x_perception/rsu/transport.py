@@ -1,0 +1,274 @@
+"""UDP transport of the OBU<->RSU link: socket endpoint, secure link, segment reassembly, and a
+seeded lossy relay used by tests and demos to inject loss, duplication and reordering.
+
+Nothing here imports rospy; payloads are opaque bytes.
+"""
+
+import heapq
+import random
+import select
+import socket
+import threading
+import time
+from typing import Callable, Dict, List, Optional, Tuple
+
+from v2x_perception.rsu.envelope import (OVERHEAD_BYTES, UDP_MAX_BYTES, Envelope, Reason,
+                                         SecurityPolicy, encode)
+from v2x_perception.rsu.security import Signer
+
+Address = Tuple[str, int]
+
+
+class UdpEndpoint:
+    """A bound UDP socket with bounded, timed receives.
+
+    :param host: address to bind ("127.0.0.1", "0.0.0.0", ...).
+    :param port: port to bind, 0 for an ephemeral one (see :attr:`address`).
+    :param max_bytes: receive buffer; longer datagrams are reported with their true length
+        truncated to ``max_bytes + 1`` so the caller can count them as oversized.
+    """
+
+    def __init__(self, host: str = '127.0.0.1', port: int = 0, max_bytes: int = UDP_MAX_BYTES):
+        self.max_bytes = max_bytes
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        # A larger kernel buffer absorbs bursts (many OBUs at one cycle boundary).
+        try:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 * 1024 * 1024)
+        except OSError:
+            pass
+        self.sock.bind((host, port))
+        self.sock.setblocking(False)
+
+    @property
+    def address(self) -> Address:
+        return self.sock.getsockname()
+
+    def send(self, data: bytes, addr: Address) -> bool:
+        """Send one datagram; False (never an exception) if the OS refused it."""
+        try:
+            self.sock.sendto(data, addr)
+            return True
+        except OSError:
+            return False
+
+    def recv(self, timeout_s: float) -> Optional[Tuple[bytes, Address]]:
+        """One datagram, or None after ``timeout_s``."""
+        try:
+            ready, _, _ = select.select([self.sock], [], [], max(timeout_s, 0.0))
+            if not ready:
+                return None
+            # +1 so an oversized datagram is recognisable after the kernel truncated it.
+            return self.sock.recvfrom(self.max_bytes + 1)
+        except (OSError, ValueError):
+            return None
+
+    def close(self):
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+
+
+class SegmentAssembler:
+    """Reassembles lists that were split into segments.
+
+    The segments of one list carry consecutive sequence numbers, so ``sequence - segment``
+    identifies the list. Incomplete lists are dropped once ``max_pending`` newer lists of the
+    same (station, type) are in progress; :attr:`incomplete` counts them.
+    """
+
+    def __init__(self, max_pending: int = 4):
+        self.max_pending = max_pending
+        self.incomplete = 0
+        self._pending: Dict[Tuple[int, int], Dict[int, Dict[int, Envelope]]] = {}
+
+    def add(self, env: Envelope) -> Optional[List[Envelope]]:
+        """Add an accepted envelope; returns all segments of its list once complete, else None."""
+        if env.segment_count == 1:
+            return [env]
+        key = (env.station_id, int(env.msg_type))
+        lists = self._pending.setdefault(key, {})
+        base = env.sequence - env.segment
+        parts = lists.setdefault(base, {})
+        parts[env.segment] = env
+        if len(parts) == env.segment_count:
+            del lists[base]
+            return [parts[i] for i in range(env.segment_count)]
+        while len(lists) > self.max_pending:
+            del lists[min(lists)]
+            self.incomplete += 1
+        return None
+
+
+class SecureLink:
+    """Signs, sends, receives and authenticates envelopes over one :class:`UdpEndpoint`.
+
+    :param endpoint: the bound socket.
+    :param station_id: this station's id (envelope ``station_id`` of everything sent).
+    :param signer: this station's key, None to send unsigned (tests only).
+    :param policy: receive-side checks and counters.
+    :param clock_ns: time source [ns since the epoch]; injectable for tests.
+    """
+
+    def __init__(self, endpoint: UdpEndpoint, station_id: int, signer: Optional[Signer],
+                 policy: SecurityPolicy, max_bytes: int = UDP_MAX_BYTES,
+                 clock_ns: Callable[[], int] = time.time_ns):
+        self.endpoint = endpoint
+        self.station_id = station_id
+        self.signer = signer
+        self.policy = policy
+        self.max_bytes = min(max_bytes, UDP_MAX_BYTES)
+        self.clock_ns = clock_ns
+        self.assembler = SegmentAssembler()
+        # Start the sequence at the time in microseconds so that a restarted station continues
+        # above the numbers receivers have already seen (no replay rejects after a restart).
+        self._sequence = clock_ns() // 1000
+        self._lock = threading.Lock()
+        self.sent_datagrams = 0
+        self.sent_bytes = 0
+        self.send_errors = 0
+
+    @property
+    def max_payload_bytes(self) -> int:
+        return self.max_bytes - OVERHEAD_BYTES
+
+    def next_sequences(self, count: int) -> int:
+        with self._lock:
+            first = self._sequence
+            self._sequence += count
+            return first
+
+    def send(self, msg_type: int, payloads: List[bytes], addr: Address, destination_id: int = 0,
+             type_hash: int = 0) -> bool:
+        """Send ``payloads`` as the segments of one list (consecutive sequence numbers)."""
+        if not payloads or len(payloads) > 255:
+            raise ValueError('1..255 segments, got %d' % len(payloads))
+        first = self.next_sequences(len(payloads))
+        now = self.clock_ns()
+        ok = True
+        for i, payload in enumerate(payloads):
+            data = encode(Envelope(msg_type=msg_type, station_id=self.station_id,
+                                   sequence=first + i, timestamp_ns=now, payload=payload,
+                                   destination_id=destination_id, segment=i,
+                                   segment_count=len(payloads), type_hash=type_hash),
+                          self.signer, self.max_bytes)
+            if self.endpoint.send(data, addr):
+                self.sent_datagrams += 1
+                self.sent_bytes += len(data)
+            else:
+                self.send_errors += 1
+                ok = False
+        return ok
+
+    def poll(self, timeout_s: float,
+             on_reject: Optional[Callable[[Reason, str, Address], None]] = None,
+             max_datagrams: int = 1000) -> List[Tuple[List[Envelope], Address]]:
+        """Receive for up to ``timeout_s`` (returns as soon as something complete arrived).
+
+        :returns: complete lists of accepted envelopes with the sender address.
+        """
+        out = []
+        deadline = time.monotonic() + timeout_s
+        for _ in range(max_datagrams):
+            remaining = deadline - time.monotonic() if not out else 0.0
+            got = self.endpoint.recv(remaining)
+            if got is None:
+                break
+            data, addr = got
+            reason, env, detail = self.policy.receive(data, self.clock_ns(), self.max_bytes)
+            if env is None:
+                if on_reject is not None:
+                    on_reject(reason, detail, addr)
+                continue
+            segments = self.assembler.add(env)
+            if segments is not None:
+                out.append((segments, addr))
+        return out
+
+
+class LossyRelay:
+    """A bidirectional UDP relay that drops, duplicates and reorders datagrams (seeded).
+
+    A client (an OBU) sends to :attr:`address`; the relay forwards to ``upstream`` (the RSU)
+    from its own back socket, and forwards the upstream's replies to the last client address.
+
+    :param upstream: where to forward the client's datagrams.
+    :param loss: drop probability per datagram and direction.
+    :param duplicate: probability a forwarded datagram is sent twice.
+    :param reorder: probability a datagram is held back by a random delay up to ``max_delay_s``.
+    :param seed: seeds the per-direction random generators (decisions per datagram index).
+    """
+
+    def __init__(self, upstream: Address, loss: float = 0.1, duplicate: float = 0.05,
+                 reorder: float = 0.1, max_delay_s: float = 0.05, seed: int = 0,
+                 host: str = '127.0.0.1'):
+        self.upstream = upstream
+        self.loss, self.duplicate, self.reorder, self.max_delay_s = (loss, duplicate, reorder,
+                                                                     max_delay_s)
+        self.front = UdpEndpoint(host, 0)
+        self.back = UdpEndpoint(host, 0)
+        self._rng = {'up': random.Random(seed * 2 + 1), 'down': random.Random(seed * 2 + 2)}
+        self._client: Optional[Address] = None
+        self._held: List[Tuple[float, int, str, bytes]] = []
+        self._held_seq = 0
+        self.stats = {'forwarded': 0, 'dropped': 0, 'duplicated': 0, 'delayed': 0}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='lossy-relay', daemon=True)
+        self._thread.start()
+
+    @property
+    def address(self) -> Address:
+        return self.front.address
+
+    def _forward(self, direction: str, data: bytes):
+        if direction == 'up':
+            self.back.send(data, self.upstream)
+        elif self._client is not None:
+            self.front.send(data, self._client)
+        self.stats['forwarded'] += 1
+
+    def _impair(self, direction: str, data: bytes, now: float):
+        rng = self._rng[direction]
+        if rng.random() < self.loss:
+            self.stats['dropped'] += 1
+            return
+        copies = 2 if rng.random() < self.duplicate else 1
+        if copies == 2:
+            self.stats['duplicated'] += 1
+        for _ in range(copies):
+            if rng.random() < self.reorder:
+                self.stats['delayed'] += 1
+                self._held_seq += 1
+                heapq.heappush(self._held, (now + rng.uniform(0.0, self.max_delay_s),
+                                            self._held_seq, direction, data))
+            else:
+                self._forward(direction, data)
+
+    def _run(self):
+        socks = {self.front.sock: 'up', self.back.sock: 'down'}
+        while not self._stop.is_set():
+            now = time.monotonic()
+            while self._held and self._held[0][0] <= now:
+                _, _, direction, data = heapq.heappop(self._held)
+                self._forward(direction, data)
+            timeout = 0.02 if not self._held else max(0.0, min(0.02, self._held[0][0] - now))
+            try:
+                ready, _, _ = select.select(list(socks), [], [], timeout)
+            except (OSError, ValueError):
+                return
+            for sock in ready:
+                try:
+                    data, addr = sock.recvfrom(UDP_MAX_BYTES + 1)
+                except OSError:
+                    continue
+                direction = socks[sock]
+                if direction == 'up':
+                    self._client = addr
+                self._impair(direction, data, time.monotonic())
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.front.close()
+        self.back.close()
