@@ -1,0 +1,291 @@
+"""rospy glue of the scenario simulator: the ``scenario_node``.
+
+The node is the time source: it publishes ``/clock`` itself (launch files set
+``/use_sim_time`` true) and, for each scan of the scenario,
+
+1. advances ``/clock`` through a few intermediate ticks to the scan time,
+2. publishes ``map -> odom`` and ``odom -> base_link`` on ``/tf`` stamped at the scan time,
+3. publishes the ``sensor_msgs/LaserScan`` on ``scan`` (same stamp),
+4. publishes ``v2x_perception/GroundTruth`` on ``ground_truth`` (same stamp).
+
+``base_link -> laser_mount_link -> laser`` go once to ``/tf_static`` (latched). When the
+scenario's duration is over the node logs a summary and exits (launch files mark it
+``required="true"`` so the launch ends with it).
+
+Parameters (all private):
+
+=========================  ========  ======================  ===========================================
+Name                       Type      Default                 Meaning
+=========================  ========  ======================  ===========================================
+``~scenario``              str       ``mixed``               shipped scenario name or path to a YAML file
+``~real_time_factor``      float     1.0                     sim seconds per wall second; 0 = as fast as
+                                                             possible
+``~wait_for_subscribers``  int       0                       before sim time starts, wait until each
+                                                             topic of ``~wait_for_topics`` has this
+                                                             many subscribers (wall clock)
+``~wait_for_topics``       str list  ``[scan]``              which outputs to count: ``scan``,
+                                                             ``ground_truth``, ``tf``, ``clock``
+``~wait_timeout_s``        float     30.0                    give up waiting after this wall time [s]
+                                                             (then start anyway, with a warning)
+``~duration_s``            float     scenario's              simulated duration override [s]
+``~seed``                  int       scenario's              noise seed override
+``~start_time_s``          float     1.0                     ROS time of scenario t = 0 [s] (non-zero:
+                                                             time 0 means "latest" to tf)
+``~clock_ticks_per_scan``  int       4                       extra ``/clock`` ticks between two scans
+``~progress_period_s``     float     5.0                     sim time between progress logs [s]
+``~linger_s``              float     1.0                     wall time to stay up after the last scan
+                                                             so queued messages get out [s]
+``~map_frame``             str       ``map``
+``~odom_frame``            str       ``odom``
+``~base_frame``            str       ``base_link``
+``~laser_mount_frame``     str       ``laser_mount_link``
+``~laser_frame``           str       ``laser``
+``~laser_mount_x_m``       float     0.16                    base_link -> laser_mount_link x [m]
+``~laser_mount_y_m``       float     0.0                     ... y [m]
+``~laser_mount_z_m``       float     0.25                    ... z [m]
+``~laser_mount_yaw_deg``   float     0.0                     ... yaw [deg]
+``~laser_z_m``             float     0.07                    laser_mount_link -> laser z [m]
+=========================  ========  ======================  ===========================================
+"""
+
+import math
+import time
+
+from .geometry import Pose2D, quaternion_from_yaw
+from .scenario import load_scenario, with_overrides
+from .simulator import LaserMount, Simulator
+
+#: Outputs that ``~wait_for_topics`` may name.
+WAITABLE_TOPICS = ("scan", "ground_truth", "tf", "clock")
+
+
+def stamp_from_seconds(seconds):
+    """``rospy.Time`` of ``seconds`` [s] (exact integer nanoseconds)."""
+    import rospy
+    return rospy.Time(nsecs=int(round(seconds * 1e9)))
+
+
+def transform_message(parent, child, pose, stamp, z_m=0.0):
+    """``geometry_msgs/TransformStamped`` of a planar :class:`~.geometry.Pose2D` (+ height)."""
+    from geometry_msgs.msg import TransformStamped
+    msg = TransformStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = parent
+    msg.child_frame_id = child
+    msg.transform.translation.x = pose.x_m
+    msg.transform.translation.y = pose.y_m
+    msg.transform.translation.z = z_m
+    (msg.transform.rotation.x, msg.transform.rotation.y, msg.transform.rotation.z,
+     msg.transform.rotation.w) = quaternion_from_yaw(pose.yaw_rad)
+    return msg
+
+
+def scan_message(frame, lidar, stamp, frame_id):
+    """``sensor_msgs/LaserScan`` of a :class:`~.simulator.Frame`."""
+    from sensor_msgs.msg import LaserScan
+    msg = LaserScan()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.angle_min = lidar.angle_min_rad
+    msg.angle_max = lidar.angle_max_rad
+    msg.angle_increment = lidar.angle_increment_rad
+    msg.time_increment = lidar.time_increment_s
+    msg.scan_time = lidar.scan_period_s
+    msg.range_min = lidar.range_min_m
+    msg.range_max = lidar.range_max_m
+    msg.ranges = frame.ranges_m.tolist()
+    return msg
+
+
+def ground_truth_message(states, stamp, frame_id):
+    """``v2x_perception/GroundTruth`` of a list of :class:`~.scenario.PedestrianState`."""
+    from v2x_perception.msg import GroundTruth, PedestrianState
+    msg = GroundTruth()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    for s in states:
+        p = PedestrianState()
+        p.id = s.id
+        p.group = s.group
+        p.position.x, p.position.y = float(s.position[0]), float(s.position[1])
+        p.velocity.x, p.velocity.y = float(s.velocity[0]), float(s.velocity[1])
+        p.moving = s.moving
+        p.shape = PedestrianState.SHAPE_CIRCLE if s.shape.kind == "circle" \
+            else PedestrianState.SHAPE_ELLIPSE
+        p.radius = s.shape.radius_m
+        p.semi_axis_x = s.shape.semi_axis_x_m
+        p.semi_axis_y = s.shape.semi_axis_y_m
+        p.yaw = s.yaw_rad
+        msg.pedestrians.append(p)
+    return msg
+
+
+class ScenarioNode:
+    """Reads the parameters, publishes the scenario against simulated time, then returns."""
+
+    def __init__(self):
+        import rospy
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import LaserScan
+        from tf2_msgs.msg import TFMessage
+        from v2x_perception.msg import GroundTruth
+
+        self.rospy = rospy
+        name = rospy.get_param("~scenario", "mixed")
+        scenario = load_scenario(name)
+        duration_s = rospy.get_param("~duration_s", None)
+        seed = rospy.get_param("~seed", None)
+        self.scenario = with_overrides(scenario, duration_s, seed)
+        self.real_time_factor = float(rospy.get_param("~real_time_factor", 1.0))
+        if self.real_time_factor < 0.0:
+            raise ValueError("~real_time_factor must be >= 0, got %r" % self.real_time_factor)
+        self.wait_for_subscribers = int(rospy.get_param("~wait_for_subscribers", 0))
+        self.wait_for_topics = list(rospy.get_param("~wait_for_topics", ["scan"]))
+        unknown = [t for t in self.wait_for_topics if t not in WAITABLE_TOPICS]
+        if unknown:
+            raise ValueError("~wait_for_topics: unknown %s (allowed: %s)"
+                             % (unknown, ", ".join(WAITABLE_TOPICS)))
+        self.wait_timeout_s = float(rospy.get_param("~wait_timeout_s", 30.0))
+        self.start_time_s = float(rospy.get_param("~start_time_s", 1.0))
+        self.clock_ticks_per_scan = max(0, int(rospy.get_param("~clock_ticks_per_scan", 4)))
+        self.progress_period_s = float(rospy.get_param("~progress_period_s", 5.0))
+        self.linger_s = float(rospy.get_param("~linger_s", 1.0))
+        self.map_frame = rospy.get_param("~map_frame", "map")
+        self.odom_frame = rospy.get_param("~odom_frame", "odom")
+        self.base_frame = rospy.get_param("~base_frame", "base_link")
+        self.laser_mount_frame = rospy.get_param("~laser_mount_frame", "laser_mount_link")
+        self.laser_frame = rospy.get_param("~laser_frame", "laser")
+        self.mount = LaserMount(
+            x_m=float(rospy.get_param("~laser_mount_x_m", LaserMount.x_m)),
+            y_m=float(rospy.get_param("~laser_mount_y_m", LaserMount.y_m)),
+            z_m=float(rospy.get_param("~laser_mount_z_m", LaserMount.z_m)),
+            yaw_rad=math.radians(float(rospy.get_param("~laser_mount_yaw_deg", 0.0))),
+            laser_z_m=float(rospy.get_param("~laser_z_m", LaserMount.laser_z_m)))
+        if not rospy.get_param("/use_sim_time", False):
+            rospy.logwarn("/use_sim_time is not true: other nodes will not follow this node's "
+                          "/clock (set it in the launch file)")
+
+        self.simulator = Simulator(self.scenario, self.mount)
+        self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=100)
+        self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=100)
+        self.tf_static_pub = rospy.Publisher("/tf_static", TFMessage, queue_size=1, latch=True)
+        self.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=100)
+        self.ground_truth_pub = rospy.Publisher("ground_truth", GroundTruth, queue_size=100)
+        self._clock_msg = Clock()
+        self._tf_message_type = TFMessage
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _publish_clock(self, sim_s):
+        self._clock_msg.clock = stamp_from_seconds(self.start_time_s + sim_s)
+        self.clock_pub.publish(self._clock_msg)
+
+    def _pace(self, wall_start, sim_s):
+        """Sleep (wall clock) until ``sim_s`` is due at the configured real-time factor."""
+        if self.real_time_factor > 0.0:
+            delay = wall_start + sim_s / self.real_time_factor - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+
+    def _publish_static_tf(self):
+        stamp = stamp_from_seconds(self.start_time_s)
+        mount = self.mount
+        msg = self._tf_message_type()
+        msg.transforms = [
+            transform_message(self.base_frame, self.laser_mount_frame,
+                              Pose2D(mount.x_m, mount.y_m, mount.yaw_rad), stamp, mount.z_m),
+            transform_message(self.laser_mount_frame, self.laser_frame, Pose2D(), stamp,
+                              mount.laser_z_m)]
+        self.tf_static_pub.publish(msg)
+
+    def _wait_for_subscribers(self):
+        if self.wait_for_subscribers <= 0:
+            return
+        publishers = {"scan": self.scan_pub, "ground_truth": self.ground_truth_pub,
+                      "tf": self.tf_pub, "clock": self.clock_pub}
+        wanted = [publishers[t] for t in self.wait_for_topics]
+        self.rospy.loginfo("waiting up to %.0f s (wall) for %d subscriber(s) on %s",
+                           self.wait_timeout_s, self.wait_for_subscribers,
+                           ", ".join(p.resolved_name for p in wanted))
+        deadline = time.monotonic() + self.wait_timeout_s
+        while not self.rospy.is_shutdown():
+            if all(p.get_num_connections() >= self.wait_for_subscribers for p in wanted):
+                return
+            if time.monotonic() > deadline:
+                self.rospy.logwarn("subscribers still missing after %.0f s; starting anyway",
+                                   self.wait_timeout_s)
+                return
+            self._publish_clock(0.0)      # keep waiting subscribers' time at t = 0
+            time.sleep(0.02)              # wall-clock poll, not a sim-time wait
+
+    # -- main loop --------------------------------------------------------------------------
+
+    def run(self):
+        """Publish the whole scenario; returns the number of scans published."""
+        rospy = self.rospy
+        sim = self.simulator
+        lidar = self.scenario.lidar
+        self._publish_clock(0.0)
+        self._publish_static_tf()
+        self._wait_for_subscribers()
+        rospy.loginfo("scenario '%s' (%s): %.1f s sim, %d scans of %d beams at %.1f Hz, "
+                      "%d pedestrians, real_time_factor %s",
+                      self.scenario.name, self.scenario.source, self.scenario.duration_s,
+                      sim.num_scans, lidar.num_beams, lidar.rate_hz, len(self.scenario.pedestrians),
+                      self.real_time_factor or "as fast as possible")
+        map_to_odom = self.scenario.ego.map_to_odom
+        odom_from_map = map_to_odom.inverse()
+        wall_start = time.monotonic()
+        next_progress_s = self.progress_period_s
+        previous_s = 0.0
+        published = 0
+        for index in range(sim.num_scans):
+            if rospy.is_shutdown():
+                break
+            t_s = sim.scan_time(index)
+            frame = sim.frame(t_s)
+            # Intermediate ticks let tf waits and timers in subscribers progress between scans.
+            for tick in range(1, self.clock_ticks_per_scan + 1):
+                tick_s = previous_s + (t_s - previous_s) * tick / (self.clock_ticks_per_scan + 1)
+                if index and tick_s > previous_s:
+                    self._pace(wall_start, tick_s)
+                    self._publish_clock(tick_s)
+            self._pace(wall_start, t_s)
+            stamp = stamp_from_seconds(self.start_time_s + t_s)
+            self._publish_clock(t_s)
+            tf = self._tf_message_type()
+            tf.transforms = [
+                transform_message(self.map_frame, self.odom_frame, map_to_odom, stamp),
+                transform_message(self.odom_frame, self.base_frame,
+                                  odom_from_map.compose(frame.ego_pose), stamp)]
+            self.tf_pub.publish(tf)
+            self.scan_pub.publish(scan_message(frame, lidar, stamp, self.laser_frame))
+            self.ground_truth_pub.publish(ground_truth_message(frame.pedestrians, stamp,
+                                                               self.map_frame))
+            published += 1
+            previous_s = t_s
+            if t_s >= next_progress_s:
+                elapsed = time.monotonic() - wall_start
+                rospy.loginfo("sim t = %.1f / %.1f s (%d scans, %.1fx real time)", t_s,
+                              self.scenario.duration_s, published, t_s / max(elapsed, 1e-9))
+                next_progress_s += self.progress_period_s
+        elapsed = time.monotonic() - wall_start
+        rospy.loginfo("scenario '%s' done: %d scans over %.2f s sim in %.2f s wall (%.1fx real "
+                      "time)", self.scenario.name, published, previous_s, elapsed,
+                      previous_s / max(elapsed, 1e-9))
+        return published
+
+
+def main(argv=None):
+    """Entry point of ``scripts/scenario_node``."""
+    import rospy
+    rospy.init_node("scenario_node", argv=argv)
+    try:
+        node = ScenarioNode()
+    except (ValueError, OSError) as err:     # ScenarioError is a ValueError
+        rospy.logfatal("scenario_node: %s", err)
+        return 1
+    node.run()
+    time.sleep(max(0.0, node.linger_s))      # wall clock: let the publisher queues drain
+    rospy.signal_shutdown("scenario finished")
+    return 0
