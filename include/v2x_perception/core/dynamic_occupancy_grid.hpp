@@ -1,0 +1,186 @@
+#pragma once
+
+// STL
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+// v2x_perception
+#include "v2x_perception/core/grid_geometry.hpp"
+#include "v2x_perception/core/probability_bands.hpp"
+
+namespace v2x_perception
+{
+/*!
+ * Parameters of the static/dynamic sensor model. Probabilities are converted to log-odds once.
+ * validate() returns an empty string or a message naming the offending field.
+ */
+struct DynamicGridParams
+{
+  //! Static layer, hit on a cell not known to be free (mapping of unknown structure) [p].
+  double static_hit_probability = 0.7;
+  //! Static layer, beam passes through the cell [p].
+  double static_miss_probability = 0.4;
+  //! Static layer, hit on a cell known to be free: slow, long-term learning [p].
+  double static_slow_hit_probability = 0.505;
+  //! Clamping of the static layer [p]; the minimum must lie below the 0.1 free band edge.
+  double static_min_probability = 0.03;
+  double static_max_probability = 0.97;
+  //! A hit is evidence of motion only where the static layer is below this [p]: the cell was
+  //! seen free before. Unknown cells (0.5) therefore never become dynamic.
+  double static_free_threshold = 0.12;
+  //! Dynamic layer, hit on a free cell: p_d <- 1 - (1 - p_d)(1 - this) [p].
+  double dynamic_hit_probability = 0.6;
+  //! Dynamic layer, cell seen free: p_d <- p_d * this.
+  double dynamic_free_factor = 0.2;
+  //! Dynamic layer, exponential decay time constant while the cell is not observed [s].
+  double dynamic_decay_time_s = 2.0;
+  //! A dynamic cell keeps accepting dynamic evidence while p_d is above this, even once the
+  //! static layer has slowly risen past static_free_threshold (standing pedestrians) [p].
+  double dynamic_keep_threshold = 0.1;
+  //! Dynamic cells below this are dropped from the active set (p_d set to 0) [p].
+  double dynamic_min_probability = 0.01;
+  //! Gmapping-style binary export: occupied (100) above this total probability [p].
+  double binary_occupied_threshold = 0.25;
+  //! Export free cells (below 0.1) as -1, exactly as the paper's Table 1 does, instead of 0.
+  bool free_as_unknown = false;
+
+  std::string validate() const;
+};
+
+/*!
+ * The paper's dynamic probabilistic occupancy grid: P_O(k) = P_O,s + P_O,d(k).
+ *
+ * The static layer is a clamped log-odds occupancy map. The dynamic layer holds, per cell, the
+ * probability that a moving object occupies it now. The total is the probabilistic sum
+ * P = 1 - (1 - P_s)(1 - P_d): it equals P_s + P_d where the layers do not overlap (the paper's
+ * sum), never exceeds 1, and is exactly P_s where P_d = 0.
+ *
+ * Cost is proportional to the cells a scan touches plus the active dynamic cells: decay is applied
+ * lazily from a per-cell time stamp, and the exported band grids are kept up to date cell by cell,
+ * so no operation per scan walks the whole grid.
+ */
+class DynamicOccupancyGrid
+{
+public:
+  DynamicOccupancyGrid(const GridGeometry& geometry, const DynamicGridParams& params);
+
+  const GridGeometry& geometry() const { return geometry_; }
+  const DynamicGridParams& params() const { return params_; }
+
+  /*! Starts an update at time stamp_s [s]; observations until endUpdate() belong to it. */
+  void beginUpdate(double stamp_s);
+  /*!
+   * Evidence that a beam ended in this cell (a hit). Within one update only the first
+   * observation of a cell counts, so report all hits before the free cells: a hit is not undone
+   * by a neighbouring beam that grazes the same cell.
+   */
+  inline void observeHit(size_t cell);
+  /*! Evidence that a beam passed through this cell (free). */
+  inline void observeFree(size_t cell);
+  /*! Applies decay to the dynamic cells not observed in this update and refreshes the exports. */
+  void endUpdate();
+
+  /*!
+   * Moves the grid origin by whole cells (rolling window), keeping the overlapping evidence.
+   * Newly exposed cells are unknown. O(cells).
+   */
+  void shiftOrigin(int dx_cells, int dy_cells);
+
+  // --- per-cell queries (probabilities at the time of the last update) ---
+  bool observed(size_t cell) const { return observed_[cell] != 0; }
+  float staticProbability(size_t cell) const;
+  float dynamicProbability(size_t cell) const { return dynamic_prob_[cell]; }
+  float totalProbability(size_t cell) const;
+
+  // --- exports, kept up to date by endUpdate(), in nav_msgs/OccupancyGrid layout ---
+  const std::vector<int8_t>& totalBands() const { return total_bands_; }
+  const std::vector<int8_t>& staticBands() const { return static_bands_; }
+  const std::vector<int8_t>& dynamicBands() const { return dynamic_bands_; }
+  const std::vector<int8_t>& binary() const { return binary_; }
+
+  size_t activeDynamicCells() const { return active_.size(); }
+  double lastStamp() const { return stamp_s_; }
+
+private:
+  inline bool markTouched(size_t cell);
+  inline void decayTo(size_t cell);
+  void refreshExports(size_t cell);
+  void activate(size_t cell);
+
+  GridGeometry geometry_;
+  DynamicGridParams params_;
+  ProbabilityBands bands_;
+  // log-odds constants
+  float l_hit_, l_miss_, l_slow_hit_, l_min_, l_max_, l_free_threshold_;
+
+  std::vector<float> static_logodds_;
+  std::vector<uint8_t> observed_;
+  std::vector<float> dynamic_prob_;
+  std::vector<double> dynamic_stamp_s_;  //!< time the dynamic probability refers to
+  std::vector<uint8_t> in_active_;
+  std::vector<uint32_t> active_;  //!< cells with p_d > 0
+  std::vector<uint32_t> touched_;  //!< cells observed in the current update
+  std::vector<uint32_t> touched_mark_;
+  uint32_t update_id_ = 0;
+  double stamp_s_ = 0.0;
+
+  std::vector<int8_t> total_bands_, static_bands_, dynamic_bands_, binary_;
+};
+
+inline bool DynamicOccupancyGrid::markTouched(size_t cell)
+{
+  if (touched_mark_[cell] == update_id_)
+    return false;
+  touched_mark_[cell] = update_id_;
+  touched_.push_back(static_cast<uint32_t>(cell));
+  return true;
+}
+
+inline void DynamicOccupancyGrid::decayTo(size_t cell)
+{
+  float& p = dynamic_prob_[cell];
+  if (p > 0.0f)
+  {
+    const double dt = stamp_s_ - dynamic_stamp_s_[cell];
+    if (dt > 0.0)
+      p *= static_cast<float>(std::exp(-dt / params_.dynamic_decay_time_s));
+  }
+  dynamic_stamp_s_[cell] = stamp_s_;
+}
+
+inline void DynamicOccupancyGrid::observeHit(size_t cell)
+{
+  if (!markTouched(cell))
+    return;
+  decayTo(cell);
+  float& l = static_logodds_[cell];
+  float& p = dynamic_prob_[cell];
+  const bool seen_free_before = observed_[cell] && l < l_free_threshold_;
+  if (seen_free_before || p >= params_.dynamic_keep_threshold)
+  {
+    p = 1.0f - (1.0f - p) * (1.0f - static_cast<float>(params_.dynamic_hit_probability));
+    activate(cell);
+    l = std::min(l + l_slow_hit_, l_max_);
+  }
+  else
+  {
+    l = std::min(l + l_hit_, l_max_);
+  }
+  observed_[cell] = 1;
+}
+
+inline void DynamicOccupancyGrid::observeFree(size_t cell)
+{
+  if (!markTouched(cell))
+    return;
+  decayTo(cell);
+  float& l = static_logodds_[cell];
+  l = std::max(l + l_miss_, l_min_);
+  dynamic_prob_[cell] *= static_cast<float>(params_.dynamic_free_factor);
+  observed_[cell] = 1;
+}
+
+}  // namespace v2x_perception

@@ -1,0 +1,85 @@
+#pragma once
+
+// STL
+#include <cstddef>
+#include <string>
+#include <vector>
+
+// v2x_perception
+#include "v2x_perception/core/dynamic_occupancy_grid.hpp"
+
+namespace v2x_perception
+{
+/*! A planar pose: position [m] and heading [rad] in the grid frame. */
+struct Pose2D
+{
+  double x = 0.0;
+  double y = 0.0;
+  double yaw = 0.0;
+};
+
+/*! A 2D laser scan, as sensor_msgs/LaserScan carries it, without ROS types. */
+struct LaserScanView
+{
+  double angle_min = 0.0;        //!< [rad]
+  double angle_increment = 0.0;  //!< [rad]
+  double angle_max = 0.0;        //!< [rad], only used to validate the number of ranges
+  double range_min = 0.0;        //!< [m]
+  double range_max = 0.0;        //!< [m]
+  const float* ranges = nullptr;  //!< [m]; NaN = invalid, +inf = no return
+  size_t count = 0;
+  double stamp_s = 0.0;  //!< [s]
+};
+
+/*! What one integration did with the beams. */
+struct ScanStats
+{
+  size_t hits = 0;        //!< beams with an echo in [range_min, range_max)
+  size_t no_return = 0;   //!< +inf or >= range_max: cleared up to the clearing range
+  size_t ignored = 0;     //!< NaN, -inf or below range_min
+  size_t hits_outside_grid = 0;
+};
+
+struct ScanIntegratorParams
+{
+  //! No-return beams (inf, >= range_max) clear free space up to this range [m], capped at the
+  //! scan's range_max. 0 disables clearing (the paper's behaviour, which leaves stale cells).
+  double no_return_clear_range_m = 20.0;
+  //! Echoes farther than this are integrated as no-return beams [m] (0 = use range_max).
+  double max_hit_range_m = 0.0;
+
+  std::string validate() const;
+};
+
+/*!
+ * Inverse sensor model of a 2D lidar: for every beam, exact traversal of the cells it passes
+ * through (free evidence) and the cell of its echo (hit evidence), fed into a
+ * DynamicOccupancyGrid. All hits of a scan are applied before the free cells, so a cell that holds
+ * an echo is never cleared in the same scan by a neighbouring beam.
+ */
+class ScanIntegrator
+{
+public:
+  explicit ScanIntegrator(const ScanIntegratorParams& params);
+
+  /*!
+   * Checks a scan's shape: finite angles, positive increment, range_max > range_min, and
+   * a number of ranges matching (angle_max - angle_min) / angle_increment + 1 (one beam of
+   * tolerance for the rounding conventions of different drivers).
+   * @return an empty string, or what is wrong.
+   */
+  static std::string validate(const LaserScanView& scan);
+
+  /*! Integrates one scan taken from sensor_pose (laser frame in the grid frame). */
+  ScanStats integrate(const LaserScanView& scan, const Pose2D& sensor_pose, DynamicOccupancyGrid& grid);
+
+private:
+  struct Beam
+  {
+    double end_x, end_y;  // continuous grid coordinates of the beam's end
+  };
+  ScanIntegratorParams params_;
+  std::vector<Beam> beams_;
+};
+
+}  // namespace v2x_perception

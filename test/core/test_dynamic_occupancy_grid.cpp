@@ -1,0 +1,214 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "v2x_perception/core/dynamic_occupancy_grid.hpp"
+#include "v2x_perception/core/log_odds.hpp"
+
+using namespace v2x_perception;
+
+namespace
+{
+GridGeometry smallGeometry()
+{
+  GridGeometry g;
+  g.resolution_m = 0.05;
+  g.width = 8;
+  g.height = 4;
+  return g;
+}
+
+void hit(DynamicOccupancyGrid& grid, size_t cell, double t)
+{
+  grid.beginUpdate(t);
+  grid.observeHit(cell);
+  grid.endUpdate();
+}
+
+void freeCell(DynamicOccupancyGrid& grid, size_t cell, double t)
+{
+  grid.beginUpdate(t);
+  grid.observeFree(cell);
+  grid.endUpdate();
+}
+}  // namespace
+
+TEST(DynamicOccupancyGrid, unknownUntilObserved)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  EXPECT_FALSE(grid.observed(0));
+  EXPECT_FLOAT_EQ(grid.staticProbability(0), 0.5f);
+  EXPECT_EQ(grid.totalBands()[0], -1);
+  EXPECT_EQ(grid.binary()[0], -1);
+  freeCell(grid, 0, 1.0);
+  EXPECT_TRUE(grid.observed(0));
+  EXPECT_EQ(grid.totalBands()[1], -1);
+}
+
+TEST(DynamicOccupancyGrid, staticLogOddsUpdateAndClamping)
+{
+  DynamicGridParams p;
+  DynamicOccupancyGrid grid(smallGeometry(), p);
+  hit(grid, 3, 0.1);
+  EXPECT_NEAR(grid.staticProbability(3), p.static_hit_probability, 1e-6);
+  hit(grid, 3, 0.2);
+  EXPECT_NEAR(grid.staticProbability(3), probability(2.0 * logOdds(p.static_hit_probability)), 1e-6);
+  for (int i = 0; i < 50; ++i)
+    hit(grid, 3, 0.3 + i * 0.1);
+  EXPECT_NEAR(grid.staticProbability(3), p.static_max_probability, 1e-5);
+  EXPECT_EQ(grid.staticBands()[3], 100);
+  EXPECT_EQ(grid.binary()[3], 100);
+  for (int i = 0; i < 100; ++i)
+    freeCell(grid, 3, 10.0 + i * 0.1);
+  EXPECT_NEAR(grid.staticProbability(3), p.static_min_probability, 1e-5);
+  EXPECT_EQ(grid.staticBands()[3], 0);
+  EXPECT_EQ(grid.binary()[3], 0);
+}
+
+TEST(DynamicOccupancyGrid, unknownStructureNeverBecomesDynamic)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  for (int i = 0; i < 5; ++i)
+    hit(grid, 5, 0.04 * i);
+  EXPECT_FLOAT_EQ(grid.dynamicProbability(5), 0.0f);
+  EXPECT_EQ(grid.dynamicBands()[5], 0);
+  EXPECT_EQ(grid.totalBands()[5], 100);
+  EXPECT_EQ(grid.activeDynamicCells(), 0u);
+}
+
+TEST(DynamicOccupancyGrid, hitOnFreeCellIsDynamicWithinTwoScans)
+{
+  DynamicGridParams p;
+  DynamicOccupancyGrid grid(smallGeometry(), p);
+  double t = 0.0;
+  for (int i = 0; i < 10; ++i, t += 0.04)
+    freeCell(grid, 7, t);
+  const float static_before = grid.staticProbability(7);
+  ASSERT_LT(static_before, 0.1f);
+  hit(grid, 7, t);
+  EXPECT_NEAR(grid.dynamicProbability(7), p.dynamic_hit_probability, 1e-6);
+  hit(grid, 7, t + 0.04);
+  EXPECT_GE(grid.totalProbability(7), 0.75f);
+  EXPECT_EQ(grid.totalBands()[7], 100);
+  EXPECT_EQ(grid.dynamicBands()[7], 100);
+  // The static layer only learned slowly: it stays in the free band.
+  EXPECT_LT(grid.staticProbability(7), 0.1f);
+  EXPECT_EQ(grid.staticBands()[7], 0);
+  // Total is the probabilistic sum of the layers.
+  const float ps = grid.staticProbability(7), pd = grid.dynamicProbability(7);
+  EXPECT_NEAR(grid.totalProbability(7), 1.0f - (1.0f - ps) * (1.0f - pd), 1e-6);
+}
+
+TEST(DynamicOccupancyGrid, seenFreeReturnsToStaticValue)
+{
+  DynamicGridParams p;
+  DynamicOccupancyGrid grid(smallGeometry(), p);
+  double t = 0.0;
+  for (int i = 0; i < 10; ++i, t += 0.04)
+    freeCell(grid, 2, t);
+  for (int i = 0; i < 3; ++i, t += 0.04)
+    hit(grid, 2, t);
+  ASSERT_EQ(grid.totalBands()[2], 100);
+  freeCell(grid, 2, t);
+  t += 0.04;
+  freeCell(grid, 2, t);
+  EXPECT_LT(grid.dynamicProbability(2), 0.1f);
+  EXPECT_EQ(grid.totalBands()[2], grid.staticBands()[2]);
+  EXPECT_EQ(grid.totalBands()[2], 0);
+}
+
+TEST(DynamicOccupancyGrid, unobservedDynamicCellsDecayWithTheTimeConstant)
+{
+  DynamicGridParams p;
+  p.dynamic_decay_time_s = 1.5;
+  DynamicOccupancyGrid grid(smallGeometry(), p);
+  double t = 0.0;
+  for (int i = 0; i < 10; ++i, t += 0.04)
+    freeCell(grid, 4, t);
+  hit(grid, 4, t);
+  const float p0 = grid.dynamicProbability(4);
+  // Other cells are observed; cell 4 is not (occluded): lazy decay in endUpdate.
+  freeCell(grid, 0, t + 0.75);
+  EXPECT_NEAR(grid.dynamicProbability(4), p0 * std::exp(-0.75 / 1.5), 1e-5);
+  freeCell(grid, 0, t + 3.0);
+  EXPECT_NEAR(grid.dynamicProbability(4), p0 * std::exp(-3.0 / 1.5), 1e-5);
+  freeCell(grid, 0, t + 10.0);
+  EXPECT_FLOAT_EQ(grid.dynamicProbability(4), 0.0f);
+  EXPECT_EQ(grid.activeDynamicCells(), 0u);
+  EXPECT_EQ(grid.totalBands()[4], grid.staticBands()[4]);
+}
+
+TEST(DynamicOccupancyGrid, standingObjectStaysVisibleAsTheStaticLayerLearns)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  double t = 0.0;
+  for (int i = 0; i < 10; ++i, t += 0.04)
+    freeCell(grid, 6, t);
+  for (int i = 0; i < 2000; ++i, t += 0.04)
+  {
+    hit(grid, 6, t);
+    ASSERT_EQ(grid.totalBands()[6], i == 0 ? 70 : 100) << "scan " << i;
+  }
+  EXPECT_GT(grid.staticProbability(6), 0.9f);  // long-term evidence made it static
+}
+
+TEST(DynamicOccupancyGrid, hitWinsOverFreeWithinOneUpdate)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  grid.beginUpdate(1.0);
+  grid.observeHit(1);
+  grid.observeFree(1);
+  grid.endUpdate();
+  EXPECT_GT(grid.staticProbability(1), 0.5f);
+}
+
+TEST(DynamicOccupancyGrid, timeRunningBackwardsDoesNotReviveEvidence)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  double t = 0.0;
+  for (int i = 0; i < 10; ++i, t += 0.04)
+    freeCell(grid, 4, t);
+  hit(grid, 4, t);
+  const float p0 = grid.dynamicProbability(4);
+  freeCell(grid, 0, t - 5.0);
+  EXPECT_LE(grid.dynamicProbability(4), p0);
+}
+
+TEST(DynamicOccupancyGrid, freeAsUnknownExportsTable1Literally)
+{
+  DynamicGridParams p;
+  p.free_as_unknown = true;
+  DynamicOccupancyGrid grid(smallGeometry(), p);
+  for (int i = 0; i < 10; ++i)
+    freeCell(grid, 0, 0.04 * i);
+  EXPECT_EQ(grid.totalBands()[0], -1);
+  EXPECT_EQ(grid.binary()[0], 0);
+}
+
+TEST(DynamicOccupancyGrid, shiftOriginKeepsOverlappingEvidence)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  const GridGeometry g = grid.geometry();
+  hit(grid, g.linear(5, 2), 0.0);
+  grid.shiftOrigin(2, 1);
+  EXPECT_NEAR(grid.geometry().origin_x_m, 0.1, 1e-12);
+  EXPECT_NEAR(grid.geometry().origin_y_m, 0.05, 1e-12);
+  EXPECT_TRUE(grid.observed(g.linear(3, 1)));
+  EXPECT_EQ(grid.totalBands()[g.linear(3, 1)], 70);
+  EXPECT_FALSE(grid.observed(g.linear(5, 2)));
+  EXPECT_EQ(grid.totalBands()[g.linear(7, 3)], -1);
+}
+
+TEST(DynamicGridParams, validationNamesTheField)
+{
+  DynamicGridParams p;
+  EXPECT_EQ(p.validate(), "");
+  p.static_min_probability = 0.2;
+  EXPECT_NE(p.validate().find("static_min_probability"), std::string::npos);
+  p = DynamicGridParams();
+  p.dynamic_decay_time_s = 0.0;
+  EXPECT_NE(p.validate().find("dynamic_decay_time_s"), std::string::npos);
+  EXPECT_THROW(DynamicOccupancyGrid(smallGeometry(), p), std::invalid_argument);
+  GridGeometry bad;
+  EXPECT_THROW(DynamicOccupancyGrid(bad, DynamicGridParams()), std::invalid_argument);
+}
