@@ -1,0 +1,554 @@
+"""Multi-vehicle object fusion at the RSU.
+
+One cycle (:meth:`Fuser.fuse`):
+
+1. **Time alignment.** Every station's objects are predicted to the common fusion stamp with
+   the constant-velocity model (position covariance grows by ``vel_cov * dt^2``).
+2. **Gating.** Candidate pairs come from a KD-tree radius query (radius bounded by the largest
+   covariance so no pair inside the gate is missed); a pair is kept if both objects have the
+   same class, come from different stations and their squared Mahalanobis distance
+   ``d^T (P_i + P_j)^-1 d`` is below the chi-square quantile (2 dof, ``gate_probability``).
+3. **Association.** Gated pairs form a graph; each connected component is one object, unless
+   it holds two objects of one station (a station's own tracks are distinct objects, so they
+   must never merge): such components are split greedily, closest pairs first, never joining
+   two clusters that share a station. One pedestrian seen by two cars thus becomes one fused
+   object, and no duplicate tracks arise (carma-platform's pain point #2266).
+4. **Covariance Intersection.** The vehicles' errors are correlated (shared maps, GNSS, the
+   same object seen from similar places), so their estimates are combined with CI,
+   ``P^-1 = w P_a^-1 + (1-w) P_b^-1``, which is consistent for any unknown cross-correlation.
+   ``w`` minimises the trace or the determinant of ``P``; for 2x2 matrices both optima are
+   closed-form (roots of a quadratic), so CI is vectorised over all clusters. Clusters of more
+   than two members are fused sequentially in (station, object id) order. Position and velocity
+   are fused separately, each with its own ``w``.
+5. **Stable ids.** A fused object keeps last cycle's id when one of its sources was part of that
+   fused object (majority vote, vectorised with sorted int64 source keys); otherwise it takes the
+   id of a vanished fused object of the same class within the gate (Hungarian assignment via
+   ``scipy.optimize.linear_sum_assignment``); otherwise it gets a new id.
+
+:class:`StationStore` keeps the latest list of each station and expires silent stations.
+"""
+
+import dataclasses
+import math
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch, source_id_string, source_key
+from v2x_perception.v2x.objects import EgoState, ObjectClass, Sensor
+
+
+def chi2_quantile_2dof(probability: float) -> float:
+    """Chi-square quantile for 2 degrees of freedom (closed form: -2 ln(1 - p))."""
+    if not 0.0 < probability < 1.0:
+        raise ValueError('gate probability must be in (0, 1)')
+    return -2.0 * math.log(1.0 - probability)
+
+
+def _det2(m):
+    return m[..., 0, 0] * m[..., 1, 1] - m[..., 0, 1] * m[..., 1, 0]
+
+
+def _inv2(m):
+    det = _det2(m)
+    inv = np.empty_like(m)
+    inv[..., 0, 0] = m[..., 1, 1]
+    inv[..., 1, 1] = m[..., 0, 0]
+    inv[..., 0, 1] = -m[..., 0, 1]
+    inv[..., 1, 0] = -m[..., 1, 0]
+    return inv / det[..., None, None]
+
+
+def _max_eig2(m):
+    a, d, b = m[..., 0, 0], m[..., 1, 1], 0.5 * (m[..., 0, 1] + m[..., 1, 0])
+    return 0.5 * (a + d) + np.sqrt(0.25 * (a - d) ** 2 + b * b)
+
+
+def regularise(cov: np.ndarray, floor: float = 1e-6) -> np.ndarray:
+    """Symmetrise 2x2 covariances and lift their smallest eigenvalue to ``floor`` (senders may
+    send junk: NaN, asymmetric or indefinite matrices). Closed form, vectorised."""
+    cov = np.array(cov, dtype=float)
+    bad = ~np.isfinite(cov).all(axis=(-1, -2))
+    cov[bad] = np.eye(2)
+    off = 0.5 * (cov[..., 0, 1] + cov[..., 1, 0])
+    cov[..., 0, 1] = cov[..., 1, 0] = off
+    a, d = cov[..., 0, 0], cov[..., 1, 1]
+    min_eig = 0.5 * (a + d) - np.sqrt(0.25 * (a - d) ** 2 + off * off)
+    lift = np.maximum(floor - min_eig, 0.0)
+    cov[..., 0, 0] += lift
+    cov[..., 1, 1] += lift
+    return cov
+
+
+def mahalanobis2(xa, pa, xb, pb) -> np.ndarray:
+    """Squared Mahalanobis distance of the difference of two estimates (vectorised; the 2x2
+    inverse written out, which is several times faster than einsum over stacked inverses)."""
+    d = np.asarray(xa, float) - np.asarray(xb, float)
+    s = np.asarray(pa, float) + np.asarray(pb, float)
+    a, b, c = s[..., 0, 0], 0.5 * (s[..., 0, 1] + s[..., 1, 0]), s[..., 1, 1]
+    dx, dy = d[..., 0], d[..., 1]
+    return (dx * dx * c - 2.0 * dx * dy * b + dy * dy * a) / (a * c - b * b)
+
+
+def _sym_inv(p):
+    """Components (a, b, c) of the inverse of symmetric 2x2 matrices [[a, b], [b, c]]."""
+    p11, p12, p22 = p[..., 0, 0], 0.5 * (p[..., 0, 1] + p[..., 1, 0]), p[..., 1, 1]
+    det = p11 * p22 - p12 * p12
+    return p22 / det, -p12 / det, p11 / det
+
+
+def _ci_weights(a, b, criterion):
+    """Optimal w per element; a, b: information-matrix components (a11, a12, a22)."""
+    d11, d12, d22 = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+    # det M(w) = d0 + d1 w + d2 w^2, tr M(w) = t0 + t1 w, with M(w) = B + w (A - B).
+    d0 = b[0] * b[2] - b[1] * b[1]
+    d1 = b[0] * d22 + b[2] * d11 - 2.0 * b[1] * d12
+    d2 = d11 * d22 - d12 * d12
+    t0, t1 = b[0] + b[2], d11 + d22
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+        if criterion == 'det':
+            roots = [-d1 / (2.0 * d2)]
+        elif criterion == 'trace':
+            # d/dw (tr/det) = 0  <=>  qa w^2 + qb w + qc = 0
+            qa, qb, qc = -t1 * d2, -2.0 * t0 * d2, t1 * d0 - t0 * d1
+            disc = np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))
+            small = np.abs(qa) <= 1e-15 * (np.abs(qb) + np.abs(qc) + 1e-300)
+            lin = -qc / qb
+            roots = [np.where(small, lin, (-qb + disc) / (2.0 * qa)),
+                     np.where(small, lin, (-qb - disc) / (2.0 * qa))]
+        else:
+            raise ValueError("criterion must be 'trace' or 'det', got %r" % criterion)
+        shape = np.shape(d0)
+        # 0.5 first: on ties (equal covariances: every w gives the same P) the symmetric weight
+        # wins, so equally good sources count equally in the fused mean.
+        cands = [np.full(shape, 0.5), np.zeros(shape), np.ones(shape)] + \
+            [np.clip(np.nan_to_num(r, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0) for r in roots]
+        best_w, best_cost = None, None
+        for k, w in enumerate(cands):
+            det_m = d0 + d1 * w + d2 * w * w
+            cost = 1.0 / det_m if criterion == 'det' else (t0 + t1 * w) / det_m
+            cost = np.where(det_m > 0, cost, np.inf)
+            if k == 0:
+                best_w, best_cost = w, cost * (1.0 - 1e-9)
+            else:
+                better = cost < best_cost
+                best_w = np.where(better, w, best_w)
+                best_cost = np.where(better, cost, best_cost)
+    return best_w
+
+
+def ci_omega(pa: np.ndarray, pb: np.ndarray, criterion: str = 'trace') -> np.ndarray:
+    """CI weight(s) ``w`` in [0, 1] minimising trace or det of ``(w Pa^-1 + (1-w) Pb^-1)^-1``.
+
+    With ``A = Pa^-1``, ``B = Pb^-1``, ``M(w) = B + w (A - B)``: ``det M`` is a quadratic
+    ``d0 + d1 w + d2 w^2`` and ``tr M = t0 + t1 w``, and for 2x2 matrices
+    ``det P = 1 / det M``, ``tr P = tr M / det M``; both optima are roots of quadratics,
+    compared with the end points 0 and 1.
+    """
+    return _ci_weights(_sym_inv(np.asarray(pa, float)), _sym_inv(np.asarray(pb, float)),
+                       criterion)
+
+
+def covariance_intersection(xa, pa, xb, pb, criterion: str = 'trace'):
+    """Fuse two estimates with unknown correlation: (x, P, w), vectorised over leading axes.
+
+    ``P^-1 = w Pa^-1 + (1-w) Pb^-1``, ``x = P (w Pa^-1 xa + (1-w) Pb^-1 xb)``; written out
+    for 2x2 matrices (component arrays), which keeps the RSU's per-cycle CI in milliseconds.
+    """
+    xa, pa, xb, pb = (np.asarray(v, float) for v in (xa, pa, xb, pb))
+    a, b = _sym_inv(pa), _sym_inv(pb)
+    w = _ci_weights(a, b, criterion)
+    v = 1.0 - w
+    i11, i12, i22 = w * a[0] + v * b[0], w * a[1] + v * b[1], w * a[2] + v * b[2]
+    y1 = w * (a[0] * xa[..., 0] + a[1] * xa[..., 1]) + v * (b[0] * xb[..., 0] + b[1] * xb[..., 1])
+    y2 = w * (a[1] * xa[..., 0] + a[2] * xa[..., 1]) + v * (b[1] * xb[..., 0] + b[2] * xb[..., 1])
+    det = i11 * i22 - i12 * i12
+    p11, p12, p22 = i22 / det, -i12 / det, i11 / det
+    x = np.stack([p11 * y1 + p12 * y2, p12 * y1 + p22 * y2], axis=-1)
+    p = np.stack([np.stack([p11, p12], axis=-1), np.stack([p12, p22], axis=-1)], axis=-2)
+    return x, p, w
+
+
+@dataclasses.dataclass
+class FusionConfig:
+    """:param gate_probability: chi-square gate (2 dof) of the Mahalanobis association test.
+    :param ci_criterion: ``'trace'`` or ``'det'``, what CI's omega minimises.
+    :param max_gate_distance_m: upper bound of the KD-tree pre-gate radius [m].
+    :param cov_floor: smallest covariance eigenvalue accepted from senders [m^2, (m/s)^2].
+    :param max_prediction_s: objects older than this relative to the fusion stamp are not
+        extrapolated further (their age is clamped) [s].
+    """
+
+    gate_probability: float = 0.99
+    ci_criterion: str = 'trace'
+    max_gate_distance_m: float = 10.0
+    cov_floor: float = 1e-4
+    max_prediction_s: float = 2.0
+
+
+@dataclasses.dataclass
+class FusedObjects:
+    """Result of one fusion cycle (global frame).
+
+    ``batch`` holds the fused states (``object_id`` = fused id, ``station`` = -1). The sources of
+    fused object ``k`` are the input rows ``order[starts[k]:starts[k + 1]]``; their ids as
+    strings come from :meth:`source_ids` (built only for the objects actually sent: building
+    20,000 strings per cycle would cost more than the fusion itself).
+    """
+
+    batch: ObjectBatch
+    order: np.ndarray
+    starts: np.ndarray
+    station: np.ndarray  # reporting station of each input row
+    object_id: np.ndarray  # object id of each input row
+    _cache: Dict[int, List[str]] = dataclasses.field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.batch)
+
+    def members(self, k: int) -> np.ndarray:
+        end = self.starts[k + 1] if k + 1 < len(self.starts) else len(self.order)
+        return self.order[self.starts[k]:end]
+
+    def source_ids(self, index=None) -> List[List[str]]:
+        """``"station:object"`` source ids of the fused objects at ``index`` (default: all)."""
+        index = range(len(self.batch)) if index is None else index
+        out = []
+        for k in index:
+            k = int(k)
+            ids = self._cache.get(k)
+            if ids is None:
+                ids = [source_id_string(int(self.station[r]), int(self.object_id[r]))
+                       for r in self.members(k)]
+                self._cache[k] = ids
+            out.append(ids)
+        return out
+
+    def contains_source(self, station_id: int, object_id: int) -> np.ndarray:
+        """Boolean mask of the fused objects that have (station_id, object_id) as a source."""
+        mask = np.zeros(len(self.batch), dtype=bool)
+        rows = np.flatnonzero((self.station == station_id) & (self.object_id == object_id))
+        if len(rows):
+            where = np.empty(len(self.order), dtype=np.int64)
+            where[self.order] = np.repeat(np.arange(len(self.starts)),
+                                          np.diff(np.r_[self.starts, len(self.order)]))
+            mask[where[rows]] = True
+        return mask
+
+
+class _UnionFind:
+    def __init__(self, n):
+        self.parent = list(range(n))
+
+    def find(self, i):
+        while self.parent[i] != i:
+            self.parent[i] = self.parent[self.parent[i]]
+            i = self.parent[i]
+        return i
+
+
+def _first_per_group(group: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """Positions in ``order`` of the first element of each group (``group`` sorted by order)."""
+    g = group[order]
+    return order[np.r_[True, g[1:] != g[:-1]]] if len(g) else order
+
+
+class Fuser:
+    """Fuses the objects of all stations, cycle after cycle, keeping fused ids stable."""
+
+    def __init__(self, config: Optional[FusionConfig] = None):
+        self.config = config or FusionConfig()
+        self.gate = chi2_quantile_2dof(self.config.gate_probability)
+        self._next_id = 1
+        self._prev_keys = np.zeros(0, dtype=np.int64)  # sorted source keys of last cycle
+        self._prev_ids = np.zeros(0, dtype=np.int64)  # fused id of each of those keys
+        self._prev: Optional[ObjectBatch] = None  # last cycle's fused objects
+        self.last_split_components = 0
+
+    # -- association --------------------------------------------------------------------------
+    def _gated_pairs(self, b: ObjectBatch):
+        """Candidate pairs (i, j, d2) of different stations, same class, inside the gate."""
+        from scipy.spatial import cKDTree
+
+        radius = min(self.config.max_gate_distance_m,
+                     math.sqrt(self.gate * 2.0 * float(_max_eig2(b.pos_cov).max())))
+        # Covariance components gathered as 1-D arrays (much cheaper than (N, 2, 2) gathers).
+        ca, cb, cc = b.pos_cov[:, 0, 0], 0.5 * (b.pos_cov[:, 0, 1] + b.pos_cov[:, 1, 0]), \
+            b.pos_cov[:, 1, 1]
+        out_i, out_j, out_d = [], [], []
+        for cls in np.unique(b.cls):  # one tree per class: classes never associate
+            rows = np.flatnonzero(b.cls == cls)
+            if len(rows) < 2:
+                continue
+            pairs = cKDTree(b.pos[rows]).query_pairs(radius, output_type='ndarray')
+            if not len(pairs):
+                continue
+            i, j = rows[pairs[:, 0]], rows[pairs[:, 1]]
+            keep = b.station[i] != b.station[j]
+            i, j = i[keep], j[keep]
+            dx, dy = b.pos[i, 0] - b.pos[j, 0], b.pos[i, 1] - b.pos[j, 1]
+            sa, sb, sc = ca[i] + ca[j], cb[i] + cb[j], cc[i] + cc[j]
+            d2 = (dx * dx * sc - 2.0 * dx * dy * sb + dy * dy * sa) / (sa * sc - sb * sb)
+            keep = d2 <= self.gate
+            out_i.append(i[keep])
+            out_j.append(j[keep])
+            out_d.append(d2[keep])
+        if not out_i:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+        return np.concatenate(out_i), np.concatenate(out_j), np.concatenate(out_d)
+
+    @staticmethod
+    def _mutual_best(i, j, d2, station) -> np.ndarray:
+        """Mask of the edges (i, j) where j is i's closest object of j's station and vice versa:
+        an object matches at most one object of any other station (a one-to-one assignment per
+        station pair, vectorised); this removes nearly all chains through one station."""
+        both_i, both_j, both_d = np.r_[i, j], np.r_[j, i], np.r_[d2, d2]
+        station_index = np.searchsorted(np.unique(station), station)
+        group = both_i * (int(station_index.max()) + 1) + station_index[both_j]
+        # One float sort key: d2 <= gate < 16, so group * 16 + d2 orders by group, then d2.
+        order = np.argsort(group * 16.0 + np.minimum(both_d, 15.9))
+        is_best = np.zeros(len(both_i), dtype=bool)
+        is_best[_first_per_group(group, order)] = True
+        return is_best[:len(i)] & is_best[len(i):]
+
+    @staticmethod
+    def _components(n, i, j, station):
+        """(labels, components holding one station twice)."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+        _, labels = connected_components(graph, directed=False)
+        order = np.lexsort((station, labels))
+        ls, ss = labels[order], station[order]
+        dup = (ls[1:] == ls[:-1]) & (ss[1:] == ss[:-1])
+        return labels, np.unique(ls[1:][dup])
+
+    def _clusters(self, b: ObjectBatch) -> np.ndarray:
+        """Cluster label per row of ``b`` (already predicted and regularised)."""
+        n = len(b)
+        if n < 2:
+            return np.arange(n)
+        i, j, d2 = self._gated_pairs(b)
+        labels, bad = self._components(n, i, j, b.station)
+        if len(bad):
+            # Only the conflicting components (typically < 20 % of the edges) are refined.
+            conflict = np.isin(labels[i], bad)
+            keep = ~conflict
+            keep[conflict] = self._mutual_best(i[conflict], j[conflict], d2[conflict], b.station)
+            i, j, d2 = i[keep], j[keep], d2[keep]
+            labels, bad = self._components(n, i, j, b.station)
+        self.last_split_components = len(bad)
+        if len(bad):
+            labels = self._split(labels, bad, i, j, d2, b.station)
+        return labels
+
+    @staticmethod
+    def _split(labels, bad, i, j, d2, station):
+        """Greedy constrained linkage inside the components ``bad`` (closest pairs first)."""
+        labels = labels.copy()
+        next_label = labels.max() + 1
+        in_bad = np.isin(labels[i], bad)
+        ei, ej, ed = i[in_bad], j[in_bad], d2[in_bad]
+        rows = np.flatnonzero(np.isin(labels, bad))
+        local = {int(r): k for k, r in enumerate(rows)}
+        uf = _UnionFind(len(rows))
+        stations = [{int(station[r])} for r in rows]
+        for e in np.argsort(ed, kind='stable'):
+            a, c = uf.find(local[int(ei[e])]), uf.find(local[int(ej[e])])
+            if a != c and not (stations[a] & stations[c]):
+                uf.parent[c] = a
+                stations[a] |= stations[c]
+        roots = {}
+        for k, r in enumerate(rows):
+            root = uf.find(k)
+            if root not in roots:
+                roots[root] = next_label
+                next_label += 1
+            labels[r] = roots[root]
+        return labels
+
+    # -- fusion -------------------------------------------------------------------------------
+    def _fuse_clusters(self, b: ObjectBatch, labels: np.ndarray):
+        """CI over the members of each cluster: (fused batch, order, starts)."""
+        crit = self.config.ci_criterion
+        # Sort members by (cluster, station, object id) so fusion order is deterministic.
+        order = np.lexsort((b.object_id, b.station, labels))
+        lab = labels[order]
+        starts = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
+        sizes = np.diff(np.r_[starts, len(lab)])
+        first = order[starts]
+        n = len(first)
+        # Position and velocity fused in one vectorised CI call: rows [0, n) and [n, 2n).
+        x = np.concatenate([b.pos[first], b.vel[first]])
+        p = np.concatenate([b.pos_cov[first], b.vel_cov[first]])
+        best = first.copy()  # member with the smallest position covariance: yaw, size
+        best_tr = b.pos_cov[first, 0, 0] + b.pos_cov[first, 1, 1]
+        for rank in range(1, int(sizes.max())):
+            sel = np.flatnonzero(sizes > rank)
+            rows = order[starts[sel] + rank]
+            both = np.r_[sel, sel + n]
+            x[both], p[both], _ = covariance_intersection(
+                x[both], p[both], np.concatenate([b.pos[rows], b.vel[rows]]),
+                np.concatenate([b.pos_cov[rows], b.vel_cov[rows]]), crit)
+            tr = b.pos_cov[rows, 0, 0] + b.pos_cov[rows, 1, 1]
+            better = tr < best_tr[sel]
+            best[sel[better]] = rows[better]
+            best_tr[sel[better]] = tr[better]
+        fused = ObjectBatch(
+            station=np.full(n, -1, dtype=np.int64), object_id=np.zeros(n, dtype=np.int64),
+            stamp=b.stamp[first], cls=b.cls[first],
+            cls_conf=np.maximum.reduceat(b.cls_conf[order], starts), pos=x[:n], pos_cov=p[:n],
+            vel=x[n:], vel_cov=p[n:], yaw=b.yaw[best], z=b.z[best], dims=b.dims[best],
+            sensors=np.bitwise_or.reduceat(b.sensors[order], starts) | int(Sensor.V2X),
+            existence=np.maximum.reduceat(b.existence[order], starts))
+        return fused, order, starts
+
+    def _assign_ids(self, fused: ObjectBatch, keys: np.ndarray, cluster_of: np.ndarray,
+                    stamp: float) -> np.ndarray:
+        """Fused id per cluster, reusing last cycle's ids (see module doc, step 5)."""
+        n = len(fused)
+        ids = np.full(n, -1, dtype=np.int64)
+        if len(self._prev_keys) and len(keys):
+            pos = np.minimum(np.searchsorted(self._prev_keys, keys), len(self._prev_keys) - 1)
+            hit = self._prev_keys[pos] == keys
+            cl, prev = cluster_of[hit], self._prev_ids[pos[hit]]
+            if len(cl):
+                pair = cl * (int(prev.max()) + 1) + prev
+                upair, first_idx, votes = np.unique(pair, return_index=True, return_counts=True)
+                pc, pp = cl[first_idx], prev[first_idx]
+                # Most votes first: each cluster takes its best previous id, and each previous
+                # id goes to its best-voted cluster; losers fall through to the fallback.
+                o = np.lexsort((pp, pc, -votes))
+                fc = _first_per_group(pc, o[np.argsort(pc[o], kind='stable')])
+                fp = _first_per_group(pp, o[np.argsort(pp[o], kind='stable')])
+                win = np.intersect1d(fc, fp)
+                ids[pc[win]] = pp[win]
+        # Fallback: unclaimed clusters vs vanished fused objects of the same class, closest
+        # Mahalanobis pairs first (KD-tree candidates, so it stays cheap when many are free).
+        free = np.flatnonzero(ids < 0)
+        if len(free) and self._prev is not None and len(self._prev):
+            gone = np.flatnonzero(~np.isin(self._prev.object_id, ids))
+            if len(gone):
+                ids[free] = self._match_vanished(fused.take(free), self._prev.take(gone), stamp)
+        new = np.flatnonzero(ids < 0)
+        ids[new] = np.arange(self._next_id, self._next_id + len(new))
+        self._next_id += len(new)
+        return ids
+
+    def _match_vanished(self, free: ObjectBatch, gone: ObjectBatch, stamp: float) -> np.ndarray:
+        from scipy.spatial import cKDTree
+
+        gone = gone.predicted(stamp)
+        out = np.full(len(free), -1, dtype=np.int64)
+        cand = cKDTree(gone.pos).query_ball_point(free.pos, self.config.max_gate_distance_m)
+        fi = np.repeat(np.arange(len(free)), [len(c) for c in cand])
+        if not len(fi):
+            return out
+        gi = np.concatenate([np.asarray(c, dtype=np.int64) for c in cand])
+        d2 = mahalanobis2(free.pos[fi], free.pos_cov[fi], gone.pos[gi], gone.pos_cov[gi])
+        ok = (d2 <= self.gate) & (free.cls[fi] == gone.cls[gi])
+        fi, gi, d2 = fi[ok], gi[ok], d2[ok]
+        taken_f, taken_g = set(), set()
+        for k in np.argsort(d2, kind='stable'):
+            if fi[k] not in taken_f and gi[k] not in taken_g:
+                out[fi[k]] = gone.object_id[gi[k]]
+                taken_f.add(fi[k])
+                taken_g.add(gi[k])
+        return out
+
+    def fuse(self, objects: ObjectBatch, stamp: float) -> FusedObjects:
+        """Fuse ``objects`` (all stations, global frame) at ``stamp`` [s]."""
+        cfg = self.config
+        if len(objects) == 0:
+            self._prev_keys = self._prev_ids = np.zeros(0, dtype=np.int64)
+            self._prev = None
+            z = np.zeros(0, dtype=np.int64)
+            return FusedObjects(ObjectBatch.empty(), z, z, z, z)
+        b = dataclasses.replace(objects)
+        b.pos_cov = regularise(objects.pos_cov, cfg.cov_floor)
+        b.vel_cov = regularise(objects.vel_cov, cfg.cov_floor)
+        # Do not extrapolate ancient objects without bound (expiry normally prevents this).
+        b.stamp = np.maximum(objects.stamp, stamp - cfg.max_prediction_s)
+        b = b.predicted(stamp)
+        labels = self._clusters(b)
+        fused, order, starts = self._fuse_clusters(b, labels)
+        cluster_of = np.empty(len(b), dtype=np.int64)
+        cluster_of[order] = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(order)]))
+        keys = b.keys()
+        fused.object_id = self._assign_ids(fused, keys, cluster_of, stamp)
+        key_order = np.argsort(keys, kind='stable')
+        self._prev_keys = keys[key_order]
+        self._prev_ids = fused.object_id[cluster_of[key_order]]
+        self._prev = fused
+        return FusedObjects(fused, order, starts, objects.station, objects.object_id)
+
+
+def ego_batch(station_id: int, ego: EgoState, stamp_s: float,
+              velocity_var: float = 0.25) -> ObjectBatch:
+    """A station's own ego state as one VEHICLE object (object id :data:`EGO_OBJECT_ID`), so
+    that other vehicles' detections of it fuse with its self-report."""
+    return ObjectBatch(
+        station=np.array([station_id], dtype=np.int64),
+        object_id=np.array([EGO_OBJECT_ID], dtype=np.int64), stamp=np.array([stamp_s]),
+        cls=np.array([int(ObjectClass.VEHICLE)], dtype=np.int64), cls_conf=np.array([1.0]),
+        pos=ego.position.reshape(1, 2).copy(), pos_cov=ego.position_cov.reshape(1, 2, 2).copy(),
+        vel=ego.velocity.reshape(1, 2).copy(), vel_cov=np.eye(2)[None] * velocity_var,
+        yaw=np.array([ego.yaw]), z=np.zeros(1), dims=np.array([[4.5, 1.8, 1.5]]),
+        sensors=np.array([int(Sensor.V2X)], dtype=np.int64), existence=np.array([1.0]))
+
+
+@dataclasses.dataclass
+class StationEntry:
+    """The latest list of one station as the RSU keeps it."""
+
+    station_id: int
+    stamp_s: float  # the list's reference time (sender clock)
+    received_s: float  # RSU clock when it arrived (used for expiry)
+    ego: EgoState
+    objects: ObjectBatch
+    address: Optional[Tuple[str, int]] = None
+
+
+class StationStore:
+    """Latest object list per station; a station silent for ``expiry_s`` is dropped with its
+    objects. Lists older than the one held (reordered datagrams) are ignored.
+
+    :param expiry_s: silence after which a station's objects expire [s] (RSU clock).
+    """
+
+    def __init__(self, expiry_s: float = 1.0):
+        self.expiry_s = expiry_s
+        self.entries: Dict[int, StationEntry] = {}
+        self.expired = 0
+        self.out_of_order = 0
+
+    def update(self, station_id: int, stamp_s: float, ego: EgoState, objects: ObjectBatch,
+               received_s: float, address=None) -> bool:
+        """Store a list; False if it is older than the one held."""
+        old = self.entries.get(station_id)
+        if old is not None and stamp_s < old.stamp_s:
+            self.out_of_order += 1
+            return False
+        self.entries[station_id] = StationEntry(station_id, stamp_s, received_s, ego, objects,
+                                                address if address is not None else
+                                                (old.address if old else None))
+        return True
+
+    def expire(self, now_s: float) -> List[int]:
+        """Drop silent stations; returns their ids."""
+        gone = [s for s, e in self.entries.items() if now_s - e.received_s > self.expiry_s]
+        for s in gone:
+            del self.entries[s]
+        self.expired += len(gone)
+        return gone
+
+    def all_objects(self, include_ego: bool = True) -> ObjectBatch:
+        """Every stored object (and optionally each station's ego state), sorted by station."""
+        parts = []
+        for sid in sorted(self.entries):
+            e = self.entries[sid]
+            parts.append(e.objects)
+            if include_ego:
+                parts.append(ego_batch(sid, e.ego, e.stamp_s))
+        return ObjectBatch.concat(parts)
