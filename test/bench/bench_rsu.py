@@ -76,7 +76,7 @@ def main():
     fuser = Fuser(FusionConfig(ci_criterion=args.criterion))
     store = StationStore(expiry_s=1.0)
     model = RangeModel(radius, 2 * math.pi)
-    fuse_ms, filt_ms, cycle_ms, cpu_ms, latency_ms, n_fused, n_sent, n_in = [], [], [], [], [], [], []
+    fuse_ms, filt_ms, cycle_ms, cpu_ms, latency_ms, n_fused, n_sent, n_in = ([] for _ in range(8))
     t = T0
     for cycle in range(args.cycles):
         t += period
