@@ -31,12 +31,12 @@ def directions_from_angles(angles_rad):
     return np.stack((np.cos(angles_rad), np.sin(angles_rad)), axis=-1)
 
 
-def _cross(ax, ay, bx, by):
-    return ax * by - ay * bx
-
-
 def ray_segment_distances(origin, directions, segments):
     """Distance from ``origin`` along each direction to each segment.
+
+    All rays share one origin, so the per-beam work is two matrix products and a few
+    element-wise operations (``t = cross(p, e) / cross(d, e)``, ``s = cross(p, d) / cross(d, e)``
+    with ``p`` the first endpoint relative to the origin and ``e`` the segment vector).
 
     :param origin: ``(2,)`` ray origin [m].
     :param directions: ``(N, 2)`` unit direction vectors.
@@ -47,43 +47,53 @@ def ray_segment_distances(origin, directions, segments):
     segments = np.asarray(segments, dtype=float).reshape(-1, 4)
     if segments.shape[0] == 0:
         return np.full((directions.shape[0], 0), np.inf)
-    ox, oy = float(origin[0]), float(origin[1])
-    dx = directions[:, 0:1]
-    dy = directions[:, 1:2]
-    px = segments[None, :, 0] - ox
-    py = segments[None, :, 1] - oy
-    ex = segments[None, :, 2] - segments[None, :, 0]
-    ey = segments[None, :, 3] - segments[None, :, 1]
-
-    denom = _cross(dx, dy, ex, ey)                       # (N, M)
-    seg_len = np.hypot(ex, ey)
-    parallel = np.abs(denom) <= EPSILON * np.maximum(seg_len, 1.0)
-    safe = np.where(parallel, 1.0, denom)
-    t = _cross(px, py, ex, ey) / safe                    # along the ray
-    s = _cross(px, py, dx, dy) / safe                    # along the segment, 0..1
-    hit = (~parallel) & (t >= 0.0) & (s >= -EPSILON) & (s <= 1.0 + EPSILON)
+    px = segments[:, 0] - float(origin[0])
+    py = segments[:, 1] - float(origin[1])
+    ex = segments[:, 2] - segments[:, 0]
+    ey = segments[:, 3] - segments[:, 1]
+    t_num = px * ey - py * ex                                 # (M,) cross(p, e)
+    denom = directions @ np.stack((ey, -ex))                  # (N, M) cross(d, e)
+    s_num = directions @ np.stack((-py, px))                  # (N, M) cross(p, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = t_num / denom
+        s = s_num / denom
+        # Exactly parallel rays give inf/nan here, which fail every comparison: no hit.
+        hit = (t >= 0.0) & (s >= -EPSILON) & (s <= 1.0 + EPSILON)
     dist = np.where(hit, t, np.inf)
 
-    # Collinear: the origin lies on the segment's supporting line (zero cross product).
-    collinear = parallel & (np.abs(_cross(px, py, ex, ey)) <= EPSILON * np.maximum(seg_len, 1.0))
-    if np.any(collinear):
-        t1 = px * dx + py * dy                           # projection of each endpoint on the ray
-        t2 = (px + ex) * dx + (py + ey) * dy
+    # Collinear: origin on the segment's supporting line and the ray along it.
+    seg_len = np.hypot(ex, ey)
+    on_line = np.abs(t_num) <= EPSILON * np.maximum(seg_len, 1.0)
+    if np.any(on_line):
+        cols = np.nonzero(on_line)[0]
+        sub = denom[:, cols]
+        collinear = np.abs(sub) <= EPSILON * np.maximum(seg_len[cols], 1.0)
+        t1 = directions @ np.stack((px[cols], py[cols]))      # endpoint projections on the ray
+        t2 = directions @ np.stack((px[cols] + ex[cols], py[cols] + ey[cols]))
         near = np.maximum(np.minimum(t1, t2), 0.0)
         reach = np.maximum(t1, t2) >= 0.0
-        dist = np.where(collinear & reach, near, dist)
+        dist[:, cols] = np.where(collinear & reach, near, dist[:, cols])
     return dist
 
 
-def _unit_quadratic_roots(qa, qb, qc):
-    """Smallest root ``t >= 0`` of ``qa t^2 + 2 qb t + qc = 0`` (``qa > 0``), inf if none."""
+def _smallest_nonnegative_root(qa, qb, qc):
+    """Smallest root ``t >= 0`` of ``qa t^2 + 2 qb t + qc = 0`` (``qa > 0``), inf if none.
+
+    ``qb`` is ``(N, K)``; ``qa`` a scalar or ``(N, K)``; ``qc`` broadcasts. Most beams miss most
+    shapes, so the roots are only computed where the discriminant is non-negative.
+    """
     disc = qb * qb - qa * qc
     hit = disc >= 0.0
-    root = np.sqrt(np.where(hit, disc, 0.0))
-    t_near = (-qb - root) / qa
-    t_far = (-qb + root) / qa
-    t = np.where(t_near >= 0.0, t_near, t_far)
-    return np.where(hit & (t >= 0.0), t, np.inf)
+    out = np.full(disc.shape, np.inf)
+    if hit.any():
+        b = qb[hit]
+        a = qa[hit] if np.ndim(qa) else qa
+        root = np.sqrt(disc[hit])
+        t_near = -(b + root) / a
+        t = np.where(t_near >= 0.0, t_near, (root - b) / a)
+        t[t < 0.0] = np.inf
+        out[hit] = t
+    return out
 
 
 def ray_circle_distances(origin, directions, circles):
@@ -98,11 +108,10 @@ def ray_circle_distances(origin, directions, circles):
     circles = np.asarray(circles, dtype=float).reshape(-1, 3)
     if circles.shape[0] == 0:
         return np.full((directions.shape[0], 0), np.inf)
-    ocx = float(origin[0]) - circles[None, :, 0]        # origin relative to the centre
-    ocy = float(origin[1]) - circles[None, :, 1]
-    qb = directions[:, 0:1] * ocx + directions[:, 1:2] * ocy
-    qc = ocx * ocx + ocy * ocy - circles[None, :, 2] ** 2
-    return _unit_quadratic_roots(1.0, qb, qc)
+    oc = np.stack((float(origin[0]) - circles[:, 0], float(origin[1]) - circles[:, 1]))
+    qb = directions @ oc                                    # (N, K) d . (o - c)
+    qc = oc[0] * oc[0] + oc[1] * oc[1] - circles[:, 2] ** 2  # (K,)
+    return _smallest_nonnegative_root(1.0, qb, qc)
 
 
 def ray_ellipse_distances(origin, directions, ellipses):
@@ -121,23 +130,21 @@ def ray_ellipse_distances(origin, directions, ellipses):
     ellipses = np.asarray(ellipses, dtype=float).reshape(-1, 5)
     if ellipses.shape[0] == 0:
         return np.full((directions.shape[0], 0), np.inf)
-    cos_y = np.cos(ellipses[None, :, 4])
-    sin_y = np.sin(ellipses[None, :, 4])
-    inv_a = 1.0 / ellipses[None, :, 2]
-    inv_b = 1.0 / ellipses[None, :, 3]
-    ox = float(origin[0]) - ellipses[None, :, 0]
-    oy = float(origin[1]) - ellipses[None, :, 1]
-    # Origin and direction in the scaled ellipse frame.
+    cos_y = np.cos(ellipses[:, 4])
+    sin_y = np.sin(ellipses[:, 4])
+    inv_a = 1.0 / ellipses[:, 2]
+    inv_b = 1.0 / ellipses[:, 3]
+    ox = float(origin[0]) - ellipses[:, 0]
+    oy = float(origin[1]) - ellipses[:, 1]
+    # Origin (E,) and directions (N, E) in the scaled ellipse frames.
     o_u = (cos_y * ox + sin_y * oy) * inv_a
     o_v = (-sin_y * ox + cos_y * oy) * inv_b
-    dx = directions[:, 0:1]
-    dy = directions[:, 1:2]
-    d_u = (cos_y * dx + sin_y * dy) * inv_a
-    d_v = (-sin_y * dx + cos_y * dy) * inv_b
+    d_u = directions @ np.stack((cos_y * inv_a, sin_y * inv_a))
+    d_v = directions @ np.stack((-sin_y * inv_b, cos_y * inv_b))
     qa = d_u * d_u + d_v * d_v
     qb = d_u * o_u + d_v * o_v
     qc = o_u * o_u + o_v * o_v - 1.0
-    return _unit_quadratic_roots(qa, qb, qc)
+    return _smallest_nonnegative_root(qa, qb, qc)
 
 
 def cast_rays(origin, directions, segments=(), circles=(), ellipses=()):
@@ -159,12 +166,12 @@ def cast_rays(origin, directions, segments=(), circles=(), ellipses=()):
              ray_circle_distances(origin, directions, circles),
              ray_ellipse_distances(origin, directions, ellipses)]
     all_dist = np.concatenate(parts, axis=1)
+    n = directions.shape[0]
     if all_dist.shape[1] == 0:
-        n = directions.shape[0]
         return np.full(n, np.inf), np.full(n, -1, dtype=int)
     index = np.argmin(all_dist, axis=1)
-    dist = all_dist[np.arange(all_dist.shape[0]), index]
-    index = np.where(np.isfinite(dist), index, -1)
+    dist = all_dist[np.arange(n), index]
+    index[~np.isfinite(dist)] = -1
     return dist, index
 
 

@@ -164,15 +164,22 @@ def occupancy_to_bool(grid_msg, threshold=50):
 
 # --- lidar in map -----------------------------------------------------------------------------
 
-def laser_pose_in_map(tf_buffer, scan_msg, map_frame="map", timeout_s=5.0):
+def laser_pose_in_map(tf_buffer, scan_msg, map_frame="map", timeout_s=DEFAULT_TIMEOUT_S):
     """Planar pose of the scan's frame in ``map_frame`` at the scan's stamp, from tf2.
 
+    Waits on the **wall** clock (polling ``can_transform_core``): tf2's own timeout waits in ROS
+    time, which stands still once a simulator has finished publishing ``/clock``.
+
     :param tf_buffer: a ``tf2_ros.Buffer`` (filled by a ``TransformListener``).
-    :raise tf2_ros.TransformException: if it cannot be resolved within ``timeout_s``.
+    :raise AssertionError: if the transform is not available within ``timeout_s``.
     """
-    import rospy
-    tf = tf_buffer.lookup_transform(map_frame, scan_msg.header.frame_id, scan_msg.header.stamp,
-                                    rospy.Duration(timeout_s))
+    from v2x_perception.testing.wait import wait_for
+    frame, stamp = scan_msg.header.frame_id, scan_msg.header.stamp
+    if not wait_for(lambda: tf_buffer.can_transform_core(map_frame, frame, stamp)[0], timeout_s):
+        raise AssertionError("no transform %s -> %s at %.3f s within %.0f s wall: %s"
+                             % (map_frame, frame, stamp.to_sec(), timeout_s,
+                                tf_buffer.can_transform_core(map_frame, frame, stamp)[1]))
+    tf = tf_buffer.lookup_transform_core(map_frame, frame, stamp)
     q = tf.transform.rotation
     return Pose2D(tf.transform.translation.x, tf.transform.translation.y,
                   yaw_from_quaternion(q.x, q.y, q.z, q.w))
