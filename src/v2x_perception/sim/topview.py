@@ -184,8 +184,10 @@ def render(data, output_png, dpi=130, margin_m=2.0):
 
     if len(data.hit_points_m):
         ax.scatter(data.hit_points_m[:, 0], data.hit_points_m[:, 1], s=1.5, color="red",
-                   alpha=0.35, linewidths=0, zorder=4,
-                   label="lidar hits (%d points)" % len(data.hit_points_m))
+                   alpha=0.35, linewidths=0, zorder=4)
+        # Proxy so the legend shows a visible dot rather than the 1.5 pt marker.
+        ax.plot([], [], ".", color="red", markersize=8,
+                label="lidar hits (%d points)" % len(data.hit_points_m))
 
     # tab10 without its red, which is the colour of the lidar hits.
     colours = [plt.get_cmap("tab10")(i) for i in (0, 1, 2, 4, 5, 6, 7, 8, 9)]
@@ -225,8 +227,7 @@ def render(data, output_png, dpi=130, margin_m=2.0):
     ax.set_xlabel("x [m] (map)")
     ax.set_ylabel("y [m] (map)")
     ax.set_title("%s -- %d scans" % (data.title, data.num_scans))
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
-              markerscale=4)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     fig.tight_layout()
     fig.savefig(output_png, dpi=dpi)
     plt.close(fig)
