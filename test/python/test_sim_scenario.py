@@ -36,7 +36,8 @@ def with_change(path, value):
 # --- shipped scenarios ----------------------------------------------------------------------
 
 def test_the_four_required_scenarios_are_shipped():
-    assert {"single_pedestrian", "mixed", "occlusion", "vehicle_approach"} <= set(shipped_scenarios())
+    required = {"single_pedestrian", "mixed", "occlusion", "vehicle_approach"}
+    assert required <= set(shipped_scenarios())
 
 
 @pytest.mark.parametrize("name", shipped_scenarios())
@@ -126,7 +127,7 @@ def test_negative_ellipse_axis_and_duplicate_id_are_rejected():
 def test_file_errors_name_the_file(tmp_path):
     bad = tmp_path / "broken.yaml"
     bad.write_text(yaml.safe_dump(with_change(["pedestrians", 0, "shape", "radius_m"], 0.0)))
-    with pytest.raises(ScenarioError, match=r"^broken\.yaml: pedestrians\[0\]\.shape\.radius_m"):
+    with pytest.raises(ScenarioError, match=r"/broken\.yaml: pedestrians\[0\]\.shape\.radius_m"):
         load_scenario(str(bad))
     not_yaml = tmp_path / "nope.yaml"
     not_yaml.write_text("name: [unclosed\n")

@@ -74,7 +74,8 @@ class TestScenarioNode(unittest.TestCase):
             self.assertAlmostEqual(pose.x_m, 0.16, places=6)
             self.assertAlmostEqual(pose.y_m, -1.75, places=6)
             self.assertAlmostEqual(pose.yaw_rad, 0.0, places=6)
-        chain = self.tf_buffer.lookup_transform_core("base_link", "laser", self.scans[0].header.stamp)
+        chain = self.tf_buffer.lookup_transform_core("base_link", "laser",
+                                                     self.scans[0].header.stamp)
         self.assertAlmostEqual(chain.transform.translation.z, 0.25 + 0.07, places=6)
         self.assertTrue(self.tf_buffer.can_transform_core("odom", "laser_mount_link",
                                                           self.scans[0].header.stamp)[0])

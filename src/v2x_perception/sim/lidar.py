@@ -3,7 +3,8 @@
 The defaults describe a SICK LMS1xx (LMS111-like) as mounted on the paper's Pioneer 3DX:
 270 deg field of view, 0.5 deg resolution (541 beams), 25 Hz, 0.05-20 m.
 
-Measurement model, applied per beam to the exact ray-cast distance ``d`` (see :meth:`LidarModel.measure`):
+Measurement model, applied per beam to the exact ray-cast distance ``d``
+(see :meth:`LidarModel.measure`):
 
 1. ``d`` finite: ``r = max(0, d + n)`` with ``n ~ N(0, range_noise_std_m^2)``.
 2. No hit (``d = inf``): ``r = inf``, as SICK drivers report beams without an echo.

@@ -12,40 +12,38 @@ The node is the time source: it publishes ``/clock`` itself (launch files set
 scenario's duration is over the node logs a summary and exits (launch files mark it
 ``required="true"`` so the launch ends with it).
 
-Parameters (all private):
+Parameters (all private; units in the names):
 
-=========================  ========  ======================  ===========================================
-Name                       Type      Default                 Meaning
-=========================  ========  ======================  ===========================================
-``~scenario``              str       ``mixed``               shipped scenario name or path to a YAML file
-``~real_time_factor``      float     1.0                     sim seconds per wall second; 0 = as fast as
-                                                             possible
-``~wait_for_subscribers``  int       0                       before sim time starts, wait until each
-                                                             topic of ``~wait_for_topics`` has this
-                                                             many subscribers (wall clock)
-``~wait_for_topics``       str list  ``[scan]``              which outputs to count: ``scan``,
-                                                             ``ground_truth``, ``tf``, ``clock``
-``~wait_timeout_s``        float     30.0                    give up waiting after this wall time [s]
-                                                             (then start anyway, with a warning)
-``~duration_s``            float     scenario's              simulated duration override [s]
-``~seed``                  int       scenario's              noise seed override
-``~start_time_s``          float     1.0                     ROS time of scenario t = 0 [s] (non-zero:
-                                                             time 0 means "latest" to tf)
-``~clock_ticks_per_scan``  int       4                       extra ``/clock`` ticks between two scans
-``~progress_period_s``     float     5.0                     sim time between progress logs [s]
-``~linger_s``              float     1.0                     wall time to stay up after the last scan
-                                                             so queued messages get out [s]
-``~map_frame``             str       ``map``
-``~odom_frame``            str       ``odom``
-``~base_frame``            str       ``base_link``
-``~laser_mount_frame``     str       ``laser_mount_link``
-``~laser_frame``           str       ``laser``
-``~laser_mount_x_m``       float     0.16                    base_link -> laser_mount_link x [m]
-``~laser_mount_y_m``       float     0.0                     ... y [m]
-``~laser_mount_z_m``       float     0.25                    ... z [m]
-``~laser_mount_yaw_deg``   float     0.0                     ... yaw [deg]
-``~laser_z_m``             float     0.07                    laser_mount_link -> laser z [m]
-=========================  ========  ======================  ===========================================
+========================= ======== ================== ========================================
+Name                      Type     Default            Meaning
+========================= ======== ================== ========================================
+``~scenario``             str      ``mixed``          shipped scenario name or YAML path
+``~real_time_factor``     float    1.0                sim s per wall s; 0 = as fast as possible
+``~wait_for_subscribers`` int      0                  before sim time starts, wait (wall clock)
+                                                      until each ``~wait_for_topics`` topic has
+                                                      this many subscribers
+``~wait_for_topics``      str list ``[scan]``         of ``scan``, ``ground_truth``, ``tf``,
+                                                      ``clock``
+``~wait_timeout_s``       float    30.0               then start anyway, with a warning [s]
+``~duration_s``           float    scenario's         simulated duration override [s]
+``~seed``                 int      scenario's         noise seed override
+``~start_time_s``         float    1.0                ROS time of scenario t = 0 [s] (not 0:
+                                                      time 0 means "latest" to tf)
+``~clock_ticks_per_scan`` int      4                  extra ``/clock`` ticks between scans
+``~progress_period_s``    float    5.0                sim time between progress logs [s]
+``~linger_s``             float    1.0                wall time to stay up after the last scan
+                                                      so queued messages get out [s]
+``~map_frame``            str      ``map``
+``~odom_frame``           str      ``odom``
+``~base_frame``           str      ``base_link``
+``~laser_mount_frame``    str      ``laser_mount_link``
+``~laser_frame``          str      ``laser``
+``~laser_mount_x_m``      float    0.16               base_link -> laser_mount_link x [m]
+``~laser_mount_y_m``      float    0.0                ... y [m]
+``~laser_mount_z_m``      float    0.25               ... z [m]
+``~laser_mount_yaw_deg``  float    0.0                ... yaw [deg]
+``~laser_z_m``            float    0.07               laser_mount_link -> laser z [m]
+========================= ======== ================== ========================================
 """
 
 import math

@@ -82,10 +82,16 @@ def rasterise_ellipses(geometry, ellipses, grid=None):
 
 
 def rasterise_segments(geometry, segments, segment_half_width_m=None, grid=None):
-    """Mark cells whose centre is within ``segment_half_width_m`` of a segment ``(x1, y1, x2, y2)``."""
+    """Mark cells whose centre is within ``segment_half_width_m`` of a segment.
+
+    :param segments: ``(M, 4)`` segments ``x1, y1, x2, y2`` [m].
+    :param segment_half_width_m: default half a cell [m].
+    """
     from .geometry import distance_to_boundaries
     grid = geometry.empty() if grid is None else grid
-    half_width = 0.5 * geometry.resolution_m if segment_half_width_m is None else segment_half_width_m
+    half_width = segment_half_width_m
+    if half_width is None:
+        half_width = 0.5 * geometry.resolution_m
     segments = np.asarray(segments, dtype=float).reshape(-1, 4)
     if segments.shape[0] == 0 or grid.size == 0:
         return grid
@@ -154,7 +160,8 @@ def compare_grids(estimate, truth, mask=None):
     estimate = np.asarray(estimate, dtype=bool)
     truth = np.asarray(truth, dtype=bool)
     if estimate.shape != truth.shape:
-        raise ValueError("grid shapes differ: estimate %s, truth %s" % (estimate.shape, truth.shape))
+        raise ValueError("grid shapes differ: estimate %s, truth %s"
+                         % (estimate.shape, truth.shape))
     if mask is None:
         mask = np.ones_like(truth)
     mask = np.asarray(mask, dtype=bool)

@@ -598,7 +598,8 @@ def load_scenario(name_or_path):
     :raise ScenarioError: if the file is missing, is not YAML, or fails validation.
     """
     path = resolve_scenario_path(name_or_path)
-    source = os.path.basename(path)
+    # A path the user gave is quoted as given; a shipped scenario by its file name.
+    source = name_or_path if path == name_or_path else os.path.basename(path)
     try:
         with open(path, "r", encoding="utf-8") as stream:
             data = yaml.safe_load(stream)

@@ -64,8 +64,8 @@ def data_from_simulation(scenario, mount=None, scan_stride=5):
     """
     from .simulator import LaserMount, Simulator
     sim = Simulator(scenario, mount or LaserMount())
-    data = TopViewData(title="scenario %s (simulated, %.0f s)" % (scenario.name, scenario.duration_s),
-                       world=scenario.world)
+    data = TopViewData(title="scenario %s (simulated, %.0f s)"
+                       % (scenario.name, scenario.duration_s), world=scenario.world)
     hits, laser_track = [], []
     lidar = scenario.lidar
     for i, frame in enumerate(sim.frames()):
@@ -78,7 +78,8 @@ def data_from_simulation(scenario, mount=None, scan_stride=5):
                                     lidar.range_min_m, lidar.range_max_m)
             hits.append(frame.laser_pose.apply(pts))
         data.num_scans += 1
-        data.last_laser_pose = (frame.laser_pose.x_m, frame.laser_pose.y_m, frame.laser_pose.yaw_rad)
+        laser = frame.laser_pose
+        data.last_laser_pose = (laser.x_m, laser.y_m, laser.yaw_rad)
     data.hit_points_m = np.concatenate(hits) if hits else np.zeros((0, 2))
     data.laser_track_m = np.array(laser_track).reshape(-1, 2)
     return data

@@ -81,7 +81,9 @@ class MessageCollector:
         return self.wait_for(lambda msgs: len(msgs) >= count, timeout_s)
 
     def collect_window(self, start_s, end_s, timeout_s=DEFAULT_TIMEOUT_S):
-        """Messages stamped in ``[start_s, end_s]`` (sim time), once one stamped ``>= end_s`` arrived.
+        """Messages stamped in ``[start_s, end_s]`` (sim time).
+
+        Returns once a message stamped ``>= end_s`` has arrived.
 
         :raise AssertionError: if no message reaches ``end_s`` within ``timeout_s`` (wall).
         """
