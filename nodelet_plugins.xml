@@ -1,4 +1,12 @@
 <library path="lib/libv2x_perception_nodelets">
+  <class name="v2x_perception/DynamicGridNodelet"
+         type="v2x_perception::DynamicGridNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>
+      Dynamic probabilistic occupancy grid from sensor_msgs/LaserScan: static + dynamic layers,
+      exported in the paper's Table 1 bands and as a Gmapping-style binary grid.
+    </description>
+  </class>
   <class name="v2x_perception/OccupancyBandsNodelet"
          type="v2x_perception::OccupancyBandsNodelet"
          base_class_type="nodelet::Nodelet">

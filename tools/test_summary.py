@@ -40,12 +40,19 @@ def main(results):
         p, f, s, names = count_file(path)
         passed, failed, skipped = passed + p, failed + f, skipped + s
         failures += names
+    # A failed rostest whose test nodes reported no failing case (crash, time limit, a node
+    # that never started) still counts as one failure.
     crashed = os.path.join(results, "rostest", "failed-runs.txt")
     if os.path.exists(crashed):
-        for name in open(crashed).read().split():
-            if not any(name in n for n in failures):
+        for launch in open(crashed).read().split():
+            reported = 0
+            for test in ET.parse(launch).getroot().iter("test"):
+                for path in glob.glob(os.path.join(results, "rostest", "**", "rosunit-%s.xml" % test.get(
+                        "test-name")), recursive=True):
+                    reported += count_file(path)[1]
+            if not reported:
                 failed += 1
-                failures.append("rostest %s (did not complete)" % name)
+                failures.append("rostest %s (did not complete)" % os.path.basename(launch))
     for name in failures:
         print("FAILED: %s" % name)
     line = "%d passed, %d failed" % (passed, failed)

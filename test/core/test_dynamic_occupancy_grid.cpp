@@ -147,7 +147,7 @@ TEST(DynamicOccupancyGrid, standingObjectStaysVisibleAsTheStaticLayerLearns)
   for (int i = 0; i < 2000; ++i, t += 0.04)
   {
     hit(grid, 6, t);
-    ASSERT_EQ(grid.totalBands()[6], i == 0 ? 70 : 100) << "scan " << i;
+    ASSERT_EQ(grid.totalBands()[6], 100) << "scan " << i;
   }
   EXPECT_GT(grid.staticProbability(6), 0.9f);  // long-term evidence made it static
 }

@@ -32,7 +32,7 @@ struct DynamicGridParams
   //! seen free before. Unknown cells (0.5) therefore never become dynamic.
   double static_free_threshold = 0.12;
   //! Dynamic layer, hit on a free cell: p_d <- 1 - (1 - p_d)(1 - this) [p].
-  double dynamic_hit_probability = 0.6;
+  double dynamic_hit_probability = 0.8;
   //! Dynamic layer, cell seen free: p_d <- p_d * this.
   double dynamic_free_factor = 0.2;
   //! Dynamic layer, exponential decay time constant while the cell is not observed [s].

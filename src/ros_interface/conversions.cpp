@@ -1,0 +1,80 @@
+#include "v2x_perception/ros_interface/conversions.hpp"
+
+// STL
+#include <cmath>
+#include <sstream>
+
+// ROS
+#include <tf2/LinearMath/Matrix3x3.h>
+#include <tf2/LinearMath/Quaternion.h>
+
+namespace v2x_perception
+{
+LaserScanView toScanView(const sensor_msgs::LaserScan& msg)
+{
+  LaserScanView v;
+  v.angle_min = msg.angle_min;
+  v.angle_max = msg.angle_max;
+  v.angle_increment = msg.angle_increment;
+  v.range_min = msg.range_min;
+  v.range_max = msg.range_max;
+  v.ranges = msg.ranges.data();
+  v.count = msg.ranges.size();
+  v.stamp_s = msg.header.stamp.toSec();
+  return v;
+}
+
+bool toSensorPose(const geometry_msgs::Transform& t, Pose2D& pose, bool& mirrored)
+{
+  const tf2::Quaternion q(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w);
+  if (!std::isfinite(t.translation.x) || !std::isfinite(t.translation.y) || !std::isfinite(q.length()) ||
+      q.length2() < 1e-12)
+    return false;
+  const tf2::Matrix3x3 r(q.normalized());
+  pose.x = t.translation.x;
+  pose.y = t.translation.y;
+  // Direction of the laser's x axis projected on the grid plane.
+  pose.yaw = std::atan2(r[1][0], r[0][0]);
+  mirrored = r[2][2] < 0.0;
+  return true;
+}
+
+void toMapMetaData(const GridGeometry& g, nav_msgs::MapMetaData& info)
+{
+  info.resolution = static_cast<float>(g.resolution_m);
+  info.width = static_cast<uint32_t>(g.width);
+  info.height = static_cast<uint32_t>(g.height);
+  info.origin.position.x = g.origin_x_m;
+  info.origin.position.y = g.origin_y_m;
+  info.origin.position.z = 0.0;
+  info.origin.orientation.x = info.origin.orientation.y = info.origin.orientation.z = 0.0;
+  info.origin.orientation.w = 1.0;
+}
+
+std::string fromMapMetaData(const nav_msgs::OccupancyGrid& msg, GridGeometry& g)
+{
+  std::ostringstream err;
+  const auto& info = msg.info;
+  const size_t expected = static_cast<size_t>(info.width) * info.height;
+  const auto& o = info.origin.orientation;
+  if (!(info.resolution > 0.0f) || !std::isfinite(info.resolution))
+    err << "resolution " << info.resolution << " is not positive";
+  else if (info.width == 0 || info.height == 0)
+    err << "empty grid (" << info.width << "x" << info.height << ")";
+  else if (msg.data.size() != expected)
+    err << msg.data.size() << " cells for " << info.width << "x" << info.height << " (expected " << expected << ")";
+  else if (std::abs(o.x) > 1e-6 || std::abs(o.y) > 1e-6 || std::abs(o.z) > 1e-6)
+    err << "rotated grid origins are not supported";
+  else if (!std::isfinite(info.origin.position.x) || !std::isfinite(info.origin.position.y))
+    err << "non-finite origin";
+  if (!err.str().empty())
+    return err.str();
+  g.resolution_m = info.resolution;
+  g.width = static_cast<int>(info.width);
+  g.height = static_cast<int>(info.height);
+  g.origin_x_m = info.origin.position.x;
+  g.origin_y_m = info.origin.position.y;
+  return "";
+}
+
+}  // namespace v2x_perception

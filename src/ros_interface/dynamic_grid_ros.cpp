@@ -1,0 +1,186 @@
+#include "v2x_perception/ros_interface/dynamic_grid_ros.hpp"
+
+// STL
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+// ROS
+#include <tf2/exceptions.h>
+
+// v2x_perception
+#include "v2x_perception/ros_interface/conversions.hpp"
+
+namespace v2x_perception
+{
+namespace
+{
+template <typename T>
+T param(const ros::NodeHandle& nh, const std::string& name, const T& default_value)
+{
+  T value;
+  nh.param<T>(name, value, default_value);
+  return value;
+}
+}  // namespace
+
+DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
+  : nh_(nh), tf_buffer_(ros::Duration(30.0)), tf_listener_(tf_buffer_, nh)
+{
+  grid_frame_ = param<std::string>(pnh, "grid_frame", "map");
+  rolling_window_ = param(pnh, "rolling_window", false);
+  rolling_window_shift_m_ = param(pnh, "rolling_window_shift_m", 1.0);
+  tf_timeout_s_ = param(pnh, "tf_timeout_s", 0.1);
+  publish_period_ = ros::Duration(std::max(0.0, param(pnh, "publish_period_s", 0.0)));
+
+  GridGeometry g;
+  g.resolution_m = param(pnh, "resolution_m", 0.05);
+  const double width_m = param(pnh, "width_m", 40.0), height_m = param(pnh, "height_m", 40.0);
+  if (!(g.resolution_m > 0.0) || !(width_m > 0.0) || !(height_m > 0.0))
+    throw std::invalid_argument("dynamic_grid: resolution_m, width_m and height_m must be > 0");
+  g.width = static_cast<int>(std::lround(width_m / g.resolution_m));
+  g.height = static_cast<int>(std::lround(height_m / g.resolution_m));
+  g.origin_x_m = param(pnh, "origin_x_m", -0.5 * width_m);
+  g.origin_y_m = param(pnh, "origin_y_m", -0.5 * height_m);
+
+  DynamicGridParams p;
+  p.static_hit_probability = param(pnh, "static_hit_probability", p.static_hit_probability);
+  p.static_miss_probability = param(pnh, "static_miss_probability", p.static_miss_probability);
+  p.static_slow_hit_probability = param(pnh, "static_slow_hit_probability", p.static_slow_hit_probability);
+  p.static_min_probability = param(pnh, "static_min_probability", p.static_min_probability);
+  p.static_max_probability = param(pnh, "static_max_probability", p.static_max_probability);
+  p.static_free_threshold = param(pnh, "static_free_threshold", p.static_free_threshold);
+  p.dynamic_hit_probability = param(pnh, "dynamic_hit_probability", p.dynamic_hit_probability);
+  p.dynamic_free_factor = param(pnh, "dynamic_free_factor", p.dynamic_free_factor);
+  p.dynamic_decay_time_s = param(pnh, "dynamic_decay_time_s", p.dynamic_decay_time_s);
+  p.dynamic_keep_threshold = param(pnh, "dynamic_keep_threshold", p.dynamic_keep_threshold);
+  p.dynamic_min_probability = param(pnh, "dynamic_min_probability", p.dynamic_min_probability);
+  p.binary_occupied_threshold = param(pnh, "binary_occupied_threshold", p.binary_occupied_threshold);
+  p.free_as_unknown = param(pnh, "free_as_unknown", p.free_as_unknown);
+
+  ScanIntegratorParams sp;
+  sp.no_return_clear_range_m = param(pnh, "no_return_clear_range_m", sp.no_return_clear_range_m);
+  sp.max_hit_range_m = param(pnh, "max_hit_range_m", sp.max_hit_range_m);
+
+  // Invalid parameters stop the nodelet here with the offending name (fail loudly, once).
+  grid_ = std::make_unique<DynamicOccupancyGrid>(g, p);
+  integrator_ = std::make_unique<ScanIntegrator>(sp);
+
+  prob_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("prob_grid", 1);
+  static_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("static_grid", 1);
+  dynamic_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("dynamic_grid", 1);
+  binary_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("binary_grid", 1);
+  scan_sub_ = nh.subscribe("scan", 10, &DynamicGridRos::scanCallback, this);
+  ROS_INFO("dynamic_grid: %dx%d cells at %.3f m in '%s'%s, origin (%.2f, %.2f)", g.width, g.height, g.resolution_m,
+           grid_frame_.c_str(), rolling_window_ ? " (rolling window)" : "", g.origin_x_m, g.origin_y_m);
+}
+
+bool DynamicGridRos::lookupSensorPose(const sensor_msgs::LaserScan& msg, Pose2D& pose, bool& mirrored)
+{
+  // Bounded wait in wall time: with simulated time a stalled clock must not block us forever.
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(tf_timeout_s_);
+  std::string error;
+  while (!tf_buffer_.canTransform(grid_frame_, msg.header.frame_id, msg.header.stamp, &error))
+  {
+    if (ros::WallTime::now() >= deadline || !ros::ok())
+    {
+      ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan at %.3f: no transform %s -> %s (%s)",
+                        msg.header.stamp.toSec(), msg.header.frame_id.c_str(), grid_frame_.c_str(), error.c_str());
+      return false;
+    }
+    ros::WallDuration(0.002).sleep();
+    error.clear();
+  }
+  try
+  {
+    const auto t = tf_buffer_.lookupTransform(grid_frame_, msg.header.frame_id, msg.header.stamp);
+    if (!toSensorPose(t.transform, pose, mirrored))
+    {
+      ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan: non-finite transform %s -> %s", msg.header.frame_id.c_str(),
+                        grid_frame_.c_str());
+      return false;
+    }
+  }
+  catch (const tf2::TransformException& e)
+  {
+    ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan: %s", e.what());
+    return false;
+  }
+  return true;
+}
+
+void DynamicGridRos::recentre(const Pose2D& pose)
+{
+  const GridGeometry& g = grid_->geometry();
+  const double cx = g.origin_x_m + 0.5 * g.width * g.resolution_m;
+  const double cy = g.origin_y_m + 0.5 * g.height * g.resolution_m;
+  if (std::abs(pose.x - cx) < rolling_window_shift_m_ && std::abs(pose.y - cy) < rolling_window_shift_m_ &&
+      scans_integrated_ > 0)
+    return;
+  const int dx = static_cast<int>(std::lround((pose.x - cx) / g.resolution_m));
+  const int dy = static_cast<int>(std::lround((pose.y - cy) / g.resolution_m));
+  grid_->shiftOrigin(dx, dy);
+}
+
+void DynamicGridRos::scanCallback(const sensor_msgs::LaserScan::ConstPtr& msg)
+{
+  LaserScanView view = toScanView(*msg);
+  const std::string invalid = ScanIntegrator::validate(view);
+  if (!invalid.empty())
+  {
+    ++scans_dropped_;
+    ROS_ERROR_THROTTLE(2.0, "dynamic_grid: rejecting scan from '%s': %s", msg->header.frame_id.c_str(),
+                       invalid.c_str());
+    return;
+  }
+  if (!last_stamp_.isZero() && msg->header.stamp + ros::Duration(1.0) < last_stamp_)
+    ROS_WARN_THROTTLE(2.0, "dynamic_grid: time jumped back %.3f s (bag loop?); decay restarts from the new time",
+                      (last_stamp_ - msg->header.stamp).toSec());
+  Pose2D pose;
+  bool mirrored = false;
+  if (!lookupSensorPose(*msg, pose, mirrored))
+  {
+    ++scans_dropped_;
+    return;
+  }
+  if (mirrored)
+  {
+    view.angle_min = -view.angle_min;
+    view.angle_increment = -view.angle_increment;
+  }
+  if (rolling_window_)
+    recentre(pose);
+  integrator_->integrate(view, pose, *grid_);
+  ++scans_integrated_;
+  last_stamp_ = msg->header.stamp;
+
+  if (publish_period_.isZero() || last_publish_.isZero() || msg->header.stamp >= last_publish_ + publish_period_ ||
+      msg->header.stamp < last_publish_)
+  {
+    publish(msg->header.stamp);
+    last_publish_ = msg->header.stamp;
+  }
+}
+
+void DynamicGridRos::publishLayer(ros::Publisher& pub, const std::vector<int8_t>& data, const ros::Time& stamp)
+{
+  if (pub.getNumSubscribers() == 0)
+    return;
+  nav_msgs::OccupancyGridPtr msg(new nav_msgs::OccupancyGrid);
+  msg->header.stamp = stamp;
+  msg->header.frame_id = grid_frame_;
+  toMapMetaData(grid_->geometry(), msg->info);
+  msg->info.map_load_time = stamp;
+  msg->data = data;
+  pub.publish(msg);  // shared pointer: zero-copy to nodelets in the same manager
+}
+
+void DynamicGridRos::publish(const ros::Time& stamp)
+{
+  publishLayer(prob_pub_, grid_->totalBands(), stamp);
+  publishLayer(static_pub_, grid_->staticBands(), stamp);
+  publishLayer(dynamic_pub_, grid_->dynamicBands(), stamp);
+  publishLayer(binary_pub_, grid_->binary(), stamp);
+}
+
+}  // namespace v2x_perception
