@@ -133,3 +133,14 @@ def test_localise_many_equals_per_vehicle():
         got = local.take(np.arange(offsets[k], offsets[k + 1]))
         for f in ('pos', 'vel', 'pos_cov', 'vel_cov', 'yaw'):
             assert np.allclose(getattr(got, f), getattr(want, f))
+
+
+def test_demo_world_occlusion():
+    from v2x_perception.rsu.demo_world import DemoWorld
+
+    w = DemoWorld()
+    lists = [w.object_list(k, k + 1, 0.0, 100.0) for k in range(3)]
+    peds = [[o for o in ol.objects if o.classification == ObjectClass.PEDESTRIAN]
+            for ol in lists]
+    assert [len(p) for p in peds] == [0, 1, 1]  # vehicle 1 cannot see the pedestrian
+    assert w.visible((0, 0), (10, 10)) and not w.visible((-30, -2), (0, -5))

@@ -198,11 +198,13 @@ class LossyRelay:
     :param duplicate: probability a forwarded datagram is sent twice.
     :param reorder: probability a datagram is held back by a random delay up to ``max_delay_s``.
     :param seed: seeds the per-direction random generators (decisions per datagram index).
+    :param tap: called as ``tap(direction, data)`` ("up"/"down") for every datagram received.
     """
 
     def __init__(self, upstream: Address, loss: float = 0.1, duplicate: float = 0.05,
                  reorder: float = 0.1, max_delay_s: float = 0.05, seed: int = 0,
-                 host: str = '127.0.0.1'):
+                 host: str = '127.0.0.1', tap: Optional[Callable[[str, bytes], None]] = None):
+        self.tap = tap
         self.upstream = upstream
         self.loss, self.duplicate, self.reorder, self.max_delay_s = (loss, duplicate, reorder,
                                                                      max_delay_s)
@@ -263,6 +265,8 @@ class LossyRelay:
                 except OSError:
                     continue
                 direction = socks[sock]
+                if self.tap is not None:
+                    self.tap(direction, data)
                 if direction == 'up':
                     self._client = addr
                 self._impair(direction, data, time.monotonic())

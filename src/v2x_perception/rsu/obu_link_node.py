@@ -1,0 +1,64 @@
+"""rospy OBU side of the link: sends the vehicle's object list to the RSU and republishes what
+the RSU sends back. See the README section "obu_link_node" for topics and parameters.
+"""
+
+import rospy
+
+from v2x_perception.rsu.envelope import MsgType
+from v2x_perception.rsu.ros_link import LinkNode, merge_object_lists
+from v2x_perception.rsu.rsu_node import DEFAULT_PORT, parse_address
+
+
+class ObuLinkNode:
+    def __init__(self):
+        from v2x_perception.msg import Advisory, SignalState, V2XObjectList
+
+        self.rsu_address = parse_address(rospy.get_param('~rsu_address', '127.0.0.1'),
+                                         int(rospy.get_param('~rsu_port', DEFAULT_PORT)))
+        self.rsu_station_id = int(rospy.get_param('~rsu_station_id', 0))
+        self.objects_pub = rospy.Publisher('rsu/objects', V2XObjectList, queue_size=5)
+        self.advisory_pub = rospy.Publisher('rsu/advisory', Advisory, queue_size=5)
+        self.signal_pub = rospy.Publisher('rsu/signal_state', SignalState, queue_size=5,
+                                          latch=True)
+        self.pubs = {MsgType.OBJECT_LIST_DOWN: self.objects_pub,
+                     MsgType.ADVISORY: self.advisory_pub, MsgType.SIGNAL_STATE: self.signal_pub}
+        self.sent = self.received = 0
+        self.link = LinkNode(rospy.get_name(), self._on_receive)
+        self.link.status_values = lambda: {'rsu': '%s:%d' % self.rsu_address,
+                                           'lists_sent': self.sent,
+                                           'messages_received': self.received}
+        self.sub = rospy.Subscriber('obu/object_list', V2XObjectList, self._on_list,
+                                    queue_size=2)
+        self.link.start()
+
+    def _on_list(self, msg):
+        if msg.station_id and msg.station_id != self.link.station_id:
+            rospy.logwarn_throttle(10.0, 'obu_link: list of station %d sent as %d (~station_id)'
+                                   % (msg.station_id, self.link.station_id))
+        if self.link.send(MsgType.OBJECT_LIST_UP, msg, self.rsu_address, self.rsu_station_id):
+            self.sent += 1
+
+    def _on_receive(self, msg_type, msgs, envelopes, addr):
+        sender = envelopes[0].station_id
+        if self.rsu_station_id and sender != self.rsu_station_id:
+            self.link.count('not_from_rsu')
+            rospy.logwarn_throttle(5.0, 'obu_link: ignoring %s from station %d (RSU is %d)' % (
+                msg_type.name, sender, self.rsu_station_id))
+            return
+        pub = self.pubs.get(msg_type)
+        if pub is None:
+            self.link.count('unexpected_type')
+            return
+        msg = merge_object_lists(msgs) if msg_type == MsgType.OBJECT_LIST_DOWN else msgs[0]
+        self.received += 1
+        pub.publish(msg)
+
+
+def main():
+    rospy.init_node('obu_link')
+    try:
+        ObuLinkNode()
+    except (ValueError, OSError, IOError) as e:
+        rospy.logfatal('obu_link: %s' % e)
+        raise SystemExit(1)
+    rospy.spin()

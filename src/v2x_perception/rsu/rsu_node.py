@@ -1,0 +1,219 @@
+"""rospy roadside unit: receives every OBU's object list over the secure UDP link, fuses them,
+sends each vehicle the objects in its range in its local frame plus an advisory, and drives
+the crossing's signal. See the README section "rsu_node" for topics and parameters.
+"""
+
+import math
+import threading
+
+import numpy as np
+import rospy
+
+from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
+from v2x_perception.rsu.envelope import MsgType
+from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
+from v2x_perception.rsu.polar_filter import RangeModel, localise_many, select_for_vehicles
+from v2x_perception.rsu.recommender import Recommender, RecommenderConfig
+from v2x_perception.rsu.ros_link import LinkNode, merge_object_lists
+from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
+from v2x_perception.v2x import conversions
+from v2x_perception.v2x.objects import ObjectList, StationType
+
+DEFAULT_PORT = 47000
+
+
+def parse_address(text, default_port=DEFAULT_PORT):
+    """"host:port" or "host" -> (host, port)."""
+    host, _, port = str(text).rpartition(':')
+    if not host:
+        return str(text), default_port
+    return host, int(port)
+
+
+def _dataclass_from_params(cls, ns, **fixed):
+    """Fill a config dataclass from the private parameters under ``ns`` (unknown keys warn)."""
+    import dataclasses
+
+    values = rospy.get_param(ns, {}) or {}
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in sorted(set(values) - names):
+        rospy.logwarn('unknown parameter %s/%s ignored', rospy.resolve_name(ns), key)
+    kwargs = {k: v for k, v in values.items() if k in names}
+    kwargs.update(fixed)
+    return cls(**kwargs)
+
+
+class RsuNode:
+    def __init__(self):
+        self.frame_id = rospy.get_param('~frame_id', 'map')
+        self.vehicle_frame_id = rospy.get_param('~vehicle_frame_id', 'base_link')
+        self.include_ego = bool(rospy.get_param('~include_ego_objects', True))
+        self.exclude_self = bool(rospy.get_param('~exclude_self', True))
+        self.send_signal = bool(rospy.get_param('~send_signal_state', True))
+        self.store = StationStore(float(rospy.get_param('~expiry_s', 1.0)))
+        self.fuser = Fuser(_dataclass_from_params(FusionConfig, '~fusion'))
+        default = rospy.get_param('~range/default', {}) or {}
+        self.default_range = RangeModel.from_degrees(default.get('radius_m', 50.0),
+                                                     default.get('fov_deg', 360.0))
+        self.ranges = {}
+        for sid, r in (rospy.get_param('~range/vehicles', {}) or {}).items():
+            self.ranges[int(sid)] = RangeModel.from_degrees(
+                r.get('radius_m', self.default_range.radius_m),
+                r.get('fov_deg', math.degrees(self.default_range.fov_rad)))
+        self.static_addresses = {int(k): parse_address(v) for k, v in
+                                 (rospy.get_param('~obu_addresses', {}) or {}).items()}
+        polygon = [tuple(p) for p in rospy.get_param('~crossing_polygon',
+                                                     list(SignalConfig.crossing_polygon))]
+        self.optimizer = TrafficOptimizer(_dataclass_from_params(
+            SignalConfig, '~signal', crossing_polygon=polygon), start_s=rospy.Time.now().to_sec())
+        self.recommender = Recommender(polygon, _dataclass_from_params(RecommenderConfig,
+                                                                       '~recommender'))
+        from v2x_perception.msg import Advisory, SignalState, V2XObjectList
+
+        self.Advisory, self.SignalState, self.V2XObjectList = Advisory, SignalState, V2XObjectList
+        self.fused_pub = rospy.Publisher('rsu/fused_objects', V2XObjectList, queue_size=2)
+        self.signal_pub = rospy.Publisher('rsu/signal_state', SignalState, queue_size=2,
+                                          latch=True)
+        self.advisory_pub = rospy.Publisher('rsu/advisories', Advisory, queue_size=20)
+        self._lock = threading.Lock()
+        self.cycles = 0
+        self.sent_lists = 0
+        self.last_cycle_ms = 0.0
+        self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT)
+        self.link.status_values = self._status_values
+        self.timer = rospy.Timer(rospy.Duration(1.0 / float(rospy.get_param('~cycle_hz', 10.0))),
+                                 self._cycle)
+        self.link.start()
+
+    def _on_receive(self, msg_type, msgs, envelopes, addr):
+        if msg_type != MsgType.OBJECT_LIST_UP:
+            self.link.count('unexpected_type')
+            rospy.logwarn_throttle(5.0, 'rsu: ignoring %s from station %d' % (
+                msg_type.name, envelopes[0].station_id))
+            return
+        msg = merge_object_lists(msgs)
+        sid = envelopes[0].station_id
+        if msg.station_id != sid:
+            # The envelope's authenticated id wins; a mismatch hints at misconfiguration.
+            self.link.count('station_id_mismatch')
+            rospy.logwarn_throttle(5.0, 'rsu: list claims station %d inside an envelope signed '
+                                   'by %d; using %d' % (msg.station_id, sid, sid))
+        try:
+            olist = conversions.object_list_from_msg(msg)
+            objects = ObjectBatch.from_objects(olist.objects, sid)
+        except Exception as e:
+            self.link.count('bad_lists')
+            rospy.logwarn_throttle(5.0, 'rsu: unusable list from station %d: %s' % (sid, e))
+            return
+        with self._lock:
+            self.store.update(sid, olist.stamp_s, olist.ego, objects,
+                              rospy.Time.now().to_sec(), addr)
+
+    def _range(self, sid):
+        return self.ranges.get(sid, self.default_range)
+
+    def _cycle(self, _event):
+        try:
+            self._run_cycle()
+        except Exception as e:  # one bad cycle must not stop the RSU
+            rospy.logerr_throttle(5.0, 'rsu: cycle failed: %s' % e)
+
+    def _run_cycle(self):
+        wall = rospy.get_time()
+        now = rospy.Time.now()
+        t = now.to_sec()
+        with self._lock:
+            self.store.expire(t)
+            entries = [self.store.entries[s] for s in sorted(self.store.entries)]
+            objects = self.store.all_objects(include_ego=self.include_ego)
+        fused = self.fuser.fuse(objects, t)
+        signal = self.optimizer.step(t, fused.batch)
+        self.signal_pub.publish(self._signal_msg(now, signal))
+        self.fused_pub.publish(self._list_msg(now, self.frame_id, fused, np.arange(len(fused)),
+                                              fused.batch))
+        # Vehicle poses predicted to the fusion stamp: the local frame of the sent lists.
+        vehicles = []
+        for e in entries:
+            dt = min(max(t - e.stamp_s, 0.0), self.store.expiry_s)
+            vehicles.append((e.ego.position + e.ego.velocity * dt, e.ego.yaw, self._range(
+                e.station_id)))
+        selections = select_for_vehicles(fused.batch.pos, vehicles)
+        if self.exclude_self and self.include_ego:
+            selections = [sel[~fused.contains_source(e.station_id, EGO_OBJECT_ID)[sel]]
+                          for e, sel in zip(entries, selections)]
+        local, offsets = localise_many(fused.batch, selections, vehicles)
+        for k, e in enumerate(entries):
+            addr = self.static_addresses.get(e.station_id, e.address)
+            if addr is None:
+                continue
+            rows = np.arange(offsets[k], offsets[k + 1])
+            msg = self._list_msg(now, self.vehicle_frame_id, fused, selections[k],
+                                 local.take(rows))
+            if self.link.send(MsgType.OBJECT_LIST_DOWN, msg, addr, e.station_id):
+                self.sent_lists += 1
+            advice = self.recommender.advise(vehicles[k][0], e.ego.yaw, e.ego.speed_mps, signal,
+                                             fused.batch)
+            adv = self._advisory_msg(now, e.station_id, advice, vehicles[k][0], e.ego.yaw)
+            self.advisory_pub.publish(adv)
+            self.link.send(MsgType.ADVISORY, adv, addr, e.station_id)
+            if self.send_signal:
+                self.link.send(MsgType.SIGNAL_STATE, self._signal_msg(now, signal), addr,
+                               e.station_id)
+        self.cycles += 1
+        self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
+
+    def _list_msg(self, stamp, frame_id, fused, index, batch):
+        """V2XObjectList of ``batch`` (rows = fused objects ``index``) from this RSU."""
+        objs = batch.to_objects()
+        for o, ids in zip(objs, fused.source_ids(index)):
+            o.source_ids = ids
+        olist = ObjectList(station_id=self.link.station_id, stamp_s=stamp.to_sec(),
+                           frame_id=frame_id, station_type=StationType.ROADSIDE_UNIT,
+                           objects=objs)
+        msg = conversions.object_list_to_msg(olist)
+        msg.header.stamp = stamp
+        return msg
+
+    def _signal_msg(self, stamp, s):
+        msg = self.SignalState(phase=int(s.phase), remaining=s.remaining_s,
+                               max_remaining=s.max_remaining_s, vehicle_red_in=s.vehicle_red_in_s,
+                               vehicle_green_in=s.vehicle_green_in_s, elapsed=s.elapsed_s,
+                               pedestrians_on_crossing=s.pedestrians_on_crossing,
+                               pedestrians_approaching=s.pedestrians_approaching,
+                               reason=s.reason)
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.frame_id
+        return msg
+
+    def _advisory_msg(self, stamp, sid, a, ego_pos, ego_yaw):
+        msg = self.Advisory(station_id=sid, action=int(a.action),
+                            target_speed=a.target_speed_mps,
+                            distance_to_stop_line=a.distance_to_stop_line_m,
+                            time_to_arrival=a.time_to_arrival_s, reason=a.reason)
+        d = np.asarray(a.stop_point) - ego_pos
+        c, s = math.cos(ego_yaw), math.sin(ego_yaw)
+        if a.distance_to_stop_line_m >= 0:
+            msg.stop_point.x, msg.stop_point.y = c * d[0] + s * d[1], -s * d[0] + c * d[1]
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.vehicle_frame_id
+        return msg
+
+    def _status_values(self):
+        with self._lock:
+            stations = sorted(self.store.entries)
+            expired, ooo = self.store.expired, self.store.out_of_order
+        return {'stations': ' '.join(str(s) for s in stations) or '-',
+                'station_count': len(stations), 'expired_stations': expired,
+                'out_of_order_lists': ooo, 'cycles': self.cycles,
+                'sent_object_lists': self.sent_lists,
+                'last_cycle_ms': '%.1f' % self.last_cycle_ms}
+
+
+def main():
+    rospy.init_node('rsu')
+    try:
+        RsuNode()
+    except (ValueError, OSError, IOError) as e:
+        rospy.logfatal('rsu: %s' % e)
+        raise SystemExit(1)
+    rospy.spin()
