@@ -101,7 +101,8 @@ def test_three_obus_one_rsu_lossy_link(tmp_path):
         real = decode(captured[-1])
         n_forged = 20
         for i in range(n_forged):
-            fake = Envelope(msg_type=real.msg_type, station_id=2, sequence=real.sequence + 10**6 + i,
+            fake = Envelope(msg_type=real.msg_type, station_id=2,
+                            sequence=real.sequence + 10**6 + i,
                             timestamp_ns=time.time_ns(), payload=real.payload,
                             destination_id=real.destination_id, type_hash=real.type_hash)
             forger.sendto(encode(fake, signer), ('127.0.0.1', rsu_port))

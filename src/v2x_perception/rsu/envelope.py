@@ -90,7 +90,7 @@ class EnvelopeError(Exception):
 
 @dataclasses.dataclass
 class Envelope:
-    """One datagram. ``signed_bytes`` is filled by :func:`decode` (the bytes the signature covers)."""
+    """One datagram; :func:`decode` fills ``signed_bytes`` (the bytes the signature covers)."""
 
     msg_type: int
     station_id: int

@@ -16,7 +16,9 @@ import threading
 import time
 import xmlrpc.client
 
-REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..', '..'))
+# realpath: the workspace's package folder links back to the repository.
+REPO = os.environ.get('V2X_REPO') or os.path.abspath(
+    os.path.join(os.path.dirname(os.path.realpath(__file__)), '..', '..', '..'))
 DEVEL_SETUP = os.path.join(REPO, 'build', 'ws', 'devel', 'setup.bash')
 PYTHON = '/usr/bin/python3'
 

@@ -115,9 +115,10 @@ class Recommender:
         inside_now = bool(points_in_polygon(np.asarray(ego_pos).reshape(1, 2), self.polygon)[0])
         if interval is None or interval[1] < 0.0:
             return Advice(Action.PROCEED, ego_speed, -1.0, -1.0, 'crossing not ahead')
-        s_in, s_out = max(interval[0], 0.0), interval[1]
         if inside_now:
-            s_in = 0.0
+            # Stopping on the crossing helps nobody: clear it.
+            return Advice(Action.PROCEED, ego_speed, -1.0, 0.0, 'on the crossing: clear it')
+        s_in, s_out = max(interval[0], 0.0), interval[1]
         d_stop = s_in - cfg.stop_line_offset_m
         heading = np.array([math.cos(ego_yaw), math.sin(ego_yaw)])
         stop_point = tuple(float(v) for v in np.asarray(ego_pos) + heading * max(d_stop, 0.0))
@@ -131,7 +132,7 @@ class Recommender:
         conflicts = self._conflict_times(ego_pos, ego_yaw, objects)
         window = conflicts[(conflicts >= t_arr - cfg.time_margin_s) &
                            (conflicts <= t_exit + cfg.time_margin_s)]
-        if len(window) and not inside_now:
+        if len(window):
             # Clear once no conflict remains; never within the horizon -> no speed helps.
             clears = float(conflicts.max()) < cfg.horizon_s - cfg.step_s
             t_clear = float(conflicts.max()) + cfg.step_s + cfg.time_margin_s
@@ -144,7 +145,7 @@ class Recommender:
                               % (when, v_slow, t_clear), stop_point)
             return Advice(Action.STOP, 0.0, d_stop, tta, '%s; stop before the stop line' % when,
                           stop_point)
-        if signal is not None and not inside_now and d_stop > -1.0:
+        if signal is not None and d_stop > -1.0:
             advice = self._signal_advice(signal, ego_speed, moving, v, d_stop, t_arr, tta,
                                          stop_point)
             if advice is not None:
@@ -159,7 +160,8 @@ class Recommender:
         cfg = self.config
         green_in = signal.vehicle_green_in_s
         red_in = signal.vehicle_red_in_s
-        red_at_arrival = green_in > t_arr or (red_in <= t_arr and signal.phase != Phase.VEHICLE_GREEN)
+        red_at_arrival = green_in > t_arr or (red_in <= t_arr and
+                                              signal.phase != Phase.VEHICLE_GREEN)
         if signal.phase == Phase.VEHICLE_YELLOW and moving:
             stopping = ego_speed ** 2 / (2.0 * cfg.comfortable_decel_mps2)
             if stopping > d_stop:
