@@ -17,7 +17,10 @@ import os
 import sys
 import time
 
-import numpy as np
+# One BLAS thread: the RSU's arrays are tiny 2x2 stacks, and idle BLAS threads spinning on the
+# second core cost more than they bring (process CPU time was 50 % above wall time without it).
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'src'))
 

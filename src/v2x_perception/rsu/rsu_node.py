@@ -4,9 +4,12 @@ the crossing's signal. See the README section "rsu_node" for topics and paramete
 """
 
 import math
+import os
 import threading
 
-import numpy as np
+# Before numpy loads: idle BLAS threads spinning on the second core slow the fusion down.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+import numpy as np  # noqa: E402
 import rospy
 
 from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
