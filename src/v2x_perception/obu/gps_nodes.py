@@ -1,0 +1,238 @@
+"""GPS section nodes: ``geo_nav_transform_node`` (fix -> local ENU) and ``global_frame_node``
+(local ENU -> shared global frame + tf).
+
+tf tree they build (REP-105 style)::
+
+    map (global_frame, ENU at the shared datum)
+     └── enu (local_frame, ENU at the vehicle's datum)      static, global_frame_node
+          └── base_link                                     dynamic, global_frame_node
+               ├── radar                                    static, launch file
+               └── camera_link -> camera_color_optical_frame  static, launch file
+
+All world frames are ENU (x east, y north, z up), bodies x forward, y left, z up (REP-103).
+"""
+
+import math
+import threading
+
+import numpy as np
+import rospy
+import tf2_ros
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import NavSatFix, NavSatStatus
+
+from v2x_perception.obu.geodesy import (LocalCartesian, RigidTransform, enu_to_enu,
+                                        is_valid_fix, rotate_covariance)
+from v2x_perception.obu.ros_conversions import rigid_from_pose, set_pose, transform_stamped
+
+
+def _float_param(name, default=float("nan")):
+    try:
+        return float(rospy.get_param(name, default))
+    except (TypeError, ValueError):
+        rospy.logfatal("parameter %s must be a number, got %r", name, rospy.get_param(name))
+        raise
+
+
+class GeoNavTransformNode:
+    """NavSatFix (+ optional metric ``nav_odom``) -> ``geo_nav_odom`` in local ENU.
+
+    ``nav_odom`` is an *already metric* odometry (an INS or wheel/visual odometry solution),
+    never latitude/longitude stuffed into position x/y as geonav_transform's input is. Only its
+    orientation (ENU yaw at the vehicle, REP-103: 0 = east, CCW) and its twist (in its
+    child_frame_id, the body) are used; its position is ignored. Without it the heading is the
+    course over ground of successive fixes (when faster than ``~min_course_speed_mps``).
+    """
+
+    def __init__(self):
+        self.local_frame = rospy.get_param("~local_frame", "enu")
+        self.base_frame = rospy.get_param("~base_frame", "base_link")
+        self.antenna_offset = np.asarray(rospy.get_param("~antenna_offset_m", [0.0, 0.0, 0.0]),
+                                         dtype=float).reshape(3)
+        self.zero_altitude = bool(rospy.get_param("~zero_altitude", False))
+        self.min_course_speed = float(rospy.get_param("~min_course_speed_mps", 1.0))
+        self.nav_odom_timeout = float(rospy.get_param("~nav_odom_timeout_s", 0.5))
+        self.unknown_std = float(rospy.get_param("~unknown_position_std_m", 5.0))
+        self.heading_std = float(rospy.get_param("~course_heading_std_rad", 0.1))
+        lat, lon = _float_param("~datum_lat_deg"), _float_param("~datum_lon_deg")
+        alt = _float_param("~datum_alt_m", 0.0)
+        self.lc = None
+        self._lock = threading.Lock()
+        self._last = None           # (stamp_s, enu antenna position)
+        self._yaw = None
+        self._nav = None            # (stamp_s, yaw_local, twist, cov)
+        self.pub = rospy.Publisher("geo_nav_odom", Odometry, queue_size=10)
+        self.datum_pub = rospy.Publisher("geo_nav_datum", NavSatFix, queue_size=1, latch=True)
+        if math.isfinite(lat) and math.isfinite(lon):
+            self._set_datum(lat, lon, alt if math.isfinite(alt) else 0.0)
+        else:
+            rospy.loginfo("geo_nav_transform: no ~datum_lat_deg/~datum_lon_deg: the first valid "
+                          "fix becomes the datum")
+        rospy.Subscriber("nav_odom", Odometry, self._on_nav_odom, queue_size=10)
+        rospy.Subscriber("fix", NavSatFix, self._on_fix, queue_size=10)
+
+    def _set_datum(self, lat, lon, alt):
+        self.lc = LocalCartesian(lat, lon, alt)
+        msg = NavSatFix()
+        msg.header.stamp = rospy.Time.now()
+        msg.header.frame_id = self.local_frame
+        msg.status.status = NavSatStatus.STATUS_FIX
+        msg.latitude, msg.longitude, msg.altitude = lat, lon, alt
+        msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
+        self.datum_pub.publish(msg)
+        rospy.loginfo("geo_nav_transform: datum %.9f deg, %.9f deg, %.3f m -> frame %s",
+                      lat, lon, alt, self.local_frame)
+
+    def _on_nav_odom(self, msg):
+        q = msg.pose.pose.orientation
+        if not all(math.isfinite(v) for v in (q.x, q.y, q.z, q.w)) or \
+                abs(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w - 1.0) > 0.1:
+            rospy.logwarn_throttle(5.0, "geo_nav_transform: nav_odom orientation is not a unit "
+                                   "quaternion: ignored")
+            return
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        with self._lock:
+            self._nav = (msg.header.stamp.to_sec(), yaw, msg.twist.twist,
+                         np.asarray(msg.pose.covariance).reshape(6, 6)[5, 5])
+
+    def _on_fix(self, fix):
+        if fix.status.status < NavSatStatus.STATUS_FIX:
+            rospy.logwarn_throttle(5.0, "geo_nav_transform: fix without a position (status %d):"
+                                   " ignored" % fix.status.status)
+            return
+        if not is_valid_fix(fix.latitude, fix.longitude, fix.altitude):
+            rospy.logwarn_throttle(5.0, "geo_nav_transform: invalid fix (%r, %r, %r): ignored"
+                                   % (fix.latitude, fix.longitude, fix.altitude))
+            return
+        alt = fix.altitude if math.isfinite(fix.altitude) else 0.0
+        if self.lc is None:
+            self._set_datum(fix.latitude, fix.longitude, alt)
+        stamp = fix.header.stamp.to_sec()
+        antenna = np.asarray(self.lc.forward(fix.latitude, fix.longitude, alt), dtype=float)
+        with self._lock:
+            nav = self._nav
+            last = self._last
+            self._last = (stamp, antenna)
+        v_enu = None
+        if last is not None and stamp > last[0]:
+            v_enu = (antenna - last[1]) / (stamp - last[0])
+        twist = None
+        yaw_std = self.heading_std
+        if nav is not None and abs(stamp - nav[0]) <= self.nav_odom_timeout:
+            # INS/odometry heading is relative to true north at the vehicle: rotate it into the
+            # datum's ENU axes (the exact "grid convergence", not ignored).
+            self._yaw = self.lc.yaw_in_datum(fix.latitude, fix.longitude, nav[1])
+            twist = nav[2]
+            if nav[3] > 0:
+                yaw_std = math.sqrt(nav[3])
+        elif v_enu is not None and math.hypot(v_enu[0], v_enu[1]) >= self.min_course_speed:
+            self._yaw = math.atan2(v_enu[1], v_enu[0])
+        if self._yaw is None:
+            rospy.logwarn_throttle(5.0, "geo_nav_transform: no heading yet (no nav_odom and "
+                                   "slower than %.1f m/s)" % self.min_course_speed)
+            return
+        body = RigidTransform.from_yaw(0.0, 0.0, self._yaw)
+        base = antenna - body.rotate(self.antenna_offset)
+        if self.zero_altitude:
+            base[2] = 0.0
+        odom = Odometry()
+        odom.header.stamp = fix.header.stamp
+        odom.header.frame_id = self.local_frame
+        odom.child_frame_id = self.base_frame
+        set_pose(odom.pose.pose, RigidTransform(body.rotation, base))
+        cov = np.zeros((6, 6))
+        if fix.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN:
+            cov[:3, :3] = np.eye(3) * self.unknown_std ** 2
+        else:
+            c = np.asarray(fix.position_covariance, dtype=float).reshape(3, 3)
+            cov[:3, :3] = rotate_covariance(self.lc.enu_rotation_at(fix.latitude, fix.longitude), c)
+        cov[3, 3] = cov[4, 4] = 1e-2
+        cov[5, 5] = yaw_std ** 2
+        odom.pose.covariance = cov.ravel().tolist()
+        if twist is not None:
+            odom.twist.twist = twist
+        elif v_enu is not None:
+            vb = body.inverse().rotate(v_enu)
+            odom.twist.twist.linear.x, odom.twist.twist.linear.y = float(vb[0]), float(vb[1])
+        self.pub.publish(odom)
+
+
+class GlobalFrameNode:
+    """``geo_nav_odom`` (local ENU) -> ``global_odom`` (shared global ENU) and the tf tree
+    ``global_frame -> local_frame -> base_frame``."""
+
+    def __init__(self):
+        self.global_frame = rospy.get_param("~global_frame", "map")
+        self.publish_tf = bool(rospy.get_param("~publish_tf", True))
+        lat, lon = _float_param("~global_datum_lat_deg"), _float_param("~global_datum_lon_deg")
+        alt = _float_param("~global_datum_alt_m", 0.0)
+        if not (math.isfinite(lat) and math.isfinite(lon)):
+            raise ValueError("global_frame_node needs ~global_datum_lat_deg and "
+                             "~global_datum_lon_deg (the datum shared with the RSU)")
+        self.global_lc = LocalCartesian(lat, lon, alt if math.isfinite(alt) else 0.0)
+        self.t_global_local = None
+        self.local_frame = None
+        self.static_tf = tf2_ros.StaticTransformBroadcaster()
+        self.tf = tf2_ros.TransformBroadcaster()
+        self.pub = rospy.Publisher("global_odom", Odometry, queue_size=10)
+        rospy.Subscriber("geo_nav_datum", NavSatFix, self._on_datum, queue_size=1)
+        rospy.Subscriber("geo_nav_odom", Odometry, self._on_odom, queue_size=10)
+
+    def _on_datum(self, msg):
+        if not is_valid_fix(msg.latitude, msg.longitude, msg.altitude):
+            rospy.logerr_throttle(5.0, "global_frame_node: invalid local datum: ignored")
+            return
+        local = LocalCartesian(msg.latitude, msg.longitude,
+                               msg.altitude if math.isfinite(msg.altitude) else 0.0)
+        self.t_global_local = enu_to_enu(local, self.global_lc)
+        self.local_frame = msg.header.frame_id or "enu"
+        self.static_tf.sendTransform(transform_stamped(
+            self.t_global_local, self.global_frame, self.local_frame, msg.header.stamp))
+        rospy.loginfo("global_frame_node: %s -> %s: origin at (%.3f, %.3f, %.3f) m, yaw %.6f rad",
+                      self.global_frame, self.local_frame, *self.t_global_local.translation,
+                      self.t_global_local.yaw)
+
+    def _on_odom(self, msg):
+        t = self.t_global_local
+        if t is None:
+            rospy.logwarn_throttle(5.0, "global_frame_node: no geo_nav_datum yet: odometry "
+                                   "dropped")
+            return
+        if msg.header.frame_id != self.local_frame:
+            rospy.logwarn_throttle(5.0, "global_frame_node: geo_nav_odom in frame %r, datum "
+                                   "frame is %r" % (msg.header.frame_id, self.local_frame))
+        try:
+            local_pose = rigid_from_pose(msg.pose.pose)
+        except ValueError as exc:
+            rospy.logwarn_throttle(5.0, "global_frame_node: bad pose: %s" % exc)
+            return
+        out = Odometry()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = self.global_frame
+        out.child_frame_id = msg.child_frame_id
+        set_pose(out.pose.pose, t @ local_pose)
+        cov = np.asarray(msg.pose.covariance, dtype=float).reshape(6, 6)
+        rot6 = np.zeros((6, 6))
+        rot6[:3, :3] = rot6[3:, 3:] = t.rotation
+        out.pose.covariance = (rot6 @ cov @ rot6.T).ravel().tolist()
+        out.twist = msg.twist           # body frame: unchanged
+        self.pub.publish(out)
+        if self.publish_tf:
+            self.tf.sendTransform(transform_stamped(local_pose, self.local_frame,
+                                                    msg.child_frame_id, msg.header.stamp))
+
+
+def main_geo_nav_transform():
+    rospy.init_node("geo_nav_transform")
+    GeoNavTransformNode()
+    rospy.spin()
+
+
+def main_global_frame():
+    rospy.init_node("global_frame")
+    try:
+        GlobalFrameNode()
+    except ValueError as exc:
+        rospy.logfatal(str(exc))
+        raise SystemExit(1)
+    rospy.spin()

@@ -1,0 +1,132 @@
+"""The OBU node: merges the radar and camera sections into one global V2X object list and sends
+it at the ETSI CAM/CPM rate (:mod:`~v2x_perception.obu.rate_policy`)."""
+
+import math
+import threading
+
+import numpy as np
+import rospy
+import tf2_ros
+from nav_msgs.msg import Odometry
+
+from v2x_perception.msg import RadarObjectArray, V2XObjectList
+from v2x_perception.obu.object_list_builder import (ObjectListBuilder, pedestrian_ids,
+                                                    radar_to_v2x)
+from v2x_perception.obu.rate_policy import RatePolicyConfig, SendRatePolicy
+from v2x_perception.obu.ros_conversions import (radar_msg_to_detections, rigid_from_pose,
+                                                rigid_from_transform)
+from v2x_perception.v2x.conversions import object_list_from_msg, object_list_to_msg
+from v2x_perception.v2x.objects import EgoState, StationType
+
+TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+             tf2_ros.ExtrapolationException)
+
+
+class ObuNode:
+    """Subscribes ``global_odom``, ``radar/objects``, ``camera/objects``; publishes
+    ``obu/object_list`` (V2XObjectList in ``~global_frame``)."""
+
+    def __init__(self):
+        self.global_frame = rospy.get_param("~global_frame", "map")
+        self.station_id = int(rospy.get_param("~station_id", 1))
+        self.tf_timeout = float(rospy.get_param("~tf_timeout_s", 0.3))
+        self.ego_timeout = float(rospy.get_param("~ego_timeout_s", 1.0))
+        self.extrapolate = bool(rospy.get_param("~extrapolate_ego", True))
+        self.min_existence = float(rospy.get_param("~min_existence", 0.0))
+        check = float(rospy.get_param("~check_period_s", 0.02))
+        cfg = RatePolicyConfig(
+            min_interval_s=float(rospy.get_param("~min_interval_s", 0.1)),
+            max_interval_s=float(rospy.get_param("~max_interval_s", 1.0)),
+            distance_m=float(rospy.get_param("~distance_threshold_m", 4.0)),
+            heading_deg=float(rospy.get_param("~heading_threshold_deg", 4.0)),
+            speed_change_mps=float(rospy.get_param("~speed_threshold_mps", 0.5)),
+            heading_min_speed_mps=float(rospy.get_param("~heading_min_speed_mps", 0.5)),
+            n_gen=int(rospy.get_param("~n_gen", 3)),
+            pedestrian_max_unsent_s=float(rospy.get_param("~pedestrian_max_unsent_s", 0.5)))
+        self.policy = SendRatePolicy(cfg)
+        if check > cfg.min_interval_s:
+            rospy.logwarn("obu: ~check_period_s %.3f > ~min_interval_s: ETSI wants T_CheckCamGen"
+                          " <= T_GenCamMin", check)
+        self.builder = ObjectListBuilder(self.station_id, self.global_frame,
+                                         float(rospy.get_param("~max_object_age_s", 0.5)),
+                                         float(rospy.get_param("~fusion_gate_m", 1.5)))
+        self._lock = threading.Lock()
+        self._ego = None       # (stamp_s, position (2,), yaw, velocity global (2,), cov 2x2)
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.pub = rospy.Publisher("obu/object_list", V2XObjectList, queue_size=10)
+        rospy.Subscriber("global_odom", Odometry, self._on_odom, queue_size=10)
+        rospy.Subscriber("radar/objects", RadarObjectArray, self._on_radar, queue_size=5)
+        rospy.Subscriber("camera/objects", V2XObjectList, self._on_camera, queue_size=5)
+        self.timer = rospy.Timer(rospy.Duration(check), self._on_timer)
+
+    def _on_odom(self, msg):
+        if msg.header.frame_id != self.global_frame:
+            rospy.logwarn_throttle(5.0, "obu: global_odom in %r, expected %r: ignored"
+                                   % (msg.header.frame_id, self.global_frame))
+            return
+        try:
+            pose = rigid_from_pose(msg.pose.pose)
+        except ValueError as exc:
+            rospy.logwarn_throttle(5.0, "obu: bad global_odom pose: %s" % exc)
+            return
+        t = msg.twist.twist
+        v_global = pose.rotate([t.linear.x, t.linear.y, t.linear.z])[:2]
+        cov = np.asarray(msg.pose.covariance).reshape(6, 6)[:2, :2]
+        with self._lock:
+            self._ego = (msg.header.stamp.to_sec(), pose.translation[:2].copy(), pose.yaw,
+                         v_global, cov)
+
+    def _on_radar(self, msg):
+        try:
+            tf = self.tf_buffer.lookup_transform(self.global_frame, msg.header.frame_id,
+                                                 msg.header.stamp,
+                                                 rospy.Duration(self.tf_timeout))
+        except rospy.ROSInterruptException:
+            return
+        except TF_ERRORS as exc:
+            rospy.logwarn_throttle(5.0, "obu: no tf %s -> %s at %.3f: radar cycle dropped (%s)"
+                                   % (msg.header.frame_id, self.global_frame,
+                                      msg.header.stamp.to_sec(), exc))
+            return
+        t = rigid_from_transform(tf.transform)
+        objs = [radar_to_v2x(d, t) for d in radar_msg_to_detections(msg)]
+        objs = [o for o in objs if o.existence_confidence >= self.min_existence]
+        self.builder.update_radar(msg.header.stamp.to_sec(), objs)
+
+    def _on_camera(self, msg):
+        if msg.header.frame_id != self.global_frame:
+            rospy.logwarn_throttle(5.0, "obu: camera/objects in %r, expected %r: ignored (set the"
+                                   " camera node's ~target_frame)" % (msg.header.frame_id,
+                                                                      self.global_frame))
+            return
+        olist = object_list_from_msg(msg)
+        self.builder.update_camera(msg.header.stamp.to_sec(), olist.objects)
+
+    def _on_timer(self, event):
+        now = rospy.get_time()
+        with self._lock:
+            ego = self._ego
+        if ego is None or abs(now - ego[0]) > self.ego_timeout:
+            rospy.logwarn_throttle(5.0, "obu: no global_odom within %.1f s: nothing sent"
+                                   % self.ego_timeout)
+            return
+        stamp, pos, yaw, vel, cov = ego
+        if self.extrapolate:
+            # GPS arrives at 1..20 Hz, the rules are checked at 1 / check_period_s.
+            pos = pos + vel * max(0.0, now - stamp)
+        olist = self.builder.build(now, EgoState(pos, yaw, vel, cov))
+        olist.station_type = StationType.PASSENGER_CAR
+        peds = pedestrian_ids(olist)
+        decision = self.policy.step(now, pos, vel, peds)
+        if not decision.send:
+            return
+        msg = object_list_to_msg(olist)
+        self.pub.publish(msg)
+        rospy.logdebug("obu: sent %d objects (%s)", len(olist.objects), ",".join(decision.reasons))
+
+
+def main():
+    rospy.init_node("obu")
+    ObuNode()
+    rospy.spin()

@@ -1,0 +1,166 @@
+"""Radar section node: ARS408-21 object list from a python-can bus or a recorded log."""
+
+import threading
+import time
+
+import rospy
+import tf2_ros
+from nav_msgs.msg import Odometry
+
+from v2x_perception.msg import RadarObjectArray
+from v2x_perception.obu import can_io
+from v2x_perception.obu.ars408 import CycleAssembler, EgoMotion, MountPose
+from v2x_perception.obu.ros_conversions import (mount_transform, radar_cycle_to_msg,
+                                                rigid_from_transform, transform_stamped)
+
+
+class RadarNode:
+    """Publishes ``radar/objects`` (RadarObjectArray, radar frame) per cycle.
+
+    Live: ``~interface``/``~channel``/``~bitrate``. Replay: ``~log_file`` (any python-can log
+    format), paced on the ROS clock (simulated time works) at ``~replay_rate``.
+    """
+
+    def __init__(self):
+        self.frame_id = rospy.get_param("~frame_id", "radar")
+        self.base_frame = rospy.get_param("~base_frame", "base_link")
+        self.interface = rospy.get_param("~interface", "socketcan")
+        self.channel = rospy.get_param("~channel", "can0")
+        self.bitrate = int(rospy.get_param("~bitrate", 500000))
+        self.log_file = rospy.get_param("~log_file", "")
+        self.replay_rate = float(rospy.get_param("~replay_rate", 1.0))
+        self.replay_start = float(rospy.get_param("~replay_start_time_s", 0.0))
+        self.cycle_timeout = float(rospy.get_param("~cycle_timeout_s", 0.2))
+        self.ego_timeout = float(rospy.get_param("~ego_timeout_s", 0.5))
+        self.assembler = CycleAssembler(
+            expect_quality=bool(rospy.get_param("~expect_quality", True)),
+            expect_extended=bool(rospy.get_param("~expect_extended", True)),
+            sensor_id=int(rospy.get_param("~sensor_id", 0)), on_problem=self._on_problem)
+        self.reader = can_io.RadarCanReader(self.assembler, self._on_cycle, self._on_problem)
+        self.pub = rospy.Publisher("radar/objects", RadarObjectArray, queue_size=10)
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self._mount = None
+        if bool(rospy.get_param("~publish_mount_tf", False)):
+            # No static_transform_publisher in Debian's ROS: the node publishes its own mount.
+            rigid = mount_transform(rospy.get_param("~mount_xyz_m", [0.0, 0.0, 0.0]),
+                                    rospy.get_param("~mount_rpy_deg", [0.0, 0.0, 0.0]))
+            self._static_tf = tf2_ros.StaticTransformBroadcaster()
+            self._static_tf.sendTransform(transform_stamped(rigid, self.base_frame, self.frame_id,
+                                                            rospy.Time(0)))
+            self._mount = MountPose(rigid.translation[0], rigid.translation[1], rigid.yaw)
+        self._ego = None            # (stamp_s, EgoMotion)
+        self._stop = threading.Event()
+        self._bus = None
+        self._last_log = {}         # problem kind -> wall time of its last log line
+        rospy.Subscriber("odom", Odometry, self._on_odom, queue_size=10)
+        rospy.on_shutdown(self._shutdown)
+        self._thread = threading.Thread(target=self._run, name="ars408_reader", daemon=True)
+        self._thread.start()
+
+    # --- input ---
+
+    def _run(self):
+        try:
+            if self.log_file:
+                self._replay()
+            else:
+                self._live()
+        except rospy.ROSInterruptException:
+            pass
+        except Exception as exc:    # never die silently in a thread
+            rospy.logerr("ars408_radar: reader stopped: %s: %s", type(exc).__name__, exc)
+
+    def _live(self):
+        while not self._stop.is_set():
+            try:
+                self._bus = can_io.open_bus(self.interface, self.channel, self.bitrate)
+                break
+            except Exception as exc:     # python-can raises many types for a missing device
+                rospy.logerr_throttle(10.0, "ars408_radar: cannot open %s %s: %s (retrying)"
+                                      % (self.interface, self.channel, exc))
+                self._stop.wait(2.0)
+        if self._bus is None:
+            return
+        rospy.loginfo("ars408_radar: reading %s %s", self.interface, self.channel)
+        self.reader.run_bus(self._bus, self._stop, rospy.get_time,
+                            cycle_timeout_s=self.cycle_timeout)
+
+    def _replay(self):
+        # Wait for a valid ROS clock (simulated time is 0 until /clock arrives); whoever drives
+        # the clock may also be the one writing the log.
+        while not self._stop.is_set() and rospy.get_time() <= 0.0:
+            self._stop.wait(0.01)
+        try:
+            messages = can_io.read_log(self.log_file)
+        except Exception as exc:
+            rospy.logerr("ars408_radar: cannot read log %s: %s", self.log_file, exc)
+            return
+        start = self.replay_start if self.replay_start > 0.0 else None
+        rospy.loginfo("ars408_radar: replaying %s at %s speed", self.log_file,
+                      "%gx" % self.replay_rate if self.replay_rate > 0 else "full")
+        frames = can_io.paced(messages, self.replay_rate, rospy.get_time, rospy.sleep, start,
+                              self._stop)
+        n = self.reader.run_replay(frames)
+        rospy.loginfo("ars408_radar: replay finished, %d frames, stats %s", n,
+                      self.assembler.stats)
+
+    def _shutdown(self):
+        self._stop.set()
+        if self._bus is not None:
+            try:
+                self._bus.shutdown()
+            except Exception:
+                pass
+
+    # --- ego motion and mount ---
+
+    def _on_odom(self, msg):
+        t = msg.twist.twist
+        self._ego = (msg.header.stamp.to_sec(),
+                     EgoMotion((t.linear.x, t.linear.y), t.angular.z))
+
+    def _mount_pose(self):
+        if self._mount is None:
+            try:
+                tf = self.tf_buffer.lookup_transform(self.base_frame, self.frame_id, rospy.Time(0))
+                rigid = rigid_from_transform(tf.transform)
+                self._mount = MountPose(rigid.translation[0], rigid.translation[1], rigid.yaw)
+                rospy.loginfo("ars408_radar: mount %s in %s: x %.3f m, y %.3f m, yaw %.4f rad",
+                              self.frame_id, self.base_frame, self._mount.x_m, self._mount.y_m,
+                              self._mount.yaw_rad)
+            except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+                    tf2_ros.ExtrapolationException, ValueError) as exc:
+                rospy.logwarn_throttle(5.0, "ars408_radar: no tf %s -> %s yet (%s): velocities "
+                                       "not ego-compensated" % (self.base_frame, self.frame_id,
+                                                                exc))
+        return self._mount
+
+    # --- output ---
+
+    def _on_problem(self, kind, detail):
+        if kind in ("expecting", "not_expecting"):
+            rospy.loginfo("ars408_radar: %s", detail)
+            return
+        # Throttled per kind (rospy's throttle is per call site: one kind would hide the others).
+        now = time.monotonic()
+        if now - self._last_log.get(kind, -1e9) >= 5.0:
+            self._last_log[kind] = now
+            rospy.logwarn("ars408_radar: %s: %s (stats %s)", kind, detail, self.assembler.stats)
+
+    def _on_cycle(self, cycle):
+        ego = None
+        if self._ego is not None and abs(cycle.stamp_s - self._ego[0]) <= self.ego_timeout:
+            ego = self._ego[1]
+        else:
+            rospy.logwarn_throttle(5.0, "ars408_radar: no ego odometry within %.2f s: velocities"
+                                   " not ego-compensated" % self.ego_timeout)
+        msg = radar_cycle_to_msg(cycle, self.frame_id, rospy.Time.from_sec(cycle.stamp_s), ego,
+                                 self._mount_pose())
+        self.pub.publish(msg)
+
+
+def main():
+    rospy.init_node("ars408_radar")
+    RadarNode()
+    rospy.spin()
