@@ -57,14 +57,16 @@ DynamicOccupancyGrid::DynamicOccupancyGrid(const GridGeometry& geometry, const D
   l_min_ = static_cast<float>(logOdds(params_.static_min_probability));
   l_max_ = static_cast<float>(logOdds(params_.static_max_probability));
   l_free_threshold_ = static_cast<float>(logOdds(params_.static_free_threshold));
+  l_binary_ = static_cast<float>(logOdds(params_.binary_occupied_threshold));
+  const float edges[4] = { ProbabilityBands::kLowerEdge, ProbabilityBands::kMediumEdge, ProbabilityBands::kHighEdge,
+                           ProbabilityBands::kCertainEdge };
+  for (int i = 0; i < 4; ++i)
+    l_band_edges_[i] = static_cast<float>(logOdds(edges[i]));
 
   const size_t n = geometry_.size();
-  static_logodds_.assign(n, 0.0f);
-  observed_.assign(n, 0);
-  dynamic_prob_.assign(n, 0.0f);
+  cells_.assign(n, CellState());
   dynamic_stamp_s_.assign(n, 0.0);
-  in_active_.assign(n, 0);
-  touched_mark_.assign(n, 0);
+  steady_free_.assign(n, 0);
   total_bands_.assign(n, ProbabilityBands::kUnknown);
   static_bands_.assign(n, ProbabilityBands::kUnknown);
   dynamic_bands_.assign(n, ProbabilityBands::kUnknown);
@@ -77,7 +79,8 @@ void DynamicOccupancyGrid::beginUpdate(double stamp_s)
   stamp_s_ = std::max(stamp_s_, stamp_s);
   if (++update_id_ == 0)
   {
-    std::fill(touched_mark_.begin(), touched_mark_.end(), 0);
+    for (CellState& c : cells_)
+      c.touched_in = 0;
     update_id_ = 1;
   }
   touched_.clear();
@@ -85,9 +88,9 @@ void DynamicOccupancyGrid::beginUpdate(double stamp_s)
 
 void DynamicOccupancyGrid::activate(size_t cell)
 {
-  if (!in_active_[cell])
+  if (!cells_[cell].active)
   {
-    in_active_[cell] = 1;
+    cells_[cell].active = 1;
     active_.push_back(static_cast<uint32_t>(cell));
   }
 }
@@ -97,11 +100,12 @@ void DynamicOccupancyGrid::endUpdate()
   for (size_t i = 0; i < active_.size();)
   {
     const size_t cell = active_[i];
-    decayTo(cell);
-    if (dynamic_prob_[cell] < params_.dynamic_min_probability)
+    CellState& c = cells_[cell];
+    decayTo(c, cell);
+    if (c.dynamic_prob < params_.dynamic_min_probability)
     {
-      dynamic_prob_[cell] = 0.0f;
-      in_active_[cell] = 0;
+      c.dynamic_prob = 0.0f;
+      c.active = 0;
       active_[i] = active_.back();
       active_.pop_back();
     }
@@ -117,23 +121,46 @@ void DynamicOccupancyGrid::endUpdate()
 
 float DynamicOccupancyGrid::staticProbability(size_t cell) const
 {
-  return observed_[cell] ? probability(static_logodds_[cell]) : 0.5f;
+  return cells_[cell].observed ? probability(cells_[cell].static_logodds) : 0.5f;
 }
 
 float DynamicOccupancyGrid::totalProbability(size_t cell) const
 {
-  return 1.0f - (1.0f - staticProbability(cell)) * (1.0f - dynamic_prob_[cell]);
+  return 1.0f - (1.0f - staticProbability(cell)) * (1.0f - cells_[cell].dynamic_prob);
+}
+
+int8_t DynamicOccupancyGrid::bandOfLogOdds(float l) const
+{
+  // Same bands as ProbabilityBands::quantize(probability(l)); log-odds are monotonic in p.
+  if (l >= l_band_edges_[3])
+    return ProbabilityBands::kCertain;
+  if (l >= l_band_edges_[2])
+    return ProbabilityBands::kHigh;
+  if (l >= l_band_edges_[1])
+    return ProbabilityBands::kMedium;
+  if (l >= l_band_edges_[0])
+    return ProbabilityBands::kLow;
+  return bands_.quantize(0.0f);
 }
 
 void DynamicOccupancyGrid::refreshExports(size_t cell)
 {
-  if (!observed_[cell])
+  const CellState& c = cells_[cell];
+  if (!c.observed)
     return;  // stays -1 everywhere
-  const float ps = probability(static_logodds_[cell]);
-  const float pd = dynamic_prob_[cell];
-  const float total = 1.0f - (1.0f - ps) * (1.0f - pd);
-  static_bands_[cell] = bands_.quantize(ps);
-  dynamic_bands_[cell] = bands_.quantize(pd);
+  const int8_t static_band = bandOfLogOdds(c.static_logodds);
+  static_bands_[cell] = static_band;
+  steady_free_[cell] = c.static_logodds <= l_min_ && c.dynamic_prob == 0.0f;
+  if (c.dynamic_prob == 0.0f)
+  {
+    // The common case (no moving object here): no exp() needed.
+    dynamic_bands_[cell] = bands_.quantize(0.0f);
+    total_bands_[cell] = static_band;
+    binary_[cell] = c.static_logodds > l_binary_ ? 100 : 0;
+    return;
+  }
+  const float total = 1.0f - (1.0f - probability(c.static_logodds)) * (1.0f - c.dynamic_prob);
+  dynamic_bands_[cell] = bands_.quantize(c.dynamic_prob);
   total_bands_[cell] = bands_.quantize(total);
   binary_[cell] = total > params_.binary_occupied_threshold ? 100 : 0;
 }
@@ -160,21 +187,21 @@ void DynamicOccupancyGrid::shiftOrigin(int dx_cells, int dy_cells)
     }
     v.swap(out);
   };
-  shifted(static_logodds_, 0.0f);
-  shifted(observed_, uint8_t{ 0 });
-  shifted(dynamic_prob_, 0.0f);
+  shifted(cells_, CellState());
   shifted(dynamic_stamp_s_, 0.0);
-  shifted(in_active_, uint8_t{ 0 });
+  shifted(steady_free_, uint8_t{ 0 });
   shifted(total_bands_, ProbabilityBands::kUnknown);
   shifted(static_bands_, ProbabilityBands::kUnknown);
   shifted(dynamic_bands_, ProbabilityBands::kUnknown);
   shifted(binary_, ProbabilityBands::kUnknown);
-  std::fill(touched_mark_.begin(), touched_mark_.end(), 0);
   touched_.clear();
   active_.clear();
-  for (size_t i = 0; i < in_active_.size(); ++i)
-    if (in_active_[i])
+  for (size_t i = 0; i < cells_.size(); ++i)
+  {
+    cells_[i].touched_in = 0;
+    if (cells_[i].active)
       active_.push_back(static_cast<uint32_t>(i));
+  }
   geometry_.origin_x_m += dx_cells * geometry_.resolution_m;
   geometry_.origin_y_m += dy_cells * geometry_.resolution_m;
 }

@@ -90,9 +90,9 @@ public:
   void shiftOrigin(int dx_cells, int dy_cells);
 
   // --- per-cell queries (probabilities at the time of the last update) ---
-  bool observed(size_t cell) const { return observed_[cell] != 0; }
+  bool observed(size_t cell) const { return cells_[cell].observed != 0; }
   float staticProbability(size_t cell) const;
-  float dynamicProbability(size_t cell) const { return dynamic_prob_[cell]; }
+  float dynamicProbability(size_t cell) const { return cells_[cell].dynamic_prob; }
   float totalProbability(size_t cell) const;
 
   // --- exports, kept up to date by endUpdate(), in nav_msgs/OccupancyGrid layout ---
@@ -105,8 +105,17 @@ public:
   double lastStamp() const { return stamp_s_; }
 
 private:
+  //! The per-cell state a scan touches, kept together: one cache line access per cell.
+  struct CellState
+  {
+    float static_logodds = 0.0f;
+    float dynamic_prob = 0.0f;
+    uint32_t touched_in = 0;  //!< id of the last update that observed the cell
+    uint8_t observed = 0;
+    uint8_t active = 0;  //!< listed in active_ (dynamic_prob > 0)
+  };
   inline bool markTouched(size_t cell);
-  inline void decayTo(size_t cell);
+  inline void decayTo(CellState& c, size_t cell);
   void refreshExports(size_t cell);
   void activate(size_t cell);
 
@@ -114,16 +123,16 @@ private:
   DynamicGridParams params_;
   ProbabilityBands bands_;
   // log-odds constants
-  float l_hit_, l_miss_, l_slow_hit_, l_min_, l_max_, l_free_threshold_;
+  float l_hit_, l_miss_, l_slow_hit_, l_min_, l_max_, l_free_threshold_, l_binary_;
+  float l_band_edges_[4];  //!< Table 1 band edges in log-odds, to band without exp()
 
-  std::vector<float> static_logodds_;
-  std::vector<uint8_t> observed_;
-  std::vector<float> dynamic_prob_;
-  std::vector<double> dynamic_stamp_s_;  //!< time the dynamic probability refers to
-  std::vector<uint8_t> in_active_;
-  std::vector<uint32_t> active_;  //!< cells with p_d > 0
-  std::vector<uint32_t> touched_;  //!< cells observed in the current update
-  std::vector<uint32_t> touched_mark_;
+  int8_t bandOfLogOdds(float l) const;
+
+  std::vector<CellState> cells_;
+  std::vector<double> dynamic_stamp_s_;  //!< time dynamic_prob refers to (only kept while > 0)
+  std::vector<uint8_t> steady_free_;     //!< observed, clamped free, not dynamic (set by refreshExports)
+  std::vector<uint32_t> active_;         //!< cells with dynamic_prob > 0
+  std::vector<uint32_t> touched_;        //!< cells observed in the current update
   uint32_t update_id_ = 0;
   double stamp_s_ = 0.0;
 
@@ -132,55 +141,61 @@ private:
 
 inline bool DynamicOccupancyGrid::markTouched(size_t cell)
 {
-  if (touched_mark_[cell] == update_id_)
+  CellState& c = cells_[cell];
+  if (c.touched_in == update_id_)
     return false;
-  touched_mark_[cell] = update_id_;
+  c.touched_in = update_id_;
   touched_.push_back(static_cast<uint32_t>(cell));
   return true;
 }
 
-inline void DynamicOccupancyGrid::decayTo(size_t cell)
+inline void DynamicOccupancyGrid::decayTo(CellState& c, size_t cell)
 {
-  float& p = dynamic_prob_[cell];
-  if (p > 0.0f)
+  if (c.dynamic_prob > 0.0f)
   {
     const double dt = stamp_s_ - dynamic_stamp_s_[cell];
     if (dt > 0.0)
-      p *= static_cast<float>(std::exp(-dt / params_.dynamic_decay_time_s));
+      c.dynamic_prob *= static_cast<float>(std::exp(-dt / params_.dynamic_decay_time_s));
+    dynamic_stamp_s_[cell] = stamp_s_;
   }
-  dynamic_stamp_s_[cell] = stamp_s_;
 }
 
 inline void DynamicOccupancyGrid::observeHit(size_t cell)
 {
   if (!markTouched(cell))
     return;
-  decayTo(cell);
-  float& l = static_logodds_[cell];
-  float& p = dynamic_prob_[cell];
-  const bool seen_free_before = observed_[cell] && l < l_free_threshold_;
-  if (seen_free_before || p >= params_.dynamic_keep_threshold)
+  CellState& c = cells_[cell];
+  decayTo(c, cell);
+  const bool seen_free_before = c.observed && c.static_logodds < l_free_threshold_;
+  if (seen_free_before || c.dynamic_prob >= params_.dynamic_keep_threshold)
   {
-    p = 1.0f - (1.0f - p) * (1.0f - static_cast<float>(params_.dynamic_hit_probability));
+    if (c.dynamic_prob == 0.0f)
+      dynamic_stamp_s_[cell] = stamp_s_;
+    c.dynamic_prob = 1.0f - (1.0f - c.dynamic_prob) * (1.0f - static_cast<float>(params_.dynamic_hit_probability));
     activate(cell);
-    l = std::min(l + l_slow_hit_, l_max_);
+    c.static_logodds = std::min(c.static_logodds + l_slow_hit_, l_max_);
   }
   else
   {
-    l = std::min(l + l_hit_, l_max_);
+    c.static_logodds = std::min(c.static_logodds + l_hit_, l_max_);
   }
-  observed_[cell] = 1;
+  c.observed = 1;
 }
 
 inline void DynamicOccupancyGrid::observeFree(size_t cell)
 {
+  // Steady state of free space: clamped free, nothing dynamic. Another miss changes nothing, so
+  // the cell is neither marked nor re-exported. Most beam steps of a scan end here, so the test
+  // reads a byte array (a few hundred kB) rather than the cell states.
+  if (steady_free_[cell])
+    return;
   if (!markTouched(cell))
     return;
-  decayTo(cell);
-  float& l = static_logodds_[cell];
-  l = std::max(l + l_miss_, l_min_);
-  dynamic_prob_[cell] *= static_cast<float>(params_.dynamic_free_factor);
-  observed_[cell] = 1;
+  CellState& c = cells_[cell];
+  decayTo(c, cell);
+  c.static_logodds = std::max(c.static_logodds + l_miss_, l_min_);
+  c.dynamic_prob *= static_cast<float>(params_.dynamic_free_factor);
+  c.observed = 1;
 }
 
 }  // namespace v2x_perception
