@@ -54,7 +54,8 @@ def test_virtual_bus_end_to_end():
         tx.shutdown()
         rx.shutdown()
     first, second = cycles[:2]
-    assert first.complete and first.meas_counter == 41 and [o.obj_id for o in first.objects] == [4, 9]
+    assert first.complete and first.meas_counter == 41
+    assert [o.obj_id for o in first.objects] == [4, 9]
     ped = first.objects[1]
     assert ped.general.dist_long_m == pytest.approx(30.0)
     assert ped.general.dist_lat_m == pytest.approx(-2.0)

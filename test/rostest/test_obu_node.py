@@ -34,7 +34,7 @@ from sensor_msgs.msg import CameraInfo, Image, NavSatFix, NavSatStatus
 from v2x_perception.msg import V2XObjectList
 from v2x_perception.obu import ars408, can_io
 from v2x_perception.obu import camera_model as cm
-from v2x_perception.obu.geodesy import LocalCartesian, RigidTransform
+from v2x_perception.obu.geodesy import LocalCartesian
 from v2x_perception.v2x.conversions import object_list_from_msg
 from v2x_perception.v2x.objects import ObjectClass, Sensor
 

@@ -88,7 +88,8 @@ class LocalCartesian:
 
     def enu_rotation_at(self, lat_deg: float, lon_deg: float) -> np.ndarray:
         """Rotation taking vectors in the ENU axes *at* (lat, lon) into this datum's ENU axes."""
-        return self.rotation_ecef_to_enu @ LocalCartesian(lat_deg, lon_deg, 0.0).rotation_ecef_to_enu.T
+        at_point = LocalCartesian(lat_deg, lon_deg, 0.0)
+        return self.rotation_ecef_to_enu @ at_point.rotation_ecef_to_enu.T
 
     def heading_offset_rad(self, lat_deg: float, lon_deg: float) -> float:
         """Angle [rad, CCW] from the local east axis at (lat, lon) to the datum's east axis.
@@ -101,10 +102,12 @@ class LocalCartesian:
 
     def orientation_in_datum(self, lat_deg: float, lon_deg: float, yaw_local: float) -> np.ndarray:
         """Rotation of a body level at (lat, lon) with ENU yaw ``yaw_local``, in datum axes."""
-        return self.enu_rotation_at(lat_deg, lon_deg) @ Rotation.from_euler("z", yaw_local).as_matrix()
+        yaw = Rotation.from_euler("z", yaw_local).as_matrix()
+        return self.enu_rotation_at(lat_deg, lon_deg) @ yaw
 
     def yaw_in_datum(self, lat_deg: float, lon_deg: float, yaw_local: float) -> float:
-        """Yaw [rad] in this frame of a heading ``yaw_local`` measured in the ENU axes at the vehicle.
+        """Yaw [rad] in this frame of a heading ``yaw_local`` measured in the ENU axes at the
+        vehicle.
 
         A heading from an IMU/INS (REP-103: ENU, 0 = east, CCW) is relative to true north at the
         vehicle; far from the datum that differs from the datum's north. The result is the

@@ -1,7 +1,6 @@
 """The OBU node: merges the radar and camera sections into one global V2X object list and sends
 it at the ETSI CAM/CPM rate (:mod:`~v2x_perception.obu.rate_policy`)."""
 
-import math
 import threading
 
 import numpy as np
