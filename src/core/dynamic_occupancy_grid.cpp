@@ -39,6 +39,8 @@ std::string DynamicGridParams::validate() const
   check(dynamic_keep_threshold > 0.0 && dynamic_keep_threshold < 1.0, "dynamic_keep_threshold must lie in (0, 1)");
   check(dynamic_min_probability > 0.0 && dynamic_min_probability < ProbabilityBands::kLowerEdge,
         "dynamic_min_probability must lie in (0, 0.1)");
+  check(static_neighbourhood_cells >= 0 && static_neighbourhood_cells <= 5,
+        "static_neighbourhood_cells must lie in [0, 5]");
   check(isProbability(binary_occupied_threshold), "binary_occupied_threshold must lie in (0, 1)");
   return err.str();
 }
@@ -84,6 +86,20 @@ void DynamicOccupancyGrid::beginUpdate(double stamp_s)
     update_id_ = 1;
   }
   touched_.clear();
+}
+
+bool DynamicOccupancyGrid::nearStaticStructure(size_t cell) const
+{
+  const int n = params_.static_neighbourhood_cells;
+  if (n == 0)
+    return false;
+  const int w = geometry_.width, h = geometry_.height;
+  const int cx = static_cast<int>(cell % w), cy = static_cast<int>(cell / w);
+  for (int y = std::max(0, cy - n); y <= std::min(h - 1, cy + n); ++y)
+    for (int x = std::max(0, cx - n); x <= std::min(w - 1, cx + n); ++x)
+      if (cells_[geometry_.linear(x, y)].static_logodds > 0.0f)
+        return true;
+  return false;
 }
 
 void DynamicOccupancyGrid::activate(size_t cell)

@@ -89,23 +89,32 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
       else
         ++stats.hits_outside_grid;
       ++stats.hits;
-      beams_.push_back({ ex, ey });
+      beams_.push_back({ ex, ey, false });
     }
     else
     {
       ++stats.no_return;
       if (clear_range > 0.0)
-        beams_.push_back({ sx + clear_range * c * inv_res, sy + clear_range * s * inv_res });
+        beams_.push_back({ sx + clear_range * c * inv_res, sy + clear_range * s * inv_res, true });
     }
   }
   // Pass 2: free space along every beam (the hit cells are already taken for this update).
   const int w = g.width, h = g.height;
   for (const Beam& b : beams_)
   {
-    traverseRay(sx, sy, b.end_x, b.end_y, w, h, [&grid, w](int cx, int cy, bool) {
-      grid.observeFree(static_cast<size_t>(cy) * w + cx);
-      return true;
-    });
+    if (b.no_return)
+      traverseRay(sx, sy, b.end_x, b.end_y, w, h, [&grid, w](int cx, int cy, bool) {
+        const size_t cell = static_cast<size_t>(cy) * w + cx;
+        if (grid.staticOccupied(cell))
+          return false;
+        grid.observeFree(cell);
+        return true;
+      });
+    else
+      traverseRay(sx, sy, b.end_x, b.end_y, w, h, [&grid, w](int cx, int cy, bool) {
+        grid.observeFree(static_cast<size_t>(cy) * w + cx);
+        return true;
+      });
   }
   grid.endUpdate();
   return stats;

@@ -54,6 +54,7 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   p.dynamic_free_factor = param(pnh, "dynamic_free_factor", p.dynamic_free_factor);
   p.dynamic_decay_time_s = param(pnh, "dynamic_decay_time_s", p.dynamic_decay_time_s);
   p.dynamic_keep_threshold = param(pnh, "dynamic_keep_threshold", p.dynamic_keep_threshold);
+  p.static_neighbourhood_cells = param(pnh, "static_neighbourhood_cells", p.static_neighbourhood_cells);
   p.dynamic_min_probability = param(pnh, "dynamic_min_probability", p.dynamic_min_probability);
   p.binary_occupied_threshold = param(pnh, "binary_occupied_threshold", p.binary_occupied_threshold);
   p.free_as_unknown = param(pnh, "free_as_unknown", p.free_as_unknown);

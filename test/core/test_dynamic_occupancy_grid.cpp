@@ -212,3 +212,23 @@ TEST(DynamicGridParams, validationNamesTheField)
   GridGeometry bad;
   EXPECT_THROW(DynamicOccupancyGrid(bad, DynamicGridParams()), std::invalid_argument);
 }
+
+TEST(DynamicOccupancyGrid, flickerNextToStaticStructureIsNotMotion)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  const GridGeometry& g = grid.geometry();
+  double t = 0.0;
+  // Cell (3, 1) is a wall; its neighbour (3, 2) has been seen free many times.
+  for (int i = 0; i < 20; ++i, t += 0.04)
+  {
+    grid.beginUpdate(t);
+    grid.observeHit(g.linear(3, 1));
+    grid.observeFree(g.linear(3, 2));
+    grid.observeFree(g.linear(6, 2));
+    grid.endUpdate();
+  }
+  hit(grid, g.linear(3, 2), t);  // a noisy echo of the wall lands next to it
+  EXPECT_FLOAT_EQ(grid.dynamicProbability(g.linear(3, 2)), 0.0f);
+  hit(grid, g.linear(6, 2), t + 0.04);  // away from structure: motion
+  EXPECT_GT(grid.dynamicProbability(g.linear(6, 2)), 0.5f);
+}

@@ -172,3 +172,21 @@ TEST(ScanIntegrator, validationRejectsMismatchedScans)
   s.range_max = 0.01;
   EXPECT_NE(ScanIntegrator::validate(s), "");
 }
+
+TEST(ScanIntegrator, noReturnBeamsStopAtStaticStructure)
+{
+  DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
+  ScanIntegrator integrator{ ScanIntegratorParams() };
+  const std::vector<float> wall{ 2.0f };
+  for (int k = 0; k < 10; ++k)
+    integrator.integrate(scanOf(wall, 0.0, 0.01, 0.04 * k), Pose2D{ 0.01, 0.01, 0.0 }, grid);
+  const size_t wall_cell = cellAt(grid, 2.02, 0.01);
+  ASSERT_TRUE(grid.staticOccupied(wall_cell));
+  // A dropout (no echo) along the same beam: free space up to the wall, the wall and what lies
+  // behind it untouched.
+  const std::vector<float> dropout{ kInf };
+  integrator.integrate(scanOf(dropout, 0.0, 0.01, 1.0), Pose2D{ 0.01, 0.01, 0.0 }, grid);
+  EXPECT_TRUE(grid.staticOccupied(wall_cell));
+  EXPECT_FALSE(grid.observed(cellAt(grid, 2.5, 0.01)));
+  EXPECT_LT(grid.staticProbability(cellAt(grid, 1.5, 0.01)), 0.1f);
+}

@@ -37,6 +37,10 @@ struct DynamicGridParams
   double dynamic_free_factor = 0.2;
   //! Dynamic layer, exponential decay time constant while the cell is not observed [s].
   double dynamic_decay_time_s = 2.0;
+  //! A hit next to static structure (a cell within this many cells with P_s > 0.5) is not
+  //! evidence of motion: range noise makes echoes of a wall flicker between neighbouring cells.
+  //! 0 disables the check.
+  int static_neighbourhood_cells = 1;
   //! A dynamic cell keeps accepting dynamic evidence while p_d is above this, even once the
   //! static layer has slowly risen past static_free_threshold (standing pedestrians) [p].
   double dynamic_keep_threshold = 0.1;
@@ -89,6 +93,9 @@ public:
    */
   void shiftOrigin(int dx_cells, int dy_cells);
 
+  /*! The static layer holds the cell as occupied structure (band 100). */
+  bool staticOccupied(size_t cell) const { return cells_[cell].static_logodds >= l_band_edges_[3]; }
+
   // --- per-cell queries (probabilities at the time of the last update) ---
   bool observed(size_t cell) const { return cells_[cell].observed != 0; }
   float staticProbability(size_t cell) const;
@@ -115,6 +122,7 @@ private:
     uint8_t active = 0;  //!< listed in active_ (dynamic_prob > 0)
   };
   inline bool markTouched(size_t cell);
+  bool nearStaticStructure(size_t cell) const;
   inline void decayTo(CellState& c, size_t cell);
   void refreshExports(size_t cell);
   void activate(size_t cell);
@@ -166,8 +174,9 @@ inline void DynamicOccupancyGrid::observeHit(size_t cell)
     return;
   CellState& c = cells_[cell];
   decayTo(c, cell);
-  const bool seen_free_before = c.observed && c.static_logodds < l_free_threshold_;
-  if (seen_free_before || c.dynamic_prob >= params_.dynamic_keep_threshold)
+  const bool seen_free_before =
+      c.observed && c.static_logodds < l_free_threshold_ && !nearStaticStructure(cell);
+  if (c.dynamic_prob >= params_.dynamic_keep_threshold || seen_free_before)
   {
     if (c.dynamic_prob == 0.0f)
       dynamic_stamp_s_[cell] = stamp_s_;

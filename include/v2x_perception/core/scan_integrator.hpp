@@ -56,6 +56,11 @@ struct ScanIntegratorParams
  * through (free evidence) and the cell of its echo (hit evidence), fed into a
  * DynamicOccupancyGrid. All hits of a scan are applied before the free cells, so a cell that holds
  * an echo is never cleared in the same scan by a neighbouring beam.
+ *
+ * A no-return beam carries no range: it clears until it reaches a cell the static layer holds as
+ * occupied structure, where the missing echo is best explained by a dropout (dark or glass
+ * surface) and whatever lies behind stays as it was. Dynamic cells are cleared as usual, so the
+ * cells a pedestrian left in front of an open door are freed.
  */
 class ScanIntegrator
 {
@@ -77,6 +82,7 @@ private:
   struct Beam
   {
     double end_x, end_y;  // continuous grid coordinates of the beam's end
+    bool no_return;
   };
   ScanIntegratorParams params_;
   std::vector<Beam> beams_;

@@ -1,0 +1,32 @@
+# DynamicGridNodelet parameters (private namespace). Defaults as in the code; units in the names.
+# Grid geometry
+grid_frame: map              # frame of the grid; the laser pose is looked up in it
+resolution_m: 0.05           # cell edge [m] (the paper: 0.05)
+width_m: 40.0                # grid extent along x [m]
+height_m: 40.0               # grid extent along y [m]
+origin_x_m: -20.0            # lower-left corner in grid_frame [m] (fixed grid)
+origin_y_m: -20.0
+rolling_window: false        # true: the grid follows the sensor (origin ignored)
+rolling_window_shift_m: 1.0  # re-centre when the sensor is this far from the centre [m]
+tf_timeout_s: 0.1            # wall-clock wait for the laser pose at the scan stamp [s]; then the scan is dropped
+publish_period_s: 0.0        # 0 = publish after every scan; else at most every this [s] (scan time)
+# Inverse sensor model
+no_return_clear_range_m: 20.0  # no-return beams (inf, >= range_max) clear up to this [m]; 0 = off (paper)
+max_hit_range_m: 0.0           # echoes beyond this count as no return [m]; 0 = range_max
+# Static layer (log-odds, clamped)
+static_hit_probability: 0.7        # hit on a cell not known to be free (mapping unknown structure)
+static_miss_probability: 0.4       # beam passes through
+static_slow_hit_probability: 0.505 # hit on a known-free cell: slow long-term learning (standing objects)
+static_min_probability: 0.03       # clamp; must be < 0.1 so free cells reach the free band
+static_max_probability: 0.97       # clamp; must be >= 0.75 so walls reach band 100
+static_free_threshold: 0.12        # a hit is dynamic only where the static layer is below this (seen free)
+static_neighbourhood_cells: 1      # ... and no cell within this many cells has P_s > 0.5 (wall flicker); 0 = off
+# Dynamic layer
+dynamic_hit_probability: 0.8   # p_d <- 1 - (1 - p_d)(1 - this) on a dynamic hit
+dynamic_free_factor: 0.2       # p_d <- p_d * this when the cell is seen free
+dynamic_decay_time_s: 2.0      # p_d decays as exp(-t / this) while the cell is not observed [s]
+dynamic_keep_threshold: 0.1    # cells with p_d above this keep taking dynamic evidence
+dynamic_min_probability: 0.01  # below this p_d is dropped to 0
+# Export
+binary_occupied_threshold: 0.25  # binary_grid: 100 above this total probability (Gmapping's 25 %)
+free_as_unknown: false           # export free (< 0.1) as -1, literally as Table 1; default 0

@@ -1,0 +1,27 @@
+<!-- The pedestrian-crossing demo (headless): scenario simulator -> dynamic grid nodelet, recorded.
+     make demo [SCENARIO=mixed] runs it and renders the PNGs; by hand:
+     roslaunch v2x_perception demo.launch scenario:=occlusion output_dir:=/tmp/demo -->
+<launch>
+  <arg name="scenario" default="mixed"/>
+  <arg name="real_time_factor" default="2.0"/>
+  <arg name="output_dir" default="$(env HOME)/.ros"/>
+  <arg name="rviz" default="false"/>
+
+  <include file="$(find v2x_perception)/launch/scenario.launch">
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <!-- start sim time once the grid and the recorder listen -->
+    <arg name="wait_for_subscribers" value="2"/>
+  </include>
+
+  <include file="$(find v2x_perception)/launch/dynamic_grid.launch">
+    <arg name="rviz" value="$(arg rviz)"/>
+  </include>
+  <param name="dynamic_grid/width_m" value="32.0"/>
+  <param name="dynamic_grid/height_m" value="16.0"/>
+  <param name="dynamic_grid/origin_x_m" value="-6.0"/>
+  <param name="dynamic_grid/origin_y_m" value="-8.0"/>
+
+  <node pkg="rosbag" type="record" name="demo_recorder"
+        args="--lz4 -O $(arg output_dir)/$(arg scenario).bag /scan /tf /tf_static /ground_truth /prob_grid /dynamic_grid /static_grid"/>
+</launch>
