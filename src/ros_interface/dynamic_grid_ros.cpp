@@ -25,12 +25,13 @@ T param(const ros::NodeHandle& nh, const std::string& name, const T& default_val
 }  // namespace
 
 DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
-  : nh_(nh), tf_buffer_(ros::Duration(30.0)), tf_listener_(tf_buffer_, nh)
+  : nh_(nh), tf_buffer_(ros::Duration(30.0)), tf_listener_(tf_buffer_, nh, true, ros::TransportHints().tcpNoDelay())
 {
   grid_frame_ = param<std::string>(pnh, "grid_frame", "map");
   rolling_window_ = param(pnh, "rolling_window", false);
   rolling_window_shift_m_ = param(pnh, "rolling_window_shift_m", 1.0);
   tf_timeout_s_ = param(pnh, "tf_timeout_s", 0.1);
+  tf_tolerance_s_ = param(pnh, "tf_tolerance_s", 0.01);
   publish_period_ = ros::Duration(std::max(0.0, param(pnh, "publish_period_s", 0.0)));
 
   GridGeometry g;
@@ -79,32 +80,45 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
 bool DynamicGridRos::lookupSensorPose(const sensor_msgs::LaserScan& msg, Pose2D& pose, bool& mirrored)
 {
   // Bounded wait in wall time: with simulated time a stalled clock must not block us forever.
+  // Transforms up to tf_tolerance_s away from the stamp are accepted (drivers and bag converters
+  // stamp tf and scans from different clocks, often a few ns or ms apart).
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(tf_timeout_s_);
+  const std::string& laser = msg.header.frame_id;
   std::string error;
-  while (!tf_buffer_.canTransform(grid_frame_, msg.header.frame_id, msg.header.stamp, &error))
+  geometry_msgs::TransformStamped t;
+  while (true)
   {
+    error.clear();
+    try
+    {
+      if (tf_buffer_.canTransform(grid_frame_, laser, msg.header.stamp, &error))
+      {
+        t = tf_buffer_.lookupTransform(grid_frame_, laser, msg.header.stamp);
+        break;
+      }
+      if (tf_buffer_.canTransform(grid_frame_, laser, ros::Time(0)))
+      {
+        t = tf_buffer_.lookupTransform(grid_frame_, laser, ros::Time(0));
+        if (std::abs((t.header.stamp - msg.header.stamp).toSec()) <= tf_tolerance_s_)
+          break;
+      }
+    }
+    catch (const tf2::TransformException& e)
+    {
+      error = e.what();
+    }
     if (ros::WallTime::now() >= deadline || !ros::ok())
     {
       ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan at %.3f: no transform %s -> %s (%s)",
-                        msg.header.stamp.toSec(), msg.header.frame_id.c_str(), grid_frame_.c_str(), error.c_str());
+                        msg.header.stamp.toSec(), laser.c_str(), grid_frame_.c_str(), error.c_str());
       return false;
     }
     ros::WallDuration(0.002).sleep();
-    error.clear();
   }
-  try
+  if (!toSensorPose(t.transform, pose, mirrored))
   {
-    const auto t = tf_buffer_.lookupTransform(grid_frame_, msg.header.frame_id, msg.header.stamp);
-    if (!toSensorPose(t.transform, pose, mirrored))
-    {
-      ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan: non-finite transform %s -> %s", msg.header.frame_id.c_str(),
-                        grid_frame_.c_str());
-      return false;
-    }
-  }
-  catch (const tf2::TransformException& e)
-  {
-    ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan: %s", e.what());
+    ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan: non-finite transform %s -> %s", laser.c_str(),
+                      grid_frame_.c_str());
     return false;
   }
   return true;

@@ -38,6 +38,7 @@ private:
   bool rolling_window_ = false;
   double rolling_window_shift_m_ = 1.0;
   double tf_timeout_s_ = 0.1;
+  double tf_tolerance_s_ = 0.01;
   ros::Duration publish_period_;
   ros::Time last_publish_;
   ros::Time last_stamp_;
