@@ -93,24 +93,33 @@ bool traverseRay(double x0, double y0, double x1, double y1, int width, int heig
   const double t_delta_y = step_y != 0 ? std::abs(inv_dy) : kInf;
   // Remaining steps per axis: the walk stays in the box spanned by the start and end cells, so
   // rounding can neither overshoot nor loop. Equal crossing times (an exact corner) step both.
-  // The step is chosen without branches: which axis comes next is data-dependent and
-  // unpredictable, and mispredictions would dominate the cost of a step.
   int nx = std::abs(ex - cx), ny = std::abs(ey - cy);
   while (true)
   {
     const bool last = (nx | ny) == 0;
     if (!visit(cx, cy, last && end_inside) || last)
       return last && end_inside;
-    const int x_first = static_cast<int>(t_max_x <= t_max_y), y_first = static_cast<int>(t_max_y <= t_max_x);
-    const int x_left = static_cast<int>(nx > 0), y_left = static_cast<int>(ny > 0);
-    const int mx = x_left & (x_first | (1 - y_left));
-    const int my = y_left & (y_first | (1 - x_left));
-    cx += mx * step_x;
-    cy += my * step_y;
-    t_max_x += mx ? t_delta_x : 0.0;
-    t_max_y += my ? t_delta_y : 0.0;
-    nx -= mx;
-    ny -= my;
+    if (ny == 0 || (nx != 0 && t_max_x < t_max_y))
+    {
+      cx += step_x;
+      t_max_x += t_delta_x;
+      --nx;
+    }
+    else if (nx == 0 || t_max_y < t_max_x)
+    {
+      cy += step_y;
+      t_max_y += t_delta_y;
+      --ny;
+    }
+    else
+    {
+      cx += step_x;
+      cy += step_y;
+      t_max_x += t_delta_x;
+      t_max_y += t_delta_y;
+      --nx;
+      --ny;
+    }
   }
 }
 
