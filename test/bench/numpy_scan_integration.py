@@ -59,8 +59,9 @@ class NumpyGrid:
         t.sort(axis=1)
         mid = 0.5 * (t[:, :-1] + t[:, 1:])
         ok = np.isfinite(mid)
-        px = np.floor(sx + mid * dx[:, None])[ok].astype(int)
-        py = np.floor(sy + mid * dy[:, None])[ok].astype(int)
+        with np.errstate(invalid="ignore"):  # inf * 0 on axis-parallel beams, masked by ok
+            px = np.floor(sx + mid * dx[:, None])[ok].astype(int)
+            py = np.floor(sy + mid * dy[:, None])[ok].astype(int)
         inside = (px >= 0) & (py >= 0) & (px < W) & (py < H)
         free = np.setdiff1d(np.unique(py[inside] * W + px[inside]), hits, assume_unique=True)
         touched = np.concatenate([hits, free])
