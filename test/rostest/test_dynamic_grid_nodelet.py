@@ -14,7 +14,6 @@ import unittest
 
 import numpy as np
 import rospy
-import rostest
 import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import OccupancyGrid
@@ -23,6 +22,7 @@ from sensor_msgs.msg import LaserScan
 
 from v2x_perception.sim.geometry import cast_rays, directions_from_angles
 from v2x_perception.testing.wait import wait_for
+from v2x_perception.testing import rostest_runner
 
 N_BEAMS = 541
 ANGLE_MIN = -3 * math.pi / 4
@@ -171,4 +171,4 @@ class TestDynamicGridNodelet(unittest.TestCase):
 
 if __name__ == "__main__":
     rospy.init_node("test_dynamic_grid_nodelet")
-    rostest.rosrun("v2x_perception", "test_dynamic_grid_nodelet", TestDynamicGridNodelet)
+    rostest_runner.rosrun("v2x_perception", "test_dynamic_grid_nodelet", TestDynamicGridNodelet)

@@ -12,7 +12,6 @@ import unittest
 import numpy as np
 import rospkg
 import rospy
-import rostest
 import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import OccupancyGrid
@@ -20,6 +19,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 
 from v2x_perception.testing.wait import wait_for
+from v2x_perception.testing import rostest_runner
 
 
 def shared_data_dir():
@@ -143,4 +143,4 @@ class TestIntelLabBag(unittest.TestCase):
 
 if __name__ == "__main__":
     rospy.init_node("test_intel_lab_bag")
-    rostest.rosrun("v2x_perception", "test_intel_lab_bag", TestIntelLabBag)
+    rostest_runner.rosrun("v2x_perception", "test_intel_lab_bag", TestIntelLabBag)

@@ -26,7 +26,6 @@ import unittest
 
 import numpy as np
 import rospy
-import rostest
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, NavSatFix, NavSatStatus
@@ -37,6 +36,7 @@ from v2x_perception.obu import camera_model as cm
 from v2x_perception.obu.geodesy import LocalCartesian
 from v2x_perception.v2x.conversions import object_list_from_msg
 from v2x_perception.v2x.objects import ObjectClass, Sensor
+from v2x_perception.testing import rostest_runner
 
 PKG = "v2x_perception"
 VTEST = "/usr/share/doc/opencv-doc/examples/data/vtest.avi"
@@ -334,7 +334,7 @@ class ObuEndToEnd(unittest.TestCase):
 
 if __name__ == "__main__":
     try:
-        rostest.rosrun(PKG, "obu_end_to_end", ObuEndToEnd, sys.argv)
+        rostest_runner.rosrun(PKG, "obu_end_to_end", ObuEndToEnd, sys.argv)
     finally:
         path = rospy.get_param("~can_log", "") if rospy.core.is_initialized() else ""
         if path and os.path.exists(path):

@@ -4,10 +4,10 @@ import threading
 import unittest
 
 import rospy
-import rostest
 from nav_msgs.msg import OccupancyGrid
 
 from v2x_perception.testing.wait import wait_for
+from v2x_perception.testing import rostest_runner
 
 
 class TestOccupancyBandsNodelet(unittest.TestCase):
@@ -53,4 +53,4 @@ class TestOccupancyBandsNodelet(unittest.TestCase):
 
 if __name__ == "__main__":
     rospy.init_node("test_occupancy_bands_nodelet")
-    rostest.rosrun("v2x_perception", "test_occupancy_bands_nodelet", TestOccupancyBandsNodelet)
+    rostest_runner.rosrun("v2x_perception", "test_occupancy_bands_nodelet", TestOccupancyBandsNodelet)

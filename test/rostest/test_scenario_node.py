@@ -5,7 +5,6 @@ import unittest
 
 import numpy as np
 import rospy
-import rostest
 import tf2_ros
 from sensor_msgs.msg import LaserScan
 from nav_msgs.msg import MapMetaData
@@ -13,6 +12,7 @@ from nav_msgs.msg import MapMetaData
 from v2x_perception.msg import GroundTruth, PedestrianState
 from v2x_perception.sim.geometry import distance_to_boundaries
 from v2x_perception.sim.scenario import load_scenario
+from v2x_perception.testing import rostest_runner
 from v2x_perception.testing.harness import (MessageCollector, compare_grids,
                                             ground_truth_primitives, laser_pose_in_map,
                                             rasterise_ground_truth, scan_points_in_map,
@@ -135,4 +135,4 @@ class TestScenarioNode(unittest.TestCase):
 
 if __name__ == "__main__":
     rospy.init_node("test_scenario_node")
-    rostest.rosrun("v2x_perception", "test_scenario_node", TestScenarioNode)
+    rostest_runner.rosrun("v2x_perception", "test_scenario_node", TestScenarioNode)
