@@ -118,18 +118,21 @@ def _ci_weights(a, b, criterion):
                      np.where(small, lin, (-qb - disc) / (2.0 * qa))]
         else:
             raise ValueError("criterion must be 'trace' or 'det', got %r" % criterion)
-        shape = np.shape(d0)
         # 0.5 first: on ties (equal covariances: every w gives the same P) the symmetric weight
-        # wins, so equally good sources count equally in the fused mean.
-        cands = [np.full(shape, 0.5), np.zeros(shape), np.ones(shape)] + \
-            [np.clip(np.nan_to_num(r, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0) for r in roots]
+        # wins, so equally good sources count equally in the fused mean. The fixed candidates
+        # stay scalars (broadcast: same values, fewer temporaries). Roots: NaN -> 0, clipped to
+        # [0, 1] (+-inf -> 1 / 0).
+        cands = [0.5, 0.0, 1.0]
+        for r in roots:
+            r = np.clip(r, 0.0, 1.0)
+            cands.append(np.where(np.isnan(r), 0.0, r))
         best_w, best_cost = None, None
         for k, w in enumerate(cands):
             det_m = d0 + d1 * w + d2 * w * w
             cost = 1.0 / det_m if criterion == 'det' else (t0 + t1 * w) / det_m
             cost = np.where(det_m > 0, cost, np.inf)
             if k == 0:
-                best_w, best_cost = w, cost * (1.0 - 1e-9)
+                best_w, best_cost = np.full(np.shape(d0), w), cost * (1.0 - 1e-9)
             else:
                 better = cost < best_cost
                 best_w = np.where(better, w, best_w)
@@ -149,6 +152,39 @@ def ci_omega(pa: np.ndarray, pb: np.ndarray, criterion: str = 'trace') -> np.nda
                        criterion)
 
 
+def _ci_components(xa, pa, xb, pb, criterion):
+    """CI on component arrays: ``x = (x1, x2)``, ``p = (p11, p12, p22)`` of symmetric 2x2
+    covariances, any (equal) shapes. Returns ``((x1, x2), (p11, p12, p22), w)``; the arithmetic
+    of :func:`covariance_intersection`, without building (N, 2, 2) stacks."""
+    a = _inv_sym_components(*pa)
+    b = _inv_sym_components(*pb)
+    w = _ci_weights(a, b, criterion)
+    v = 1.0 - w
+    i11, i12, i22 = w * a[0] + v * b[0], w * a[1] + v * b[1], w * a[2] + v * b[2]
+    y1 = w * (a[0] * xa[0] + a[1] * xa[1]) + v * (b[0] * xb[0] + b[1] * xb[1])
+    y2 = w * (a[1] * xa[0] + a[2] * xa[1]) + v * (b[1] * xb[0] + b[2] * xb[1])
+    det = i11 * i22 - i12 * i12
+    p11, p12, p22 = i22 / det, -i12 / det, i11 / det
+    return (p11 * y1 + p12 * y2, p12 * y1 + p22 * y2), (p11, p12, p22), w
+
+
+def _inv_sym_components(p11, p12, p22):
+    """Inverse of [[p11, p12], [p12, p22]] as components (same arithmetic as :func:`_sym_inv`)."""
+    det = p11 * p22 - p12 * p12
+    return p22 / det, -p12 / det, p11 / det
+
+
+def _sym_components(p):
+    """(p11, p12, p22) of 2x2 matrices, the off-diagonal symmetrised as in :func:`_sym_inv`."""
+    return p[..., 0, 0], 0.5 * (p[..., 0, 1] + p[..., 1, 0]), p[..., 1, 1]
+
+
+def _cov_from_components(p11, p12, p22):
+    out = np.empty(np.shape(p11) + (2, 2))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = p11, p12, p12, p22
+    return out
+
+
 def covariance_intersection(xa, pa, xb, pb, criterion: str = 'trace'):
     """Fuse two estimates with unknown correlation: (x, P, w), vectorised over leading axes.
 
@@ -156,15 +192,10 @@ def covariance_intersection(xa, pa, xb, pb, criterion: str = 'trace'):
     for 2x2 matrices (component arrays), which keeps the RSU's per-cycle CI in milliseconds.
     """
     xa, pa, xb, pb = (np.asarray(v, float) for v in (xa, pa, xb, pb))
-    a, b = _sym_inv(pa), _sym_inv(pb)
-    w = _ci_weights(a, b, criterion)
-    v = 1.0 - w
-    i11, i12, i22 = w * a[0] + v * b[0], w * a[1] + v * b[1], w * a[2] + v * b[2]
-    y1 = w * (a[0] * xa[..., 0] + a[1] * xa[..., 1]) + v * (b[0] * xb[..., 0] + b[1] * xb[..., 1])
-    y2 = w * (a[1] * xa[..., 0] + a[2] * xa[..., 1]) + v * (b[1] * xb[..., 0] + b[2] * xb[..., 1])
-    det = i11 * i22 - i12 * i12
-    p11, p12, p22 = i22 / det, -i12 / det, i11 / det
-    x = np.stack([p11 * y1 + p12 * y2, p12 * y1 + p22 * y2], axis=-1)
+    (x1, x2), (p11, p12, p22), w = _ci_components(
+        (xa[..., 0], xa[..., 1]), _sym_components(pa), (xb[..., 0], xb[..., 1]),
+        _sym_components(pb), criterion)
+    x = np.stack([x1, x2], axis=-1)
     p = np.stack([np.stack([p11, p12], axis=-1), np.stack([p12, p22], axis=-1)], axis=-2)
     return x, p, w
 
@@ -245,6 +276,23 @@ class _UnionFind:
             self.parent[i] = self.parent[self.parent[i]]
             i = self.parent[i]
         return i
+
+
+def _cluster_order(labels, station, object_id, key_order=None):
+    """``np.lexsort((object_id, station, labels))``, computed faster: when the source keys
+    (station, object id) fit :func:`source_key`'s int64 packing, their stable rank breaks ties
+    within a cluster, and one argsort of the unique int64 ``labels * n + rank`` does the rest."""
+    n = len(labels)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    if not (station.min() >= 0 and station.max() < 2 ** 31 and object_id.min() >= 0 and
+            object_id.max() < 2 ** 32 and labels.min() >= 0 and labels.max() < n):
+        return np.lexsort((object_id, station, labels))
+    if key_order is None:
+        key_order = np.argsort(source_key(station, object_id), kind='stable')
+    rank = np.empty(n, dtype=np.int64)
+    rank[key_order] = np.arange(n)
+    return np.argsort(labels.astype(np.int64) * n + rank)
 
 
 def _first_per_group(group: np.ndarray, order: np.ndarray) -> np.ndarray:
@@ -369,37 +417,60 @@ class Fuser:
         return labels
 
     # -- fusion -------------------------------------------------------------------------------
-    def _fuse_clusters(self, b: ObjectBatch, labels: np.ndarray):
-        """CI over the members of each cluster: (fused batch, order, starts)."""
+    def _fuse_clusters(self, b: ObjectBatch, labels: np.ndarray, key_order=None):
+        """CI over the members of each cluster: (fused batch, order, starts).
+
+        ``key_order``: ``np.argsort(b.keys(), kind='stable')`` if the caller has it.
+        """
         crit = self.config.ci_criterion
         # Sort members by (cluster, station, object id) so fusion order is deterministic.
-        order = np.lexsort((b.object_id, b.station, labels))
+        order = _cluster_order(labels, b.station, b.object_id, key_order)
         lab = labels[order]
         starts = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
         sizes = np.diff(np.r_[starts, len(lab)])
         first = order[starts]
         n = len(first)
-        # Position and velocity fused in one vectorised CI call: rows [0, n) and [n, 2n).
-        x = np.concatenate([b.pos[first], b.vel[first]])
-        p = np.concatenate([b.pos_cov[first], b.vel_cov[first]])
-        best = first.copy()  # member with the smallest position covariance: yaw, size
-        best_tr = b.pos_cov[first, 0, 0] + b.pos_cov[first, 1, 1]
-        for rank in range(1, int(sizes.max())):
-            sel = np.flatnonzero(sizes > rank)
-            rows = order[starts[sel] + rank]
-            both = np.r_[sel, sel + n]
-            x[both], p[both], _ = covariance_intersection(
-                x[both], p[both], np.concatenate([b.pos[rows], b.vel[rows]]),
-                np.concatenate([b.pos_cov[rows], b.vel_cov[rows]]), crit)
-            tr = b.pos_cov[rows, 0, 0] + b.pos_cov[rows, 1, 1]
-            better = tr < best_tr[sel]
-            best[sel[better]] = rows[better]
-            best_tr[sel[better]] = tr[better]
+        # Clusters processed largest first: those with more than ``rank`` members are then a
+        # prefix, so each rank works on slices. State: components of position (row 0) and
+        # velocity (row 1) estimates, shape (2, n), in that cluster order.
+        by_size = np.argsort(-sizes, kind='stable')
+        sz = sizes[by_size]
+        at = starts[by_size]  # position in ``order`` of each cluster's first member
+        pc, vc = b.pos_cov[order], b.vel_cov[order]
+        mx1 = np.stack([b.pos[order, 0], b.vel[order, 0]])
+        mx2 = np.stack([b.pos[order, 1], b.vel[order, 1]])
+        mp11 = np.stack([pc[:, 0, 0], vc[:, 0, 0]])
+        mp12 = np.stack([0.5 * (pc[:, 0, 1] + pc[:, 1, 0]), 0.5 * (vc[:, 0, 1] + vc[:, 1, 0])])
+        mp22 = np.stack([pc[:, 1, 1], vc[:, 1, 1]])
+        x1, x2 = mx1[:, at], mx2[:, at]
+        p11, p12, p22 = mp11[:, at], mp12[:, at], mp22[:, at]
+        tr_all = mp11[0] + mp22[0]  # member with the smallest position covariance: yaw, size
+        best = at.copy()
+        best_tr = tr_all[at]
+        for rank in range(1, int(sz[0]) if n else 0):
+            m = int(np.count_nonzero(sz > rank))
+            rows = at[:m] + rank
+            (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]), _ = _ci_components(
+                (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]),
+                (mx1[:, rows], mx2[:, rows]), (mp11[:, rows], mp12[:, rows], mp22[:, rows]),
+                crit)
+            tr = tr_all[rows]
+            better = np.flatnonzero(tr < best_tr[:m])
+            best[better] = rows[better]
+            best_tr[better] = tr[better]
+        back = np.empty(n, dtype=np.int64)
+        back[by_size] = np.arange(n)  # cluster k is column back[k]
+        x1, x2, p11, p12, p22 = (v[:, back] for v in (x1, x2, p11, p12, p22))
+        best = order[best[back]]
         fused = ObjectBatch(
             station=np.full(n, -1, dtype=np.int64), object_id=np.zeros(n, dtype=np.int64),
             stamp=b.stamp[first], cls=b.cls[first],
-            cls_conf=np.maximum.reduceat(b.cls_conf[order], starts), pos=x[:n], pos_cov=p[:n],
-            vel=x[n:], vel_cov=p[n:], yaw=b.yaw[best], z=b.z[best], dims=b.dims[best],
+            cls_conf=np.maximum.reduceat(b.cls_conf[order], starts),
+            pos=np.stack([x1[0], x2[0]], axis=1),
+            pos_cov=_cov_from_components(p11[0], p12[0], p22[0]),
+            vel=np.stack([x1[1], x2[1]], axis=1),
+            vel_cov=_cov_from_components(p11[1], p12[1], p22[1]),
+            yaw=b.yaw[best], z=b.z[best], dims=b.dims[best],
             sensors=np.bitwise_or.reduceat(b.sensors[order], starts) | int(Sensor.V2X),
             existence=np.maximum.reduceat(b.existence[order], starts))
         return fused, order, starts
@@ -472,12 +543,12 @@ class Fuser:
         b.stamp = np.maximum(objects.stamp, stamp - cfg.max_prediction_s)
         b = b.predicted(stamp)
         labels = self._clusters(b)
-        fused, order, starts = self._fuse_clusters(b, labels)
+        keys = b.keys()
+        key_order = np.argsort(keys, kind='stable')
+        fused, order, starts = self._fuse_clusters(b, labels, key_order)
         cluster_of = np.empty(len(b), dtype=np.int64)
         cluster_of[order] = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(order)]))
-        keys = b.keys()
         fused.object_id = self._assign_ids(fused, keys, cluster_of, stamp)
-        key_order = np.argsort(keys, kind='stable')
         self._prev_keys = keys[key_order]
         self._prev_ids = fused.object_id[cluster_of[key_order]]
         self._prev = fused
