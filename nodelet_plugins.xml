@@ -7,6 +7,14 @@
       exported in the paper's Table 1 bands and as a Gmapping-style binary grid.
     </description>
   </class>
+  <class name="v2x_perception/BinaryGridConversionNodelet"
+         type="v2x_perception::BinaryGridConversionNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>
+      Turns binary Gmapping-style grids (100/0/-1, or the paper's 100/-1) into the paper's
+      probabilistic grid: temporal Bayes filter per cell plus a spatial uncertainty kernel.
+    </description>
+  </class>
   <class name="v2x_perception/OccupancyBandsNodelet"
          type="v2x_perception::OccupancyBandsNodelet"
          base_class_type="nodelet::Nodelet">

@@ -17,11 +17,16 @@
   <include file="$(find v2x_perception)/launch/dynamic_grid.launch">
     <arg name="rviz" value="$(arg rviz)"/>
   </include>
+  <!-- The chain in one manager (zero-copy): scan -> dynamic grid -> binary_grid -> prob_map. -->
+  <include file="$(find v2x_perception)/launch/binary_grid_conversion.launch">
+    <arg name="map" value="binary_grid"/>
+    <arg name="start_manager" value="false"/>
+  </include>
   <param name="dynamic_grid/width_m" value="32.0"/>
   <param name="dynamic_grid/height_m" value="16.0"/>
   <param name="dynamic_grid/origin_x_m" value="-6.0"/>
   <param name="dynamic_grid/origin_y_m" value="-8.0"/>
 
   <node pkg="rosbag" type="record" name="demo_recorder"
-        args="--lz4 -O $(arg output_dir)/$(arg scenario).bag /scan /tf /tf_static /ground_truth /prob_grid /dynamic_grid /static_grid"/>
+        args="--lz4 -O $(arg output_dir)/$(arg scenario).bag /scan /tf /tf_static /ground_truth /prob_grid /dynamic_grid /static_grid /prob_map"/>
 </launch>
