@@ -13,6 +13,7 @@ local axes; covariances are rotated as R^T P R.
 """
 
 import dataclasses
+import itertools
 import math
 from typing import List, Sequence, Tuple
 
@@ -100,32 +101,95 @@ def local_to_global(batch: ObjectBatch, ego_pos: Sequence[float], ego_yaw: float
     return out
 
 
+def _in_range_rows(d, radius, yaw, fov):
+    """:func:`in_range` with per-row parameters: ``d`` (N, 2) offsets point - vehicle, and the
+    radius, heading and opening angle of each row's vehicle (same arithmetic, vectorised)."""
+    r = np.hypot(d[:, 0], d[:, 1])
+    inside = r <= radius
+    sector = np.flatnonzero(fov < TWO_PI)
+    if len(sector):
+        fs = fov[sector]
+        theta = np.arctan2(d[sector, 1], d[sector, 0])
+        offset = np.mod(theta - (yaw[sector] - 0.5 * fs), TWO_PI)
+        in_sector = (offset <= fs) | (offset >= TWO_PI - 1e-12)
+        inside[sector] &= in_sector | (r[sector] == 0.0)
+    return inside
+
+
+def select_flat(points: np.ndarray, vehicles: Sequence[Tuple[Sequence[float], float, RangeModel]]
+                ) -> Tuple[np.ndarray, np.ndarray]:
+    """:func:`select_for_vehicles` as one index array: vehicle ``k``'s objects are
+    ``idx[offsets[k]:offsets[k + 1]]`` (ascending)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    k = len(vehicles)
+    if k == 0 or len(points) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(k + 1, dtype=np.int64)
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(points)
+    centres = np.array([v[0] for v in vehicles], dtype=float).reshape(-1, 2)
+    radius = np.array([v[2].radius_m for v in vehicles], dtype=float)
+    # A tiny margin so the KD-tree's own float rounding never drops an object on the edge.
+    candidates = tree.query_ball_point(centres, radius * (1 + 1e-9) + 1e-9, return_sorted=True)
+    sizes = np.fromiter(map(len, candidates), dtype=np.int64, count=k)
+    idx = np.fromiter(itertools.chain.from_iterable(candidates), dtype=np.int64,
+                      count=int(sizes.sum()))
+    owner = np.repeat(np.arange(k), sizes)
+    # The polar test on all candidates of all vehicles at once (per-row vehicle parameters).
+    yaw = np.array([v[1] for v in vehicles], dtype=float)
+    fov = np.array([v[2].fov_rad for v in vehicles], dtype=float)
+    d = points[idx] - centres[owner]
+    keep = _in_range_rows(d, radius[owner], yaw[owner], fov[owner])
+    offsets = np.zeros(k + 1, dtype=np.int64)
+    np.cumsum(np.bincount(owner[keep], minlength=k), out=offsets[1:])
+    return idx[keep], offsets
+
+
 def select_for_vehicles(points: np.ndarray, vehicles: Sequence[Tuple[Sequence[float], float,
                                                                        RangeModel]]
                         ) -> List[np.ndarray]:
     """Indices of ``points`` inside each vehicle's range: [(ego_pos, ego_yaw, model), ...].
 
-    A KD-tree over the points prunes by radius first, so the polar test runs only on the
-    candidates of each vehicle (100 vehicles x 20,000 objects stays in milliseconds).
+    A KD-tree over the points prunes by radius first, then the polar test runs once on the
+    candidates of all vehicles (100 vehicles x 20,000 objects stays in milliseconds).
     """
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
     if not len(vehicles):
         return []
-    if len(points) == 0:
-        return [np.zeros(0, dtype=np.int64) for _ in vehicles]
-    from scipy.spatial import cKDTree
+    idx, offsets = select_flat(points, vehicles)
+    return [idx[offsets[k]:offsets[k + 1]] for k in range(len(vehicles))]
 
-    tree = cKDTree(points)
-    centres = np.array([v[0] for v in vehicles], dtype=float).reshape(-1, 2)
-    # A tiny margin so the KD-tree's own float rounding never drops an object on the edge.
-    radii = np.array([v[2].radius_m for v in vehicles]) * (1 + 1e-9) + 1e-9
-    candidates = tree.query_ball_point(centres, radii, return_sorted=True)
-    out = []
-    for (pos, yaw, model), cand in zip(vehicles, candidates):
-        cand = np.asarray(cand, dtype=np.int64)
-        if len(cand):
-            cand = cand[in_range(points[cand], pos, yaw, model)]
-        out.append(cand)
+
+def _rotate_cov_into(p: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``R^T P R`` per row, ``R = [[c, -s], [s, c]]`` (any 2x2 ``P``), written out."""
+    a, b, e, d = p[:, 0, 0], p[:, 0, 1], p[:, 1, 0], p[:, 1, 1]
+    m00, m01 = c * a + s * e, c * b + s * d  # R^T P
+    m10, m11 = c * e - s * a, c * d - s * b
+    out = np.empty_like(p)
+    out[:, 0, 0], out[:, 0, 1] = m00 * c + m01 * s, m01 * c - m00 * s
+    out[:, 1, 0], out[:, 1, 1] = m10 * c + m11 * s, m11 * c - m10 * s
+    return out
+
+
+def localise_flat(batch: ObjectBatch, idx: np.ndarray, offsets: np.ndarray,
+                  vehicles: Sequence[Tuple[Sequence[float], float, RangeModel]]) -> ObjectBatch:
+    """Rows ``idx`` of ``batch``, vehicle ``k``'s (``idx[offsets[k]:offsets[k + 1]]``) in its
+    local frame: one gather, per-row rotations written out for 2x2."""
+    idx = np.asarray(idx, dtype=np.int64)
+    out = batch.take(idx)
+    if len(idx) == 0:
+        return out
+    owner = np.repeat(np.arange(len(vehicles)), np.diff(offsets))
+    ego_pos = np.array([v[0] for v in vehicles], dtype=float).reshape(-1, 2)
+    ego_yaw = np.array([v[1] for v in vehicles], dtype=float)
+    cv, sv = np.cos(ego_yaw), np.sin(ego_yaw)
+    c, s = cv[owner], sv[owner]
+    dx, dy = out.pos[:, 0] - ego_pos[owner, 0], out.pos[:, 1] - ego_pos[owner, 1]
+    out.pos = np.stack([c * dx + s * dy, c * dy - s * dx], axis=1)
+    vx, vy = out.vel[:, 0], out.vel[:, 1]
+    out.vel = np.stack([c * vx + s * vy, c * vy - s * vx], axis=1)
+    out.pos_cov = _rotate_cov_into(out.pos_cov, c, s)
+    out.vel_cov = _rotate_cov_into(out.vel_cov, c, s)
+    out.yaw = wrap_angle(out.yaw - ego_yaw[owner])
     return out
 
 
@@ -142,19 +206,4 @@ def localise_many(batch: ObjectBatch, selections: Sequence[np.ndarray],
     if offsets[-1] == 0:
         return batch.take(np.zeros(0, dtype=np.int64)), offsets
     idx = np.concatenate([np.asarray(s, dtype=np.int64) for s in selections])
-    owner = np.repeat(np.arange(len(selections)), sizes)
-    ego_pos = np.array([v[0] for v in vehicles], dtype=float).reshape(-1, 2)[owner]
-    ego_yaw = np.array([v[1] for v in vehicles], dtype=float)[owner]
-    out = batch.take(idx)
-    c, s = np.cos(ego_yaw), np.sin(ego_yaw)
-    rot = np.empty((len(idx), 2, 2))
-    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1] = c, -s, s, c
-    rot_t = np.swapaxes(rot, 1, 2)
-    d = out.pos - ego_pos
-    out.pos = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
-    v = out.vel
-    out.vel = np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=1)
-    out.pos_cov = rot_t @ out.pos_cov @ rot
-    out.vel_cov = rot_t @ out.vel_cov @ rot
-    out.yaw = wrap_angle(out.yaw - ego_yaw)
-    return out, offsets
+    return localise_flat(batch, idx, offsets, vehicles), offsets
