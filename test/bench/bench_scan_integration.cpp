@@ -36,6 +36,7 @@ static void BM_ScanIntegration(benchmark::State& state)
     }
   }
   state.counters["active_dynamic_cells"] = static_cast<double>(grid.activeDynamicCells());
+  state.counters["cells_changed_per_scan"] = static_cast<double>(grid.touchedLastUpdate());
 }
 BENCHMARK(BM_ScanIntegration)->Arg(541)->Arg(1081)->Unit(benchmark::kMicrosecond)->Repetitions(5)
     ->ReportAggregatesOnly(true);

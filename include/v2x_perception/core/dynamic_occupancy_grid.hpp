@@ -109,6 +109,8 @@ public:
   const std::vector<int8_t>& binary() const { return binary_; }
 
   size_t activeDynamicCells() const { return active_.size(); }
+  /*! Cells whose state the last update changed (the steady free ones are not counted). */
+  size_t touchedLastUpdate() const { return touched_.size(); }
   double lastStamp() const { return stamp_s_; }
 
 private:
