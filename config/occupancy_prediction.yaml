@@ -1,0 +1,32 @@
+# OccupancyPredictionNodelet parameters (private namespace). Defaults as in the code; units in the names.
+# Band values of the input grids are read as the centre of their band (20 -> 0.15, 40 -> 0.3,
+# 70 -> 0.575, 100 -> 0.875; 0 -> 0; -1 -> unknown).
+update_period_s: 0.2          # s of grid time between updates (extraction, tracking, prediction); 0 = every grid
+display_horizon_s: 5.0        # s; predicted_grid shows the horizon nearest to this
+# Object extraction (connected components of the dynamic layer)
+seed_probability: 0.4         # p; dynamic cells at or above it form objects (0.4 = band 70 and up)
+min_cells: 2                  # cells; smaller clusters are noise
+connectivity: 8               # 4 or 8 neighbours
+# Tracking (constant-velocity Kalman filter, global nearest neighbour association)
+white_acceleration_psd_m2ps3: 0.01  # m^2/s^3 per axis; smaller = smoother velocity, slower to follow turns
+initial_velocity_std_mps: 1.0       # m/s, prior std of each velocity component of a new track
+measurement_std_m: 0.05             # m per axis, centroid noise (plus the weighted cluster covariance)
+footprint_covariance_weight: 0.1    # weight of the cluster's own covariance in the measurement covariance
+gate_chi2: 9.21                     # squared Mahalanobis gate (chi^2, 2 dof, 99 %)
+confirm_hits: 3                     # associated detections before a track is confirmed
+max_misses: 5                       # consecutive misses before a confirmed track is deleted
+max_tentative_misses: 1             # consecutive misses before a tentative track is deleted
+max_position_std_m: 1.0             # m; tracks with a larger position std are deleted
+# Prediction
+mode: tracked                 # tracked (estimated velocity) or paper_exact (known speed and direction, the paper)
+horizon_max_s: 30.0           # s, last horizon (the paper: 30)
+horizon_step_s: 1.0           # s between horizons
+prediction_acceleration_psd_m2ps3: 0.0001  # m^2/s^3; position variance grows by this * t^3 / 3 per axis
+min_speed_mps: 0.03           # m/s; slower objects are predicted to stand still
+standing_speed_sigmas: 2.0    # objects slower than this many speed std are predicted to stand still
+paper_speed_mps: 0.1          # m/s, paper_exact: speed of every object (the paper's pedestrian)
+paper_heading_deg: 90.0       # deg ccw from x, paper_exact: direction of every object (+Y)
+paper_spread_growth_mps: 0.005  # m/s, paper_exact: isotropic spread std grows by this per second
+kernel_radius_sigmas: 3.0     # Gaussian kernels cut at this many std (mass renormalised)
+min_cell_probability: 0.005   # p; smaller object contributions are left out of the banded layers
+free_as_unknown: false        # export free cells as -1 (literally Table 1)
