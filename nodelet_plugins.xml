@@ -23,4 +23,12 @@
       Table 1 bands, so rviz shows it in the costmap colours.
     </description>
   </class>
+  <class name="v2x_perception/OccupancyPredictionNodelet"
+         type="v2x_perception::OccupancyPredictionNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>
+      Occupancy prediction (issue 6): tracks the dynamic grid's objects (connected components,
+      constant-velocity Kalman filter) and predicts the Table 1 occupancy at 0..30 s.
+    </description>
+  </class>
 </library>
