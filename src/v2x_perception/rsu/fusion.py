@@ -267,17 +267,6 @@ class FusedObjects:
         return mask
 
 
-class _UnionFind:
-    def __init__(self, n):
-        self.parent = list(range(n))
-
-    def find(self, i):
-        while self.parent[i] != i:
-            self.parent[i] = self.parent[self.parent[i]]
-            i = self.parent[i]
-        return i
-
-
 def _cluster_order(labels, station, object_id, key_order=None):
     """``np.lexsort((object_id, station, labels))``, computed faster: when the source keys
     (station, object id) fit :func:`source_key`'s int64 packing, their stable rank breaks ties
@@ -320,26 +309,31 @@ class Fuser:
 
         radius = min(self.config.max_gate_distance_m,
                      math.sqrt(self.gate * 2.0 * float(_max_eig2(b.pos_cov).max())))
-        # Covariance components gathered as 1-D arrays (much cheaper than (N, 2, 2) gathers).
-        ca, cb, cc = b.pos_cov[:, 0, 0], 0.5 * (b.pos_cov[:, 0, 1] + b.pos_cov[:, 1, 0]), \
-            b.pos_cov[:, 1, 1]
+        # Per class, every quantity the gate needs as a contiguous 1-D array, indexed by the
+        # tree's local row numbers (much cheaper than (N, 2) / (N, 2, 2) gathers).
+        pc = b.pos_cov
+        ca, cb, cc = pc[:, 0, 0], 0.5 * (pc[:, 0, 1] + pc[:, 1, 0]), pc[:, 1, 1]
         out_i, out_j, out_d = [], [], []
         for cls in np.unique(b.cls):  # one tree per class: classes never associate
             rows = np.flatnonzero(b.cls == cls)
             if len(rows) < 2:
                 continue
-            pairs = cKDTree(b.pos[rows]).query_pairs(radius, output_type='ndarray')
+            pos = b.pos[rows]
+            pairs = cKDTree(pos).query_pairs(radius, output_type='ndarray')
             if not len(pairs):
                 continue
-            i, j = rows[pairs[:, 0]], rows[pairs[:, 1]]
-            keep = b.station[i] != b.station[j]
-            i, j = i[keep], j[keep]
-            dx, dy = b.pos[i, 0] - b.pos[j, 0], b.pos[i, 1] - b.pos[j, 1]
-            sa, sb, sc = ca[i] + ca[j], cb[i] + cb[j], cc[i] + cc[j]
+            st = b.station[rows]
+            li, lj = pairs[:, 0], pairs[:, 1]
+            keep = st[li] != st[lj]
+            li, lj = li[keep], lj[keep]
+            x, y = pos[:, 0].copy(), pos[:, 1].copy()
+            a_, b_, c_ = ca[rows], cb[rows], cc[rows]
+            dx, dy = x[li] - x[lj], y[li] - y[lj]
+            sa, sb, sc = a_[li] + a_[lj], b_[li] + b_[lj], c_[li] + c_[lj]
             d2 = (dx * dx * sc - 2.0 * dx * dy * sb + dy * dy * sa) / (sa * sc - sb * sb)
             keep = d2 <= self.gate
-            out_i.append(i[keep])
-            out_j.append(j[keep])
+            out_i.append(rows[li[keep]])
+            out_j.append(rows[lj[keep]])
             out_d.append(d2[keep])
         if not out_i:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
@@ -367,6 +361,10 @@ class Fuser:
 
         graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
         _, labels = connected_components(graph, directed=False)
+        if n and station.min() >= 0 and station.max() < 2 ** 32:
+            key = np.sort((labels.astype(np.int64) << 32) | station)  # (label, station) pairs
+            dup = key[1:][key[1:] == key[:-1]]
+            return labels, np.unique(dup >> 32).astype(labels.dtype)
         order = np.lexsort((station, labels))
         ls, ss = labels[order], station[order]
         dup = (ls[1:] == ls[:-1]) & (ss[1:] == ss[:-1])
@@ -399,21 +397,31 @@ class Fuser:
         in_bad = np.isin(labels[i], bad)
         ei, ej, ed = i[in_bad], j[in_bad], d2[in_bad]
         rows = np.flatnonzero(np.isin(labels, bad))
-        local = {int(r): k for k, r in enumerate(rows)}
-        uf = _UnionFind(len(rows))
-        stations = [{int(station[r])} for r in rows]
-        for e in np.argsort(ed, kind='stable'):
-            a, c = uf.find(local[int(ei[e])]), uf.find(local[int(ej[e])])
+        # Edge ends as positions in ``rows`` (sorted), and plain Python lists for the loop.
+        ei, ej = np.searchsorted(rows, ei).tolist(), np.searchsorted(rows, ej).tolist()
+        parent = list(range(len(rows)))
+
+        def find(k):
+            while parent[k] != k:
+                parent[k] = parent[parent[k]]
+                k = parent[k]
+            return k
+
+        stations = [{s} for s in station[rows].tolist()]
+        for e in np.argsort(ed, kind='stable').tolist():
+            a, c = find(ei[e]), find(ej[e])
             if a != c and not (stations[a] & stations[c]):
-                uf.parent[c] = a
+                parent[c] = a
                 stations[a] |= stations[c]
         roots = {}
-        for k, r in enumerate(rows):
-            root = uf.find(k)
+        new = np.empty(len(rows), dtype=labels.dtype)
+        for k in range(len(rows)):
+            root = find(k)
             if root not in roots:
                 roots[root] = next_label
                 next_label += 1
-            labels[r] = roots[root]
+            new[k] = roots[root]
+        labels[rows] = new
         return labels
 
     # -- fusion -------------------------------------------------------------------------------
@@ -476,12 +484,19 @@ class Fuser:
         return fused, order, starts
 
     def _assign_ids(self, fused: ObjectBatch, keys: np.ndarray, cluster_of: np.ndarray,
-                    stamp: float) -> np.ndarray:
-        """Fused id per cluster, reusing last cycle's ids (see module doc, step 5)."""
+                    stamp: float, key_order=None) -> np.ndarray:
+        """Fused id per cluster, reusing last cycle's ids (see module doc, step 5).
+
+        ``key_order``: ``np.argsort(keys, kind='stable')`` if the caller has it."""
         n = len(fused)
         ids = np.full(n, -1, dtype=np.int64)
         if len(self._prev_keys) and len(keys):
-            pos = np.minimum(np.searchsorted(self._prev_keys, keys), len(self._prev_keys) - 1)
+            if key_order is None:
+                pos = np.searchsorted(self._prev_keys, keys)
+            else:  # sorted queries: the same positions, found cache-friendly
+                pos = np.empty(len(keys), dtype=np.int64)
+                pos[key_order] = np.searchsorted(self._prev_keys, keys[key_order])
+            pos = np.minimum(pos, len(self._prev_keys) - 1)
             hit = self._prev_keys[pos] == keys
             cl, prev = cluster_of[hit], self._prev_ids[pos[hit]]
             if len(cl):
@@ -548,7 +563,7 @@ class Fuser:
         fused, order, starts = self._fuse_clusters(b, labels, key_order)
         cluster_of = np.empty(len(b), dtype=np.int64)
         cluster_of[order] = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(order)]))
-        fused.object_id = self._assign_ids(fused, keys, cluster_of, stamp)
+        fused.object_id = self._assign_ids(fused, keys, cluster_of, stamp, key_order)
         self._prev_keys = keys[key_order]
         self._prev_ids = fused.object_id[cluster_of[key_order]]
         self._prev = fused
@@ -593,6 +608,7 @@ class StationStore:
         self.entries: Dict[int, StationEntry] = {}
         self.expired = 0
         self.out_of_order = 0
+        self._cache = None  # (include_ego, entries, batch) of the last all_objects()
 
     def update(self, station_id: int, stamp_s: float, ego: EgoState, objects: ObjectBatch,
                received_s: float, address=None) -> bool:
@@ -615,11 +631,56 @@ class StationStore:
         return gone
 
     def all_objects(self, include_ego: bool = True) -> ObjectBatch:
-        """Every stored object (and optionally each station's ego state), sorted by station."""
-        parts = []
-        for sid in sorted(self.entries):
-            e = self.entries[sid]
-            parts.append(e.objects)
-            if include_ego:
-                parts.append(ego_batch(sid, e.ego, e.stamp_s))
-        return ObjectBatch.concat(parts)
+        """Every stored object (and optionally each station's ego state), sorted by station.
+
+        Same rows as concatenating, per station, its objects then :func:`ego_batch`; the ego
+        rows are built for all stations at once, and the result is reused while no station's
+        list changed (treat it as read-only)."""
+        sids = sorted(self.entries)
+        entries = [self.entries[sid] for sid in sids]
+        cached = self._cache
+        if cached is not None and cached[0] == include_ego and len(cached[1]) == len(entries) \
+                and all(a is b for a, b in zip(cached[1], entries)):
+            return cached[2]
+        parts = [e.objects for e in entries]
+        if include_ego and entries:
+            egos = ego_batches(sids, [e.ego for e in entries], [e.stamp_s for e in entries])
+            fields = [f.name for f in dataclasses.fields(ObjectBatch) if f.name != 'source_ids']
+            cols = {f: getattr(egos, f) for f in fields}
+            out = {}
+            for f in fields:
+                pieces = []
+                for k, e in enumerate(entries):
+                    if len(e.objects):
+                        pieces.append(getattr(e.objects, f))
+                    pieces.append(cols[f][k:k + 1])
+                out[f] = np.concatenate(pieces)
+            ids = None
+            if any(len(e.objects) and e.objects.source_ids is not None for e in entries):
+                ids = []
+                for e in entries:
+                    if len(e.objects):
+                        ids.extend(e.objects.source_ids or [[] for _ in range(len(e.objects))])
+                    ids.append([])
+            result = ObjectBatch(source_ids=ids, **out)
+        else:
+            result = ObjectBatch.concat(parts)
+        self._cache = (include_ego, entries, result)
+        return result
+
+
+def ego_batches(station_ids, egos, stamps, velocity_var: float = 0.25) -> ObjectBatch:
+    """:func:`ego_batch` of many stations as one batch (row k: ``station_ids[k]``)."""
+    n = len(station_ids)
+    return ObjectBatch(
+        station=np.array(station_ids, dtype=np.int64).reshape(n),
+        object_id=np.full(n, EGO_OBJECT_ID, dtype=np.int64),
+        stamp=np.array(stamps, dtype=float).reshape(n),
+        cls=np.full(n, int(ObjectClass.VEHICLE), dtype=np.int64), cls_conf=np.ones(n),
+        pos=np.array([e.position for e in egos], dtype=float).reshape(n, 2),
+        pos_cov=np.array([e.position_cov for e in egos], dtype=float).reshape(n, 2, 2),
+        vel=np.array([e.velocity for e in egos], dtype=float).reshape(n, 2),
+        vel_cov=np.repeat(np.eye(2)[None] * velocity_var, n, axis=0),
+        yaw=np.array([e.yaw for e in egos], dtype=float).reshape(n), z=np.zeros(n),
+        dims=np.repeat(np.array([[4.5, 1.8, 1.5]]), n, axis=0),
+        sensors=np.full(n, int(Sensor.V2X), dtype=np.int64), existence=np.ones(n))
