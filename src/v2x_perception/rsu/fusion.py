@@ -360,6 +360,10 @@ class Fuser:
         from scipy.sparse.csgraph import connected_components
 
         graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+        # Connectivity depends neither on duplicate edges nor on the order of the column
+        # indices in a row: skip the canonical-format pass of tocsr() (a sort of all edges).
+        graph.has_canonical_format = True
+        graph = graph.tocsr()
         _, labels = connected_components(graph, directed=False)
         if n and station.min() >= 0 and station.max() < 2 ** 32:
             key = np.sort((labels.astype(np.int64) << 32) | station)  # (label, station) pairs
@@ -646,21 +650,22 @@ class StationStore:
         if include_ego and entries:
             egos = ego_batches(sids, [e.ego for e in entries], [e.stamp_s for e in entries])
             fields = [f.name for f in dataclasses.fields(ObjectBatch) if f.name != 'source_ids']
-            cols = {f: getattr(egos, f) for f in fields}
+            full = [len(b) > 0 for b in parts]
             out = {}
             for f in fields:
+                col = getattr(egos, f)
                 pieces = []
-                for k, e in enumerate(entries):
-                    if len(e.objects):
-                        pieces.append(getattr(e.objects, f))
-                    pieces.append(cols[f][k:k + 1])
+                for k, b in enumerate(parts):
+                    if full[k]:
+                        pieces.append(getattr(b, f))
+                    pieces.append(col[k:k + 1])
                 out[f] = np.concatenate(pieces)
             ids = None
-            if any(len(e.objects) and e.objects.source_ids is not None for e in entries):
+            if any(f and b.source_ids is not None for f, b in zip(full, parts)):
                 ids = []
-                for e in entries:
-                    if len(e.objects):
-                        ids.extend(e.objects.source_ids or [[] for _ in range(len(e.objects))])
+                for f, b in zip(full, parts):
+                    if f:
+                        ids.extend(b.source_ids or [[] for _ in range(len(b))])
                     ids.append([])
             result = ObjectBatch(source_ids=ids, **out)
         else:
