@@ -267,21 +267,27 @@ class FusedObjects:
         return mask
 
 
+def _stable_argsort_small(v: np.ndarray) -> np.ndarray:
+    """``np.argsort(v, kind='stable')`` for non-negative ints; below 2^16 numpy radix-sorts
+    them in linear time (same permutation: a stable sort is unique)."""
+    if len(v) and v.min() >= 0 and v.max() < 2 ** 16:
+        v = v.astype(np.uint16)
+    return np.argsort(v, kind='stable')
+
+
 def _cluster_order(labels, station, object_id, key_order=None):
     """``np.lexsort((object_id, station, labels))``, computed faster: when the source keys
-    (station, object id) fit :func:`source_key`'s int64 packing, their stable rank breaks ties
-    within a cluster, and one argsort of the unique int64 ``labels * n + rank`` does the rest."""
+    (station, object id) fit :func:`source_key`'s int64 packing, the rows sorted stably by key
+    are then sorted stably by label (ties keep (station, object id, row) order)."""
     n = len(labels)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
     if not (station.min() >= 0 and station.max() < 2 ** 31 and object_id.min() >= 0 and
-            object_id.max() < 2 ** 32 and labels.min() >= 0 and labels.max() < n):
+            object_id.max() < 2 ** 32 and labels.min() >= 0):
         return np.lexsort((object_id, station, labels))
     if key_order is None:
         key_order = np.argsort(source_key(station, object_id), kind='stable')
-    rank = np.empty(n, dtype=np.int64)
-    rank[key_order] = np.arange(n)
-    return np.argsort(labels.astype(np.int64) * n + rank)
+    return key_order[_stable_argsort_small(labels[key_order])]
 
 
 def _first_per_group(group: np.ndarray, order: np.ndarray) -> np.ndarray:
@@ -445,15 +451,22 @@ class Fuser:
         # Clusters processed largest first: those with more than ``rank`` members are then a
         # prefix, so each rank works on slices. State: components of position (row 0) and
         # velocity (row 1) estimates, shape (2, n), in that cluster order.
-        by_size = np.argsort(-sizes, kind='stable')
+        by_size = _stable_argsort_small(sizes.max() - sizes) if n else sizes
         sz = sizes[by_size]
         at = starts[by_size]  # position in ``order`` of each cluster's first member
-        pc, vc = b.pos_cov[order], b.vel_cov[order]
-        mx1 = np.stack([b.pos[order, 0], b.vel[order, 0]])
-        mx2 = np.stack([b.pos[order, 1], b.vel[order, 1]])
-        mp11 = np.stack([pc[:, 0, 0], vc[:, 0, 0]])
-        mp12 = np.stack([0.5 * (pc[:, 0, 1] + pc[:, 1, 0]), 0.5 * (vc[:, 0, 1] + vc[:, 1, 0])])
-        mp22 = np.stack([pc[:, 1, 1], vc[:, 1, 1]])
+        pc, vc = b.pos_cov.reshape(-1, 4), b.vel_cov.reshape(-1, 4)
+
+        def gather(p, v):  # (2, N): row 0 position, row 1 velocity component, sorted by order
+            out = np.empty((2, len(order)))
+            np.take(np.ascontiguousarray(p), order, out=out[0])
+            np.take(np.ascontiguousarray(v), order, out=out[1])
+            return out
+
+        mx1 = gather(b.pos[:, 0], b.vel[:, 0])
+        mx2 = gather(b.pos[:, 1], b.vel[:, 1])
+        mp11 = gather(pc[:, 0], vc[:, 0])
+        mp12 = gather(0.5 * (pc[:, 1] + pc[:, 2]), 0.5 * (vc[:, 1] + vc[:, 2]))
+        mp22 = gather(pc[:, 3], vc[:, 3])
         x1, x2 = mx1[:, at], mx2[:, at]
         p11, p12, p22 = mp11[:, at], mp12[:, at], mp22[:, at]
         tr_all = mp11[0] + mp22[0]  # member with the smallest position covariance: yaw, size
