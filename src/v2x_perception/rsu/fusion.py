@@ -275,6 +275,14 @@ def _stable_argsort_small(v: np.ndarray) -> np.ndarray:
     return np.argsort(v, kind='stable')
 
 
+def _dense_index(v: np.ndarray) -> np.ndarray:
+    """``np.searchsorted(np.unique(v), v)`` (rank among the distinct values); linear time when
+    ``v`` is already sorted (rows grouped by station, as :class:`StationStore` delivers them)."""
+    if len(v) > 1 and bool((v[1:] >= v[:-1]).all()):
+        return np.r_[0, np.cumsum(v[1:] != v[:-1])]
+    return np.searchsorted(np.unique(v), v)
+
+
 def _cluster_order(labels, station, object_id, key_order=None):
     """``np.lexsort((object_id, station, labels))``, computed faster: when the source keys
     (station, object id) fit :func:`source_key`'s int64 packing, the rows sorted stably by key
@@ -346,12 +354,13 @@ class Fuser:
         return np.concatenate(out_i), np.concatenate(out_j), np.concatenate(out_d)
 
     @staticmethod
-    def _mutual_best(i, j, d2, station) -> np.ndarray:
+    def _mutual_best(i, j, d2, station, station_index=None) -> np.ndarray:
         """Mask of the edges (i, j) where j is i's closest object of j's station and vice versa:
         an object matches at most one object of any other station (a one-to-one assignment per
         station pair, vectorised); this removes nearly all chains through one station."""
         both_i, both_j, both_d = np.r_[i, j], np.r_[j, i], np.r_[d2, d2]
-        station_index = np.searchsorted(np.unique(station), station)
+        if station_index is None:
+            station_index = _dense_index(station)
         group = both_i * (int(station_index.max()) + 1) + station_index[both_j]
         # One float sort key: d2 <= gate < 16, so group * 16 + d2 orders by group, then d2.
         order = np.argsort(group * 16.0 + np.minimum(both_d, 15.9))
@@ -360,8 +369,9 @@ class Fuser:
         return is_best[:len(i)] & is_best[len(i):]
 
     @staticmethod
-    def _components(n, i, j, station):
-        """(labels, components holding one station twice)."""
+    def _components(n, i, j, station, station_index=None, by_station=None):
+        """(labels, components holding one station twice). ``station_index``: dense index of
+        each row's station (:func:`_dense_index`), ``by_station``: rows stably sorted by it."""
         from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import connected_components
 
@@ -371,6 +381,12 @@ class Fuser:
         graph.has_canonical_format = True
         graph = graph.tocsr()
         _, labels = connected_components(graph, directed=False)
+        if by_station is not None:
+            # Rows sorted by (label, station), two linear-time radix passes.
+            order = by_station[_stable_argsort_small(labels[by_station])]
+            ls, ss = labels[order], station_index[order]
+            dup = (ls[1:] == ls[:-1]) & (ss[1:] == ss[:-1])
+            return labels, np.unique(ls[1:][dup])
         if n and station.min() >= 0 and station.max() < 2 ** 32:
             key = np.sort((labels.astype(np.int64) << 32) | station)  # (label, station) pairs
             dup = key[1:][key[1:] == key[:-1]]
@@ -386,14 +402,17 @@ class Fuser:
         if n < 2:
             return np.arange(n)
         i, j, d2 = self._gated_pairs(b)
-        labels, bad = self._components(n, i, j, b.station)
+        station_index = _dense_index(b.station)
+        by_station = _stable_argsort_small(station_index)
+        labels, bad = self._components(n, i, j, b.station, station_index, by_station)
         if len(bad):
             # Only the conflicting components (typically < 20 % of the edges) are refined.
             conflict = np.isin(labels[i], bad)
             keep = ~conflict
-            keep[conflict] = self._mutual_best(i[conflict], j[conflict], d2[conflict], b.station)
+            keep[conflict] = self._mutual_best(i[conflict], j[conflict], d2[conflict], b.station,
+                                               station_index)
             i, j, d2 = i[keep], j[keep], d2[keep]
-            labels, bad = self._components(n, i, j, b.station)
+            labels, bad = self._components(n, i, j, b.station, station_index, by_station)
         self.last_split_components = len(bad)
         if len(bad):
             labels = self._split(labels, bad, i, j, d2, b.station)
