@@ -98,8 +98,9 @@ class ObjectBatch:
         index = np.asarray(index)
         if index.dtype == bool:
             index = np.flatnonzero(index)
-        fields = {f.name: getattr(self, f.name)[index] for f in dataclasses.fields(self)
-                  if f.name != 'source_ids'}
+        # np.take along axis 0: several times faster than fancy indexing for (N, 2, 2) arrays.
+        fields = {f.name: np.take(getattr(self, f.name), index, axis=0)
+                  for f in dataclasses.fields(self) if f.name != 'source_ids'}
         ids = [self.source_ids[i] for i in index] if self.source_ids is not None else None
         return ObjectBatch(source_ids=ids, **fields)
 

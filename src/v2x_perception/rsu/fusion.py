@@ -332,7 +332,7 @@ class Fuser:
             rows = np.flatnonzero(b.cls == cls)
             if len(rows) < 2:
                 continue
-            pos = b.pos[rows]
+            pos = np.take(b.pos, rows, axis=0)
             pairs = cKDTree(pos).query_pairs(radius, output_type='ndarray')
             if not len(pairs):
                 continue
@@ -514,7 +514,7 @@ class Fuser:
             pos_cov=_cov_from_components(p11[0], p12[0], p22[0]),
             vel=np.stack([x1[1], x2[1]], axis=1),
             vel_cov=_cov_from_components(p11[1], p12[1], p22[1]),
-            yaw=b.yaw[best], z=b.z[best], dims=b.dims[best],
+            yaw=b.yaw[best], z=b.z[best], dims=np.take(b.dims, best, axis=0),
             sensors=np.bitwise_or.reduceat(b.sensors[order], starts) | int(Sensor.V2X),
             existence=np.maximum.reduceat(b.existence[order], starts))
         return fused, order, starts

@@ -138,7 +138,7 @@ def select_flat(points: np.ndarray, vehicles: Sequence[Tuple[Sequence[float], fl
     # The polar test on all candidates of all vehicles at once (per-row vehicle parameters).
     yaw = np.array([v[1] for v in vehicles], dtype=float)
     fov = np.array([v[2].fov_rad for v in vehicles], dtype=float)
-    d = points[idx] - centres[owner]
+    d = np.take(points, idx, axis=0) - np.take(centres, owner, axis=0)
     keep = _in_range_rows(d, radius[owner], yaw[owner], fov[owner])
     offsets = np.zeros(k + 1, dtype=np.int64)
     np.cumsum(np.bincount(owner[keep], minlength=k), out=offsets[1:])
