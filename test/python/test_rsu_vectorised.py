@@ -1,0 +1,374 @@
+"""The vectorised RSU core against small, straightforward reference implementations.
+
+Each reference below is the previous (or an obviously correct brute-force) version of a
+vectorised function; they are compared on seeded random cases and on edge cases: no objects,
+one station, all objects in one place, headings and sectors across +-pi.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from v2x_perception.rsu import fusion as F
+from v2x_perception.rsu.batch import ObjectBatch
+from v2x_perception.rsu.fusion import (Fuser, FusionConfig, StationStore, covariance_intersection,
+                                       ego_batch)
+from v2x_perception.rsu.polar_filter import (RangeModel, global_to_local, in_range,
+                                             localise_flat, localise_many, select_flat,
+                                             select_for_vehicles)
+from v2x_perception.v2x.objects import EgoState, Sensor
+
+FIELDS = [f.name for f in dataclasses.fields(ObjectBatch) if f.name != 'source_ids']
+
+
+# -- random inputs ------------------------------------------------------------------------------
+def random_cov(rng, n, lo=0.01, hi=0.5):
+    a = rng.normal(size=(n, 2, 2)) * math.sqrt(hi)
+    return a @ np.swapaxes(a, 1, 2) + lo * np.eye(2)
+
+
+def random_batch(rng, n, stations=(1, 2, 3, 4), spread=20.0, classes=(1, 2), stamp=10.0,
+                 same_place=False):
+    """n objects of random stations; ``same_place``: all at one position with one covariance."""
+    st = np.sort(rng.choice(np.asarray(stations, dtype=np.int64), n))
+    oid = np.zeros(n, dtype=np.int64)
+    for s in np.unique(st):  # object ids unique within a station
+        rows = np.flatnonzero(st == s)
+        oid[rows] = rng.permutation(1000)[:len(rows)]
+    pos = np.zeros((n, 2)) if same_place else rng.uniform(-spread, spread, (n, 2))
+    pos_cov = np.repeat(np.eye(2)[None] * 0.2, n, 0) if same_place else random_cov(rng, n)
+    return ObjectBatch(
+        station=st, object_id=oid, stamp=np.full(n, stamp) if same_place else
+        stamp - rng.uniform(0, 0.1, n),
+        cls=rng.choice(np.asarray(classes, dtype=np.int64), n), cls_conf=rng.uniform(0.5, 1, n),
+        pos=pos, pos_cov=pos_cov, vel=np.zeros((n, 2)) if same_place else rng.normal(0, 1, (n, 2)),
+        vel_cov=random_cov(rng, n, hi=0.1),
+        yaw=rng.uniform(-4, 4, n), z=rng.normal(size=n), dims=rng.uniform(0.5, 3, (n, 3)),
+        sensors=rng.integers(1, 8, n), existence=rng.uniform(0.3, 1, n))
+
+
+def prepared(fuser, objects, stamp):
+    """The batch Fuser.fuse works on (regularised, predicted), as in fuse()."""
+    cfg = fuser.config
+    b = dataclasses.replace(objects)
+    b.pos_cov = F.regularise(objects.pos_cov, cfg.cov_floor)
+    b.vel_cov = F.regularise(objects.vel_cov, cfg.cov_floor)
+    b.stamp = np.maximum(objects.stamp, stamp - cfg.max_prediction_s)
+    return b.predicted(stamp)
+
+
+CASES = [  # (seed, n, stations, spread, same_place)
+    (0, 0, (1, 2), 10.0, False),  # no objects
+    (1, 1, (1,), 10.0, False),
+    (2, 60, (7,), 5.0, False),  # one station: nothing may merge
+    (3, 40, (1, 2, 3, 4, 5, 6), 0.0, True),  # all objects in one place
+    (4, 300, (1, 2, 3, 4, 5), 15.0, False),
+    (5, 800, tuple(range(1, 30)), 40.0, False),
+    (6, 200, (3, 2 ** 31 + 5, 2 ** 32 - 2), 8.0, False),  # station ids beyond int32
+]
+
+
+# -- references -----------------------------------------------------------------------------------
+def ref_gated_pairs(b, gate, radius):
+    """Brute force: every pair of different stations, same class, within the pre-gate radius
+    and inside the chi-square gate."""
+    n = len(b)
+    i, j = np.triu_indices(n, 1)
+    d = b.pos[i] - b.pos[j]
+    ok = (b.cls[i] == b.cls[j]) & (b.station[i] != b.station[j]) & \
+        (np.hypot(d[:, 0], d[:, 1]) <= radius)
+    i, j = i[ok], j[ok]
+    d2 = F.mahalanobis2(b.pos[i], b.pos_cov[i], b.pos[j], b.pos_cov[j])
+    ok = d2 <= gate
+    return i[ok], j[ok], d2[ok]
+
+
+def ref_components(n, i, j, station):
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    _, labels = connected_components(coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)),
+                                     directed=False)
+    order = np.lexsort((station, labels))
+    ls, ss = labels[order], station[order]
+    dup = (ls[1:] == ls[:-1]) & (ss[1:] == ss[:-1])
+    return labels, np.unique(ls[1:][dup])
+
+
+def ref_split(labels, bad, i, j, d2, station):
+    """The previous greedy constrained linkage (union-find object, numpy scalars)."""
+    labels = labels.copy()
+    next_label = labels.max() + 1
+    in_bad = np.isin(labels[i], bad)
+    ei, ej, ed = i[in_bad], j[in_bad], d2[in_bad]
+    rows = np.flatnonzero(np.isin(labels, bad))
+    local = {int(r): k for k, r in enumerate(rows)}
+    parent = list(range(len(rows)))
+
+    def find(k):
+        while parent[k] != k:
+            k = parent[k]
+        return k
+
+    stations = [{int(station[r])} for r in rows]
+    for e in np.argsort(ed, kind='stable'):
+        a, c = find(local[int(ei[e])]), find(local[int(ej[e])])
+        if a != c and not (stations[a] & stations[c]):
+            parent[c] = a
+            stations[a] |= stations[c]
+    roots = {}
+    for k, r in enumerate(rows):
+        root = find(k)
+        if root not in roots:
+            roots[root] = next_label
+            next_label += 1
+        labels[r] = roots[root]
+    return labels
+
+
+def ref_fuse_clusters(b, labels, crit):
+    """Per cluster, sequential CI of its members in (station, object id) order with the public
+    (N, 2, 2) covariance_intersection; yaw/z/dims from the member of smallest position trace."""
+    order = np.lexsort((b.object_id, b.station, labels))
+    out = {f: [] for f in ('pos', 'pos_cov', 'vel', 'vel_cov', 'yaw', 'z', 'dims', 'cls_conf',
+                           'sensors', 'existence', 'cls', 'stamp')}
+    groups = []
+    for lab in np.unique(labels):  # clusters in label order
+        m = order[labels[order] == lab]
+        groups.append(m)
+        x, p, v, q = b.pos[m[0]], b.pos_cov[m[0]], b.vel[m[0]], b.vel_cov[m[0]]
+        for r in m[1:]:
+            x, p, _ = covariance_intersection(x, p, b.pos[r], b.pos_cov[r], crit)
+            v, q, _ = covariance_intersection(v, q, b.vel[r], b.vel_cov[r], crit)
+        tr = b.pos_cov[m, 0, 0] + b.pos_cov[m, 1, 1]
+        best = m[np.flatnonzero(tr == tr.min())[0]]
+        for f, val in (('pos', x), ('pos_cov', p), ('vel', v), ('vel_cov', q),
+                       ('yaw', b.yaw[best]), ('z', b.z[best]), ('dims', b.dims[best]),
+                       ('cls_conf', b.cls_conf[m].max()), ('existence', b.existence[m].max()),
+                       ('sensors', np.bitwise_or.reduce(b.sensors[m]) | int(Sensor.V2X)),
+                       ('cls', b.cls[m[0]]), ('stamp', b.stamp[m[0]])):
+            out[f].append(val)
+    return {f: np.array(v) for f, v in out.items()}, order, groups
+
+
+def ref_select(points, vehicles):
+    return [np.flatnonzero(in_range(points, pos, yaw, model)) for pos, yaw, model in vehicles]
+
+
+# -- fusion core ----------------------------------------------------------------------------------
+@pytest.mark.parametrize('seed,n,stations,spread,same_place', CASES)
+def test_gated_pairs_equal_brute_force(seed, n, stations, spread, same_place):
+    rng = np.random.default_rng(seed)
+    f = Fuser()
+    b = prepared(f, random_batch(rng, n, stations, spread, same_place=same_place), 10.0)
+    if n < 2:
+        assert len(f._clusters(b)) == n
+        return
+    i, j, d2 = f._gated_pairs(b)
+    radius = min(f.config.max_gate_distance_m,
+                 math.sqrt(f.gate * 2.0 * float(F._max_eig2(b.pos_cov).max())))
+    ri, rj, rd = ref_gated_pairs(b, f.gate, radius)
+    got = sorted(zip(np.minimum(i, j).tolist(), np.maximum(i, j).tolist(), d2.tolist()))
+    want = sorted(zip(ri.tolist(), rj.tolist(), rd.tolist()))
+    assert [g[:2] for g in got] == [w[:2] for w in want]
+    assert np.allclose([g[2] for g in got], [w[2] for w in want], rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize('seed,n,stations,spread,same_place', CASES)
+def test_components_and_split_equal_reference(seed, n, stations, spread, same_place):
+    rng = np.random.default_rng(seed)
+    f = Fuser()
+    b = prepared(f, random_batch(rng, n, stations, spread, same_place=same_place), 10.0)
+    if n < 2:
+        return
+    i, j, d2 = f._gated_pairs(b)
+    want_labels, want_bad = ref_components(n, i, j, b.station)
+    si = F._dense_index(b.station)
+    assert np.array_equal(si, np.searchsorted(np.unique(b.station), b.station))
+    for args in ((), (si, F._stable_argsort_small(si))):
+        labels, bad = Fuser._components(n, i, j, b.station, *args)
+        assert np.array_equal(labels, want_labels) and np.array_equal(bad, want_bad)
+    if len(want_bad):
+        assert np.array_equal(Fuser._split(want_labels, want_bad, i, j, d2, b.station),
+                              ref_split(want_labels, want_bad, i, j, d2, b.station))
+    # Whatever the input, no cluster holds one station twice.
+    labels = f._clusters(b)
+    key = np.unique(np.stack([labels, b.station]), axis=1)
+    assert key.shape[1] == n
+
+
+def test_dense_index_and_stable_argsort_edge_cases():
+    rng = np.random.default_rng(8)
+    for v in (np.zeros(0, np.int64), np.array([5]), np.array([3, 3, 3]), rng.integers(0, 9, 50),
+              np.sort(rng.integers(0, 2 ** 40, 50)), rng.integers(0, 2 ** 40, 50)):
+        assert np.array_equal(F._dense_index(v), np.searchsorted(np.unique(v), v))
+        assert np.array_equal(F._stable_argsort_small(v), np.argsort(v, kind='stable'))
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_cluster_order_equals_lexsort(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(0, 400))
+    labels = rng.integers(0, max(1, n // 3), n)
+    station = rng.choice([1, 2, 9, 2 ** 31 - 1], n).astype(np.int64)
+    object_id = rng.choice([0, 5, 6, 2 ** 32 - 1, int(rng.integers(0, 99))], n).astype(np.int64)
+    want = np.lexsort((object_id, station, labels))
+    assert np.array_equal(F._cluster_order(labels, station, object_id), want)
+    key_order = np.argsort(F.source_key(station, object_id), kind='stable')
+    assert np.array_equal(F._cluster_order(labels, station, object_id, key_order), want)
+    # Keys outside the int64 packing (negative ids, huge stations) take the lexsort path.
+    object_id[:1] = -3
+    station[-1:] = 2 ** 40
+    assert np.array_equal(F._cluster_order(labels, station, object_id),
+                          np.lexsort((object_id, station, labels)))
+
+
+@pytest.mark.parametrize('criterion', ['trace', 'det'])
+@pytest.mark.parametrize('seed,n,stations,spread,same_place', CASES)
+def test_fuse_clusters_equal_sequential_ci(criterion, seed, n, stations, spread, same_place):
+    rng = np.random.default_rng(seed)
+    f = Fuser(FusionConfig(ci_criterion=criterion))
+    b = prepared(f, random_batch(rng, n, stations, spread, same_place=same_place), 10.0)
+    if n == 0:
+        assert len(f.fuse(b, 10.0).batch) == 0
+        return
+    labels = f._clusters(b)
+    fused, order, starts = f._fuse_clusters(b, labels)
+    want, want_order, groups = ref_fuse_clusters(b, labels, criterion)
+    assert np.array_equal(order, want_order)
+    assert [list(fused_members) for fused_members in np.split(order, starts[1:])] == \
+        [list(g) for g in groups]
+    for name, val in want.items():
+        got = getattr(fused, name)
+        if got.dtype.kind == 'f':
+            assert np.allclose(got, val, rtol=1e-9, atol=1e-12), name
+        else:
+            assert np.array_equal(got, val), name
+
+
+def test_ci_components_equal_covariance_intersection():
+    rng = np.random.default_rng(4)
+    n = 500
+    xa, xb = rng.normal(size=(n, 2)), rng.normal(size=(n, 2))
+    pa, pb = random_cov(rng, n), random_cov(rng, n)
+    pb[:50] = pa[:50]  # identical inputs: the tie goes to w = 0.5
+    for crit in ('trace', 'det'):
+        (x1, x2), (p11, p12, p22), w = F._ci_components(
+            (xa[:, 0], xa[:, 1]), F._sym_components(pa), (xb[:, 0], xb[:, 1]),
+            F._sym_components(pb), crit)
+        for k in range(0, n, 37):  # one by one, the public function
+            x, p, wk = covariance_intersection(xa[k], pa[k], xb[k], pb[k], crit)
+            assert np.allclose([x1[k], x2[k]], x) and np.allclose(w[k], wk)
+            assert np.allclose([[p11[k], p12[k]], [p12[k], p22[k]]], p)
+        assert np.all(w[:50] == 0.5)
+
+
+def test_fuse_one_place_many_stations_and_one_station():
+    rng = np.random.default_rng(12)
+    b = random_batch(rng, 30, stations=(1, 2, 3, 4, 5), same_place=True, classes=(1,))
+    res = Fuser().fuse(b, 10.0)
+    # Identical detections: at least as many fused objects as the busiest station has objects,
+    # fewer than the inputs, and never one station twice in a fused object.
+    assert np.bincount(b.station).max() <= len(res) < len(b)
+    assert sorted(np.concatenate([res.members(k) for k in range(len(res))]).tolist()) == \
+        list(range(len(b)))
+    for k in range(len(res)):
+        st = b.station[res.members(k)]
+        assert len(set(st.tolist())) == len(st)
+    one = random_batch(rng, 25, stations=(4,), spread=1.0)
+    assert len(Fuser().fuse(one, 10.0)) == 25
+
+
+# -- station store ------------------------------------------------------------------------------
+def ref_all_objects(store, include_ego=True):
+    parts = []
+    for sid in sorted(store.entries):
+        e = store.entries[sid]
+        parts.append(e.objects)
+        if include_ego:
+            parts.append(ego_batch(sid, e.ego, e.stamp_s))
+    return ObjectBatch.concat(parts)
+
+
+def test_all_objects_equal_reference_and_cache_invalidation():
+    rng = np.random.default_rng(2)
+    store = StationStore(expiry_s=1.0)
+    assert len(store.all_objects()) == 0
+    for sid, n in ((5, 10), (2, 0), (9, 3)):
+        b = random_batch(rng, n, stations=(sid,))
+        ego = EgoState(position=rng.normal(size=2), yaw=1.0, velocity=rng.normal(size=2))
+        store.update(sid, 10.0, ego, b if n else ObjectBatch.empty(), received_s=100.0)
+    for inc in (True, False):
+        got, want = store.all_objects(inc), ref_all_objects(store, inc)
+        for name in FIELDS:
+            assert np.array_equal(getattr(got, name), getattr(want, name)), name
+    first = store.all_objects()
+    assert store.all_objects() is first  # nothing changed: reused
+    store.update(2, 10.1, EgoState(position=(1.0, 2.0)), ObjectBatch.empty(), received_s=100.4)
+    second = store.all_objects()
+    assert second is not first and np.allclose(second.pos[second.station == 2], [1.0, 2.0])
+    assert store.expire(101.2) == [5, 9]
+    assert np.array_equal(store.all_objects().station, [2])
+
+
+# -- polar filter ---------------------------------------------------------------------------------
+def vehicles_for(rng, k, spread=60.0):
+    yaws = [math.pi, -math.pi, math.pi - 1e-3, -math.pi + 1e-3, 3 * math.pi]
+    return [(rng.uniform(-spread, spread, 2),
+             float(rng.choice(yaws)) if rng.random() < 0.5 else float(rng.uniform(-4, 4)),
+             RangeModel(float(rng.uniform(5, 60)),
+                        float(rng.choice([2 * math.pi, 7.0, rng.uniform(0.1, 6.0)]))))
+            for _ in range(k)]
+
+
+@pytest.mark.parametrize('seed', range(8))
+def test_select_flat_equals_per_vehicle_in_range(seed):
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-80, 80, (int(rng.integers(0, 3000)), 2))
+    vehicles = vehicles_for(rng, int(rng.integers(1, 25)))
+    # Objects exactly at a vehicle (r = 0) and on the radius along the sector's edge.
+    pos, yaw, model = vehicles[0]
+    edge = np.array([pos, pos + model.radius_m * np.array([math.cos(yaw), math.sin(yaw)])])
+    points = np.concatenate([points, edge])
+    want = ref_select(points, vehicles)
+    idx, offsets = select_flat(points, vehicles)
+    assert offsets[0] == 0 and offsets[-1] == len(idx)
+    for k, w in enumerate(want):
+        assert np.array_equal(idx[offsets[k]:offsets[k + 1]], w)
+    got = select_for_vehicles(points, vehicles)
+    assert all(np.array_equal(g, w) and g.dtype == np.int64 for g, w in zip(got, want))
+
+
+def test_select_edge_cases():
+    rng = np.random.default_rng(1)
+    vehicles = vehicles_for(rng, 3)
+    idx, offsets = select_flat(np.zeros((0, 2)), vehicles)
+    assert len(idx) == 0 and offsets.tolist() == [0, 0, 0, 0]
+    assert select_for_vehicles(np.zeros((0, 2)), vehicles)[2].size == 0
+    assert select_for_vehicles(rng.normal(size=(5, 2)), []) == []
+    # All objects in one place, at the vehicle: inside any sector.
+    one = [(np.array([1.0, 1.0]), math.pi, RangeModel(1.0, 0.2))]
+    assert select_for_vehicles(np.ones((7, 2)), one)[0].tolist() == list(range(7))
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_localise_flat_equals_global_to_local(seed):
+    rng = np.random.default_rng(seed)
+    b = random_batch(rng, 400, spread=60.0)
+    b.pos_cov[:5, 0, 1] += 0.01  # asymmetric input is rotated as given
+    vehicles = vehicles_for(rng, 7)
+    sel = ref_select(b.pos, vehicles)
+    local, offsets = localise_many(b, sel, vehicles)
+    flat = localise_flat(b, np.concatenate(sel), offsets, vehicles)
+    for k, ((pos, yaw, _), s) in enumerate(zip(vehicles, sel)):
+        want = global_to_local(b.take(s), pos, yaw)
+        rows = np.arange(offsets[k], offsets[k + 1])
+        for got in (local.take(rows), flat.take(rows)):
+            for name in FIELDS:
+                assert np.allclose(getattr(got, name), getattr(want, name), rtol=1e-12,
+                                   atol=1e-12), name
+    empty, off = localise_many(b, [np.zeros(0, np.int64)] * 2, vehicles[:2])
+    assert len(empty) == 0 and off.tolist() == [0, 0, 0]
+    assert len(localise_flat(b, np.zeros(0, np.int64), np.zeros(3, np.int64), vehicles[:2])) == 0
