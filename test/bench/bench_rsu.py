@@ -8,7 +8,8 @@ range filter plus the local-frame conversion for every vehicle. Prints per-cycle
 percentiles and the end-to-end latency (list stamp -> filtered lists ready) percentiles.
 
 Run:  cd /work/main && PYTHONPATH=src /usr/bin/python3 test/bench/bench_rsu.py
-      (options: --obus 100 --objects 200 --rate 10 --cycles 50 --seed 1)
+      (options: --obus 100 --objects 200 --rate 10 --cycles 50 --seed 1 --runs 1;
+       --runs 5 reports the median of five runs' percentiles)
 """
 
 import argparse
@@ -26,8 +27,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 
 from v2x_perception.rsu.batch import ObjectBatch  # noqa: E402
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore  # noqa: E402
-from v2x_perception.rsu.polar_filter import (RangeModel, localise_many,  # noqa: E402
-                                             select_for_vehicles)
+from v2x_perception.rsu.polar_filter import (RangeModel, localise_flat,  # noqa: E402
+                                             select_flat)
 from v2x_perception.v2x.objects import EgoState  # noqa: E402
 
 
@@ -64,22 +65,16 @@ def obu_list(rng, station, t, obu_pos, truth, n_objects):
 T0 = 1000.0
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument('--obus', type=int, default=100)
-    ap.add_argument('--objects', type=int, default=200)
-    ap.add_argument('--rate', type=float, default=10.0, help='OBU list rate and RSU cycle [Hz]')
-    ap.add_argument('--cycles', type=int, default=50)
-    ap.add_argument('--criterion', default='trace', choices=['trace', 'det'])
-    ap.add_argument('--seed', type=int, default=1)
-    args = ap.parse_args()
-    rng = np.random.default_rng(args.seed)
+def run(args, seed):
+    """One measurement: ``args.cycles`` cycles (the first 3 are warm-up). Returns per-cycle
+    lists (wall and CPU times in ms, latencies in ms, counts)."""
+    rng = np.random.default_rng(seed)
     truth_pos, truth_vel, truth_cls, obus, yaws, radius = make_world(rng, args.obus, args.objects)
     period = 1.0 / args.rate
     fuser = Fuser(FusionConfig(ci_criterion=args.criterion))
     store = StationStore(expiry_s=1.0)
     model = RangeModel(radius, 2 * math.pi)
-    fuse_ms, filt_ms, cycle_ms, cpu_ms, latency_ms, n_fused, n_sent, n_in = ([] for _ in range(8))
+    out = {k: [] for k in ('fuse', 'filter', 'cycle', 'cpu', 'latency', 'fused', 'sent', 'in')}
     t = T0
     for cycle in range(args.cycles):
         t += period
@@ -97,43 +92,76 @@ def main():
         fused = fuser.fuse(objects, t)
         wall1 = time.perf_counter()
         vehicles = [(e.ego.position, e.ego.yaw, model) for e in store.entries.values()]
-        selections = select_for_vehicles(fused.batch.pos, vehicles)
-        local, offsets = localise_many(fused.batch, selections, vehicles)
+        idx, offsets = select_flat(fused.batch.pos, vehicles)
+        local = localise_flat(fused.batch, idx, offsets, vehicles)
         sent = len(local)
         wall2 = time.perf_counter()
         cpu2 = time.process_time()
         if cycle < 3:
             continue  # warm-up (imports, caches)
-        fuse_ms.append((wall1 - wall0) * 1e3)
-        filt_ms.append((wall2 - wall1) * 1e3)
-        cycle_ms.append((wall2 - wall0) * 1e3)
-        cpu_ms.append((cpu2 - cpu0) * 1e3)
+        out['fuse'].append((wall1 - wall0) * 1e3)
+        out['filter'].append((wall2 - wall1) * 1e3)
+        out['cycle'].append((wall2 - wall0) * 1e3)
+        out['cpu'].append((cpu2 - cpu0) * 1e3)
         # End-to-end: from a list's stamp to the end of the cycle that used it.
-        latency_ms.extend(((t - stamps) + (wall2 - wall0)) * 1e3)
-        n_fused.append(len(fused.batch))
-        n_sent.append(sent)
-        n_in.append(len(objects))
+        out['latency'].extend(((t - stamps) + (wall2 - wall0)) * 1e3)
+        out['fused'].append(len(fused.batch))
+        out['sent'].append(sent)
+        out['in'].append(len(objects))
+    return out
 
-    def pct(v):
-        return 'p50 %7.1f  p95 %7.1f  p99 %7.1f  max %7.1f' % tuple(
-            np.percentile(v, [50, 95, 99, 100]))
 
+PCT = (50, 95, 99, 100)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument('--obus', type=int, default=100)
+    ap.add_argument('--objects', type=int, default=200)
+    ap.add_argument('--rate', type=float, default=10.0, help='OBU list rate and RSU cycle [Hz]')
+    ap.add_argument('--cycles', type=int, default=50)
+    ap.add_argument('--criterion', default='trace', choices=['trace', 'det'])
+    ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--runs', type=int, default=1,
+                    help='independent runs (seeds seed, seed+1, ...); figures are the median of\n'
+                    'the runs\' percentiles (this VM\'s timings vary by up to 2x)')
+    args = ap.parse_args()
+    runs = []
+    for r in range(args.runs):
+        runs.append(run(args, args.seed + r))
+        if args.runs > 1:
+            res = runs[-1]
+            print('run %d: cycle p50 %.1f p99 %.1f ms, CPU p99 %.1f ms' % (
+                r + 1, *np.percentile(res['cycle'], [50, 99]), np.percentile(res['cpu'], 99)))
+
+    def pct(key):
+        per_run = np.array([np.percentile(res[key], PCT) for res in runs])
+        return np.median(per_run, axis=0)
+
+    def fmt(key):
+        return 'p50 %7.1f  p95 %7.1f  p99 %7.1f  max %7.1f' % tuple(pct(key))
+
+    res = runs[0]
     print('command: PYTHONPATH=src /usr/bin/python3 test/bench/bench_rsu.py ' +
           ' '.join(sys.argv[1:]))
-    print('load: %d OBUs x %d objects at %.0f Hz, %d cycles measured, CI criterion %s, %d cores'
-          % (args.obus, args.objects, args.rate, len(cycle_ms), args.criterion, os.cpu_count()))
+    print('load: %d OBUs x %d objects at %.0f Hz, %d cycles measured x %d run(s), CI criterion '
+          '%s, %d cores' % (args.obus, args.objects, args.rate, len(res['cycle']), args.runs,
+                            args.criterion, os.cpu_count()))
     print('input objects per cycle: %d (incl. %d ego states); fused objects: %d; objects sent to '
-          'vehicles per cycle: %d' % (np.mean(n_in), args.obus, np.mean(n_fused), np.mean(n_sent)))
-    print('fusion          [ms] ' + pct(fuse_ms))
-    print('filter + local  [ms] ' + pct(filt_ms))
-    print('cycle total     [ms] ' + pct(cycle_ms))
-    print('cycle CPU time  [ms] ' + pct(cpu_ms) + '  (process CPU; less sensitive to other load)')
-    print('end-to-end lat. [ms] ' + pct(latency_ms) +
+          'vehicles per cycle: %d' % (np.mean(res['in']), args.obus, np.mean(res['fused']),
+                                      np.mean(res['sent'])))
+    if args.runs > 1:
+        print('figures: median over the runs of each run\'s percentile')
+    print('fusion          [ms] ' + fmt('fuse'))
+    print('filter + local  [ms] ' + fmt('filter'))
+    print('cycle total     [ms] ' + fmt('cycle'))
+    print('cycle CPU time  [ms] ' + fmt('cpu') + '  (process CPU; less sensitive to other load)')
+    print('end-to-end lat. [ms] ' + fmt('latency') +
           '  (list stamp -> filtered lists ready; includes waiting for the next cycle)')
     budget = 1e3 / args.rate
-    print('keeps up: %s (p99 cycle %.1f ms vs budget %.1f ms)' % (
-        'yes' if np.percentile(cycle_ms, 99) < budget else 'NO', np.percentile(cycle_ms, 99),
-        budget))
+    p99 = pct('cycle')[2]
+    print('keeps up: %s (p99 cycle %.1f ms vs budget %.1f ms: %.0f %% of the budget)' % (
+        'yes' if p99 < budget else 'NO', p99, budget, 100.0 * p99 / budget))
 
 
 if __name__ == '__main__':
