@@ -486,8 +486,8 @@ class Fuser:
         mp11 = gather(pc[:, 0], vc[:, 0])
         mp12 = gather(0.5 * (pc[:, 1] + pc[:, 2]), 0.5 * (vc[:, 1] + vc[:, 2]))
         mp22 = gather(pc[:, 3], vc[:, 3])
-        x1, x2 = mx1[:, at], mx2[:, at]
-        p11, p12, p22 = mp11[:, at], mp12[:, at], mp22[:, at]
+        # np.take along axis 1: several times faster than fancy indexing [:, index].
+        x1, x2, p11, p12, p22 = (np.take(v, at, axis=1) for v in (mx1, mx2, mp11, mp12, mp22))
         tr_all = mp11[0] + mp22[0]  # member with the smallest position covariance: yaw, size
         best = at.copy()
         best_tr = tr_all[at]
@@ -496,7 +496,9 @@ class Fuser:
             rows = at[:m] + rank
             (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]), _ = _ci_components(
                 (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]),
-                (mx1[:, rows], mx2[:, rows]), (mp11[:, rows], mp12[:, rows], mp22[:, rows]),
+                (np.take(mx1, rows, axis=1), np.take(mx2, rows, axis=1)),
+                (np.take(mp11, rows, axis=1), np.take(mp12, rows, axis=1),
+                 np.take(mp22, rows, axis=1)),
                 crit)
             tr = tr_all[rows]
             better = np.flatnonzero(tr < best_tr[:m])
@@ -504,7 +506,7 @@ class Fuser:
             best_tr[better] = tr[better]
         back = np.empty(n, dtype=np.int64)
         back[by_size] = np.arange(n)  # cluster k is column back[k]
-        x1, x2, p11, p12, p22 = (v[:, back] for v in (x1, x2, p11, p12, p22))
+        x1, x2, p11, p12, p22 = (np.take(v, back, axis=1) for v in (x1, x2, p11, p12, p22))
         best = order[best[back]]
         fused = ObjectBatch(
             station=np.full(n, -1, dtype=np.int64), object_id=np.zeros(n, dtype=np.int64),
