@@ -522,10 +522,11 @@ class Fuser:
         return fused, order, starts
 
     def _assign_ids(self, fused: ObjectBatch, keys: np.ndarray, cluster_of: np.ndarray,
-                    stamp: float, key_order=None) -> np.ndarray:
+                    stamp: float, key_order=None, order=None) -> np.ndarray:
         """Fused id per cluster, reusing last cycle's ids (see module doc, step 5).
 
-        ``key_order``: ``np.argsort(keys, kind='stable')`` if the caller has it."""
+        ``key_order``: ``np.argsort(keys, kind='stable')``, ``order``: the rows sorted by
+        cluster (:meth:`_fuse_clusters`), if the caller has them (faster, same result)."""
         n = len(fused)
         ids = np.full(n, -1, dtype=np.int64)
         if len(self._prev_keys) and len(keys):
@@ -536,17 +537,25 @@ class Fuser:
                 pos[key_order] = np.searchsorted(self._prev_keys, keys[key_order])
             pos = np.minimum(pos, len(self._prev_keys) - 1)
             hit = self._prev_keys[pos] == keys
-            cl, prev = cluster_of[hit], self._prev_ids[pos[hit]]
+            # Rows with a previous id, in cluster order if known (then ``pair`` is nearly
+            # sorted and its stable sort is close to linear).
+            rows = order[hit[order]] if order is not None else np.flatnonzero(hit)
+            cl, prev = cluster_of[rows], self._prev_ids[pos[rows]]
             if len(cl):
                 pair = cl * (int(prev.max()) + 1) + prev
-                upair, first_idx, votes = np.unique(pair, return_index=True, return_counts=True)
-                pc, pp = cl[first_idx], prev[first_idx]
+                # The distinct (cluster, previous id) pairs, ascending, and their vote counts
+                # (np.unique(pair, return_counts=True), decoded).
+                srt = np.argsort(pair, kind='stable')
+                ps = pair[srt]
+                first = np.flatnonzero(np.r_[True, ps[1:] != ps[:-1]])
+                votes = np.diff(np.r_[first, len(ps)])
+                pc, pp = cl[srt[first]], prev[srt[first]]
                 # Most votes first: each cluster takes its best previous id, and each previous
                 # id goes to its best-voted cluster; losers fall through to the fallback.
                 o = np.lexsort((pp, pc, -votes))
                 fc = _first_per_group(pc, o[np.argsort(pc[o], kind='stable')])
                 fp = _first_per_group(pp, o[np.argsort(pp[o], kind='stable')])
-                win = np.intersect1d(fc, fp)
+                win = np.intersect1d(fc, fp, assume_unique=True)  # one entry per group each
                 ids[pc[win]] = pp[win]
         # Fallback: unclaimed clusters vs vanished fused objects of the same class, closest
         # Mahalanobis pairs first (KD-tree candidates, so it stays cheap when many are free).
@@ -601,7 +610,7 @@ class Fuser:
         fused, order, starts = self._fuse_clusters(b, labels, key_order)
         cluster_of = np.empty(len(b), dtype=np.int64)
         cluster_of[order] = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(order)]))
-        fused.object_id = self._assign_ids(fused, keys, cluster_of, stamp, key_order)
+        fused.object_id = self._assign_ids(fused, keys, cluster_of, stamp, key_order, order)
         self._prev_keys = keys[key_order]
         self._prev_ids = fused.object_id[cluster_of[key_order]]
         self._prev = fused
