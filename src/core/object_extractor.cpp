@@ -17,6 +17,8 @@ std::string ObjectExtractorParams::validate() const
     return "min_cells must be >= 1";
   if (connectivity != 4 && connectivity != 8)
     return "connectivity must be 4 or 8";
+  if (max_gap_cells < 0 || max_gap_cells > 50)
+    return "max_gap_cells must lie in [0, 50]";
   return "";
 }
 
@@ -53,21 +55,37 @@ std::vector<DetectedObject> ObjectExtractor::extract(const GridGeometry& g, cons
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
       mask.at<uint8_t>(y, x) = p[g.linear(x0 + x, y0 + y)] >= seed ? 255 : 0;
+  // Bridge gaps: label the mask dilated by max_gap_cells towards -x and -y (a cell then touches
+  // any seed up to max_gap_cells empty cells away), keep the labels of the seed cells only.
+  cv::Mat bridged = mask;
+  const int gap = params_.max_gap_cells;
+  if (gap > 0)
+  {
+    cv::Mat padded;
+    cv::copyMakeBorder(mask, padded, gap, gap, gap, gap, cv::BORDER_CONSTANT, 0);
+    cv::dilate(padded, padded, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(gap + 1, gap + 1)),
+               cv::Point(0, 0));
+    bridged = padded(cv::Rect(gap, gap, w, h)).clone();
+  }
   cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, params_.connectivity, CV_32S);
+  const int n = cv::connectedComponentsWithStats(bridged, labels, stats, centroids, params_.connectivity, CV_32S);
   // Label 0 is the background; map every other label to an output slot (or -1: too small).
-  std::vector<int> slot(n, -1);
+  std::vector<int> seeds(n, 0), slot(n, -1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (mask.at<uint8_t>(y, x))
+        ++seeds[labels.at<int>(y, x)];
   for (int l = 1; l < n; ++l)
-    if (stats.at<int>(l, cv::CC_STAT_AREA) >= params_.min_cells)
+    if (seeds[l] >= params_.min_cells)
     {
       slot[l] = static_cast<int>(objects.size());
       objects.emplace_back();
-      objects.back().cells.reserve(stats.at<int>(l, cv::CC_STAT_AREA));
+      objects.back().cells.reserve(seeds[l]);
     }
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
     {
-      const int s = slot[labels.at<int>(y, x)];
+      const int s = mask.at<uint8_t>(y, x) ? slot[labels.at<int>(y, x)] : -1;
       if (s >= 0)
         objects[s].cells.push_back({ x0 + x, y0 + y, p[g.linear(x0 + x, y0 + y)] });
     }

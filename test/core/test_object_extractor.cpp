@@ -64,9 +64,29 @@ TEST(ObjectExtractor, connectivityDecidesDiagonalNeighbours)
   p[g.linear(3, 3)] = p[g.linear(4, 4)] = p[g.linear(5, 5)] = 0.9f;
   ObjectExtractorParams params;
   params.min_cells = 1;
+  params.max_gap_cells = 0;
   EXPECT_EQ(ObjectExtractor(params).extract(g, p).size(), 1u);
   params.connectivity = 4;
   EXPECT_EQ(ObjectExtractor(params).extract(g, p).size(), 3u);
+}
+
+TEST(ObjectExtractor, gapsUpToMaxGapCellsAreBridged)
+{
+  // A lidar arc: single echoes two or three empty cells apart.
+  const GridGeometry g = grid();
+  std::vector<float> p(g.size(), 0.0f);
+  p[g.linear(10, 10)] = p[g.linear(13, 10)] = p[g.linear(16, 11)] = 0.9f;  // gaps of 2 cells
+  p[g.linear(30, 10)] = p[g.linear(34, 10)] = 0.9f;                        // gap of 3 cells
+  ObjectExtractorParams params;
+  params.min_cells = 1;
+  params.max_gap_cells = 2;
+  const auto objects = ObjectExtractor(params).extract(g, p);
+  ASSERT_EQ(objects.size(), 3u);
+  EXPECT_EQ(objects[0].cells.size(), 3u);  // only the seed cells, not the bridging ones
+  params.max_gap_cells = 3;
+  EXPECT_EQ(ObjectExtractor(params).extract(g, p).size(), 2u);
+  params.max_gap_cells = 1;
+  EXPECT_EQ(ObjectExtractor(params).extract(g, p).size(), 5u);
 }
 
 TEST(ObjectExtractor, emptyOrMismatchedInputGivesNoObjects)

@@ -38,6 +38,9 @@ struct ObjectExtractorParams
   int min_cells = 2;
   //! Neighbourhood of the connected components: 4 or 8.
   int connectivity = 8;
+  //! Seed cells separated by up to this many empty cells belong to the same object: a lidar
+  //! sees a pedestrian as an arc of single echoes, at 8 m 0.5 deg apart = 7 cm > one 5 cm cell.
+  int max_gap_cells = 2;
 
   std::string validate() const;
 };
