@@ -7,10 +7,11 @@ display_horizon_s: 5.0        # s; predicted_grid shows the horizon nearest to t
 seed_probability: 0.4         # p; dynamic cells at or above it form objects (0.4 = band 70 and up)
 min_cells: 2                  # cells; smaller clusters are noise
 connectivity: 8               # 4 or 8 neighbours
+max_gap_cells: 2              # cells; seed cells this far apart still form one object (lidar arcs have gaps)
 # Tracking (constant-velocity Kalman filter, global nearest neighbour association)
-white_acceleration_psd_m2ps3: 0.01  # m^2/s^3 per axis; smaller = smoother velocity, slower to follow turns
+white_acceleration_psd_m2ps3: 0.0005 # m^2/s^3 per axis; smaller = smoother velocity, slower to follow speed changes
 initial_velocity_std_mps: 1.0       # m/s, prior std of each velocity component of a new track
-measurement_std_m: 0.05             # m per axis, centroid noise (plus the weighted cluster covariance)
+measurement_std_m: 0.03             # m per axis, centroid noise (plus the weighted cluster covariance)
 footprint_covariance_weight: 0.1    # weight of the cluster's own covariance in the measurement covariance
 gate_chi2: 9.21                     # squared Mahalanobis gate (chi^2, 2 dof, 99 %)
 confirm_hits: 3                     # associated detections before a track is confirmed

@@ -32,6 +32,7 @@ ObjectExtractorParams extractorParams(const ros::NodeHandle& pnh)
   p.seed_probability = param(pnh, "seed_probability", p.seed_probability);
   p.min_cells = param(pnh, "min_cells", p.min_cells);
   p.connectivity = param(pnh, "connectivity", p.connectivity);
+  p.max_gap_cells = param(pnh, "max_gap_cells", p.max_gap_cells);
   return p;
 }
 

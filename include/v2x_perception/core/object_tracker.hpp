@@ -16,11 +16,11 @@ struct ObjectTrackerParams
 {
   //! Power spectral density of the white acceleration per axis [m^2/s^3]: smaller gives a
   //! smoother velocity (steady-state std roughly (4 q^3 r dt)^(1/4)), larger follows turns faster.
-  double white_acceleration_psd_m2ps3 = 0.01;
+  double white_acceleration_psd_m2ps3 = 5e-4;
   //! Prior standard deviation of each velocity component of a new track [m/s].
   double initial_velocity_std_mps = 1.0;
   //! Measurement noise of a centroid, per axis [m]; added to the weighted cluster covariance.
-  double measurement_std_m = 0.05;
+  double measurement_std_m = 0.03;
   //! Weight of the cluster's own covariance in the measurement covariance (shape changes).
   double footprint_covariance_weight = 0.1;
   //! Association gate on the squared Mahalanobis distance (chi^2, 2 dof; 9.21 = 99 %).
