@@ -436,21 +436,28 @@ class Fuser:
                 k = parent[k]
             return k
 
-        stations = [{s} for s in station[rows].tolist()]
+        # Station set of each cluster as a bit mask (Python int) over the stations involved.
+        _, bit = np.unique(station[rows], return_inverse=True)
+        masks = [1 << b for b in bit.tolist()]
         for e in np.argsort(ed, kind='stable').tolist():
-            a, c = find(ei[e]), find(ej[e])
-            if a != c and not (stations[a] & stations[c]):
+            a = ei[e]  # find(a), find(c) inlined: path halving
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            c = ej[e]
+            while parent[c] != c:
+                parent[c] = parent[parent[c]]
+                c = parent[c]
+            if a != c and not masks[a] & masks[c]:
                 parent[c] = a
-                stations[a] |= stations[c]
+                masks[a] |= masks[c]
+        # New labels next_label, next_label + 1, ... in order of first appearance of each root.
+        root_of = [find(k) for k in range(len(rows))]
         roots = {}
-        new = np.empty(len(rows), dtype=labels.dtype)
-        for k in range(len(rows)):
-            root = find(k)
-            if root not in roots:
-                roots[root] = next_label
-                next_label += 1
-            new[k] = roots[root]
-        labels[rows] = new
+        for r in root_of:
+            if r not in roots:
+                roots[r] = len(roots)
+        labels[rows] = next_label + np.array([roots[r] for r in root_of], dtype=np.int64)
         return labels
 
     # -- fusion -------------------------------------------------------------------------------
