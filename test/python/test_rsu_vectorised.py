@@ -372,3 +372,18 @@ def test_localise_flat_equals_global_to_local(seed):
     empty, off = localise_many(b, [np.zeros(0, np.int64)] * 2, vehicles[:2])
     assert len(empty) == 0 and off.tolist() == [0, 0, 0]
     assert len(localise_flat(b, np.zeros(0, np.int64), np.zeros(3, np.int64), vehicles[:2])) == 0
+
+
+def test_fused_with_source_equals_contains_source():
+    rng = np.random.default_rng(6)
+    store = StationStore()
+    for sid in (3, 4, 8):
+        b = random_batch(rng, 30, stations=(sid,), spread=6.0)
+        store.update(sid, 10.0, EgoState(position=rng.normal(size=2)), b, received_s=0.0)
+    res = Fuser().fuse(store.all_objects(), 10.0)
+    own = res.fused_with_source(F.EGO_OBJECT_ID)
+    assert sorted(own) == [3, 4, 8]
+    for sid in (3, 4, 8, 99):
+        want = np.flatnonzero(res.contains_source(sid, F.EGO_OBJECT_ID))
+        assert np.array_equal(np.sort(own.get(sid, np.zeros(0, np.int64))), want)
+    assert np.array_equal(np.sort(res.fused_with_source(123456).get(3, [])), [])

@@ -233,6 +233,7 @@ class FusedObjects:
     station: np.ndarray  # reporting station of each input row
     object_id: np.ndarray  # object id of each input row
     _cache: Dict[int, List[str]] = dataclasses.field(default_factory=dict)
+    _where: Optional[np.ndarray] = None  # fused object of each input row, see fused_index()
 
     def __len__(self) -> int:
         return len(self.batch)
@@ -255,16 +256,32 @@ class FusedObjects:
             out.append(ids)
         return out
 
+    def fused_index(self) -> np.ndarray:
+        """The fused object of each input row (computed once)."""
+        if self._where is None:
+            where = np.empty(len(self.order), dtype=np.int64)
+            where[self.order] = np.repeat(np.arange(len(self.starts)),
+                                          np.diff(np.r_[self.starts, len(self.order)]))
+            self._where = where
+        return self._where
+
     def contains_source(self, station_id: int, object_id: int) -> np.ndarray:
         """Boolean mask of the fused objects that have (station_id, object_id) as a source."""
         mask = np.zeros(len(self.batch), dtype=bool)
         rows = np.flatnonzero((self.station == station_id) & (self.object_id == object_id))
         if len(rows):
-            where = np.empty(len(self.order), dtype=np.int64)
-            where[self.order] = np.repeat(np.arange(len(self.starts)),
-                                          np.diff(np.r_[self.starts, len(self.order)]))
-            mask[where[rows]] = True
+            mask[self.fused_index()[rows]] = True
         return mask
+
+    def fused_with_source(self, object_id: int) -> Dict[int, np.ndarray]:
+        """``{station: fused objects having (station, object_id) as a source}`` for every
+        station, in one pass (e.g. each vehicle's own ego object: 100 ``contains_source``
+        calls would scan all rows 100 times)."""
+        rows = np.flatnonzero(self.object_id == object_id)
+        out: Dict[int, List[int]] = {}
+        for s, k in zip(self.station[rows].tolist(), self.fused_index()[rows].tolist()):
+            out.setdefault(s, []).append(k)
+        return {s: np.array(v, dtype=np.int64) for s, v in out.items()}
 
 
 def _stable_argsort_small(v: np.ndarray) -> np.ndarray:

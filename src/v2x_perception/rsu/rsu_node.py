@@ -142,7 +142,8 @@ class RsuNode:
                 e.station_id)))
         selections = select_for_vehicles(fused.batch.pos, vehicles)
         if self.exclude_self and self.include_ego:
-            selections = [sel[~fused.contains_source(e.station_id, EGO_OBJECT_ID)[sel]]
+            own = fused.fused_with_source(EGO_OBJECT_ID)  # the fused object that is the vehicle
+            selections = [sel[~np.isin(sel, own[e.station_id])] if e.station_id in own else sel
                           for e, sel in zip(entries, selections)]
         local, offsets = localise_many(fused.batch, selections, vehicles)
         for k, e in enumerate(entries):
