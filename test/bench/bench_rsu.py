@@ -8,7 +8,7 @@ range filter plus the local-frame conversion for every vehicle. Prints per-cycle
 percentiles and the end-to-end latency (list stamp -> filtered lists ready) percentiles.
 
 Run:  cd /work/main && PYTHONPATH=src /usr/bin/python3 test/bench/bench_rsu.py
-      (options: --obus 100 --objects 200 --rate 10 --cycles 50 --seed 1 --runs 1 --workers 1;
+      (options: --obus 100 --objects 200 --rate 10 --cycles 50 --seed 1 --runs 1;
        --runs 5 reports the median of five runs' percentiles)
 """
 
@@ -71,7 +71,7 @@ def run(args, seed):
     rng = np.random.default_rng(seed)
     truth_pos, truth_vel, truth_cls, obus, yaws, radius = make_world(rng, args.obus, args.objects)
     period = 1.0 / args.rate
-    fuser = Fuser(FusionConfig(ci_criterion=args.criterion), workers=args.workers)
+    fuser = Fuser(FusionConfig(ci_criterion=args.criterion))
     store = StationStore(expiry_s=1.0)
     model = RangeModel(radius, 2 * math.pi)
     out = {k: [] for k in ('fuse', 'filter', 'cycle', 'cpu', 'latency', 'fused', 'sent', 'in')}
@@ -125,9 +125,6 @@ def main():
     ap.add_argument('--runs', type=int, default=1,
                     help='independent runs (seeds seed, seed+1, ...); figures are the median of\n'
                     'the runs\' percentiles (this VM\'s timings vary by up to 2x)')
-    ap.add_argument('--workers', type=int, default=1,
-                    help='threads for the per-class KD-tree gating (same result; helps only\n'
-                    'when the second core is free)')
     args = ap.parse_args()
     runs = []
     for r in range(args.runs):
@@ -148,9 +145,8 @@ def main():
     print('command: PYTHONPATH=src /usr/bin/python3 test/bench/bench_rsu.py ' +
           ' '.join(sys.argv[1:]))
     print('load: %d OBUs x %d objects at %.0f Hz, %d cycles measured x %d run(s), CI criterion '
-          '%s, %d gating thread(s), %d cores' % (
-              args.obus, args.objects, args.rate, len(res['cycle']), args.runs, args.criterion,
-              args.workers, os.cpu_count()))
+          '%s, %d cores' % (args.obus, args.objects, args.rate, len(res['cycle']), args.runs,
+                            args.criterion, os.cpu_count()))
     print('input objects per cycle: %d (incl. %d ego states); fused objects: %d; objects sent to '
           'vehicles per cycle: %d' % (np.mean(res['in']), args.obus, np.mean(res['fused']),
                                       np.mean(res['sent'])))

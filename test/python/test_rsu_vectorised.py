@@ -387,15 +387,3 @@ def test_fused_with_source_equals_contains_source():
         want = np.flatnonzero(res.contains_source(sid, F.EGO_OBJECT_ID))
         assert np.array_equal(np.sort(own.get(sid, np.zeros(0, np.int64))), want)
     assert np.array_equal(np.sort(res.fused_with_source(123456).get(3, [])), [])
-
-
-def test_threaded_gating_gives_the_same_result():
-    rng = np.random.default_rng(10)
-    serial, threaded = Fuser(), Fuser(workers=2)
-    for cycle in range(3):
-        b = random_batch(rng, 600, stations=tuple(range(1, 12)), spread=25.0, classes=(1, 2, 3),
-                         stamp=10.0 + cycle)
-        a, c = serial.fuse(b, 10.0 + cycle), threaded.fuse(b, 10.0 + cycle)
-        assert np.array_equal(a.order, c.order) and np.array_equal(a.starts, c.starts)
-        for name in FIELDS:
-            assert np.array_equal(getattr(a.batch, name), getattr(c.batch, name)), name

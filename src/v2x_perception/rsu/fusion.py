@@ -324,15 +324,8 @@ def _first_per_group(group: np.ndarray, order: np.ndarray) -> np.ndarray:
 class Fuser:
     """Fuses the objects of all stations, cycle after cycle, keeping fused ids stable."""
 
-    def __init__(self, config: Optional[FusionConfig] = None, workers: int = 1):
-        """:param workers: threads for the per-class KD-tree gating (1: none). Only helps when
-            a second core is free; the result does not depend on it."""
+    def __init__(self, config: Optional[FusionConfig] = None):
         self.config = config or FusionConfig()
-        self._pool = None
-        if workers > 1:
-            from concurrent.futures import ThreadPoolExecutor
-
-            self._pool = ThreadPoolExecutor(workers, thread_name_prefix='rsu_gate')
         self.gate = chi2_quantile_2dof(self.config.gate_probability)
         self._next_id = 1
         self._prev_keys = np.zeros(0, dtype=np.int64)  # sorted source keys of last cycle
@@ -351,11 +344,15 @@ class Fuser:
         # tree's local row numbers (much cheaper than (N, 2) / (N, 2, 2) gathers).
         pc = b.pos_cov
         ca, cb, cc = pc[:, 0, 0], 0.5 * (pc[:, 0, 1] + pc[:, 1, 0]), pc[:, 1, 1]
-        def gate_class(rows):
+        out_i, out_j, out_d = [], [], []
+        for cls in np.unique(b.cls):  # one tree per class: classes never associate
+            rows = np.flatnonzero(b.cls == cls)
+            if len(rows) < 2:
+                continue
             pos = np.take(b.pos, rows, axis=0)
             pairs = cKDTree(pos).query_pairs(radius, output_type='ndarray')
             if not len(pairs):
-                return None
+                continue
             st = b.station[rows]
             li, lj = pairs[:, 0], pairs[:, 1]
             keep = st[li] != st[lj]
@@ -366,20 +363,9 @@ class Fuser:
             sa, sb, sc = a_[li] + a_[lj], b_[li] + b_[lj], c_[li] + c_[lj]
             d2 = (dx * dx * sc - 2.0 * dx * dy * sb + dy * dy * sa) / (sa * sc - sb * sb)
             keep = d2 <= self.gate
-            return rows[li[keep]], rows[lj[keep]], d2[keep]
-
-        # One tree per class: classes never associate. With workers > 1 the classes run in
-        # threads (the KD-tree releases the GIL); results are collected in class order, so
-        # the output is the same either way.
-        groups = [np.flatnonzero(b.cls == cls) for cls in np.unique(b.cls)]
-        groups = [rows for rows in groups if len(rows) >= 2]
-        if self._pool is not None and len(groups) > 1:
-            results = list(self._pool.map(gate_class, groups))
-        else:
-            results = [gate_class(rows) for rows in groups]
-        results = [r for r in results if r is not None]
-        out_i, out_j, out_d = [r[0] for r in results], [r[1] for r in results], \
-            [r[2] for r in results]
+            out_i.append(rows[li[keep]])
+            out_j.append(rows[lj[keep]])
+            out_d.append(d2[keep])
         if not out_i:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
         return np.concatenate(out_i), np.concatenate(out_j), np.concatenate(out_d)
