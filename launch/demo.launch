@@ -22,11 +22,16 @@
     <arg name="map" value="binary_grid"/>
     <arg name="start_manager" value="false"/>
   </include>
+  <!-- Tracking and occupancy prediction on the dynamic grid, in the same manager. -->
+  <node pkg="nodelet" type="nodelet" name="occupancy_prediction"
+        args="load v2x_perception/OccupancyPredictionNodelet v2x_manager" output="screen">
+    <rosparam command="load" file="$(find v2x_perception)/config/occupancy_prediction.yaml"/>
+  </node>
   <param name="dynamic_grid/width_m" value="32.0"/>
   <param name="dynamic_grid/height_m" value="16.0"/>
   <param name="dynamic_grid/origin_x_m" value="-6.0"/>
   <param name="dynamic_grid/origin_y_m" value="-8.0"/>
 
   <node pkg="rosbag" type="record" name="demo_recorder"
-        args="--lz4 -O $(arg output_dir)/$(arg scenario).bag /scan /tf /tf_static /ground_truth /prob_grid /dynamic_grid /static_grid /prob_map"/>
+        args="--lz4 -O $(arg output_dir)/$(arg scenario).bag /scan /tf /tf_static /ground_truth /prob_grid /dynamic_grid /static_grid /prob_map /tracked_objects /tracked_objects_markers"/>
 </launch>
