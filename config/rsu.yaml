@@ -22,7 +22,8 @@ exclude_self: true          # do not send a vehicle the fused object that is its
 send_signal_state: true     # also send the signal state to every OBU
 
 fusion:
-  gate_probability: 0.99    # chi-square gate (2 dof) of the Mahalanobis association test
+  gate_probability: 0.9999  # chi-square gate (2 dof) of the Mahalanobis association test: at 0.99 one
+                            # pedestrian seen by two cars splits in about 1 of 700 cycles (duplicates)
   ci_criterion: trace       # Covariance Intersection omega minimises 'trace' or 'det' of P
   max_gate_distance_m: 10.0 # cap of the KD-tree pre-gate radius [m]
   cov_floor: 0.0001         # smallest covariance eigenvalue accepted from senders [m^2]

@@ -210,7 +210,7 @@ class FusionConfig:
         extrapolated further (their age is clamped) [s].
     """
 
-    gate_probability: float = 0.99
+    gate_probability: float = 0.9999
     ci_criterion: str = 'trace'
     max_gate_distance_m: float = 10.0
     cov_floor: float = 1e-4
