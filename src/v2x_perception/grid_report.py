@@ -109,8 +109,9 @@ def evaluate(bag_path):
     metrics = {
         "scans": scans,
         "grids": len(prob),
-        "walking_detection_rate": seen["walking"][0] / max(1, seen["walking"][1]),
-        "standing_detection_rate": seen["standing"][0] / max(1, seen["standing"][1]),
+        # None where the scene has no such pedestrian in view.
+        "walking_detection_rate": seen["walking"][0] / seen["walking"][1] if seen["walking"][1] else None,
+        "standing_detection_rate": seen["standing"][0] / seen["standing"][1] if seen["standing"][1] else None,
         "pedestrian_observations": {k: v[1] for k, v in seen.items()},
         "false_dynamic_cells_per_grid_mean": float(np.mean(false_cells)) if false_cells else 0.0,
         "false_dynamic_cells_per_grid_max": int(np.max(false_cells)) if false_cells else 0,
