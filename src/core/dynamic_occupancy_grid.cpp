@@ -164,7 +164,7 @@ void DynamicOccupancyGrid::refreshExports(size_t cell)
   const CellState& c = cells_[cell];
   if (!c.observed)
     return;  // stays -1 everywhere
-  const int8_t static_band = bandOfLogOdds(c.static_logodds);
+  const int8_t static_band = c.ever_hit ? bandOfLogOdds(c.static_logodds) : bands_.quantize(0.0f);
   static_bands_[cell] = static_band;
   steady_free_[cell] = c.static_logodds <= l_min_ && c.dynamic_prob == 0.0f;
   if (c.dynamic_prob == 0.0f)
@@ -172,7 +172,7 @@ void DynamicOccupancyGrid::refreshExports(size_t cell)
     // The common case (no moving object here): no exp() needed.
     dynamic_bands_[cell] = bands_.quantize(0.0f);
     total_bands_[cell] = static_band;
-    binary_[cell] = c.static_logodds > l_binary_ ? 100 : 0;
+    binary_[cell] = (c.ever_hit && c.static_logodds > l_binary_) ? 100 : 0;
     return;
   }
   const float total = 1.0f - (1.0f - probability(c.static_logodds)) * (1.0f - c.dynamic_prob);

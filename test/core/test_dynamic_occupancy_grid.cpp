@@ -232,3 +232,15 @@ TEST(DynamicOccupancyGrid, flickerNextToStaticStructureIsNotMotion)
   hit(grid, g.linear(6, 2), t + 0.04);  // away from structure: motion
   EXPECT_GT(grid.dynamicProbability(g.linear(6, 2)), 0.5f);
 }
+
+TEST(DynamicOccupancyGrid, cellsWithOnlyFreeEvidenceExportAsFree)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  freeCell(grid, 3, 0.0);  // one beam through an unknown cell: P_s 0.4, yet nothing was seen
+  EXPECT_NEAR(grid.staticProbability(3), 0.4, 1e-6);
+  EXPECT_EQ(grid.staticBands()[3], 0);
+  EXPECT_EQ(grid.totalBands()[3], 0);
+  EXPECT_EQ(grid.binary()[3], 0);
+  hit(grid, 3, 0.04);  // with an echo the bands follow the probability again
+  EXPECT_EQ(grid.staticBands()[3], ProbabilityBands().quantize(grid.staticProbability(3)));
+}

@@ -62,6 +62,11 @@ struct DynamicGridParams
  * P = 1 - (1 - P_s)(1 - P_d): it equals P_s + P_d where the layers do not overlap (the paper's
  * sum), never exceeds 1, and is exactly P_s where P_d = 0.
  *
+ * Cells that only ever had free evidence export as free (also in the binary grid, where
+ * Gmapping's frequency model gives 0 for them): one beam through an unknown cell moves
+ * it from 0.5 to 0.4 only, which Table 1 would paint as band 70 although nothing was ever seen
+ * there (the fringe at the end of the clearing range, rays through unmapped gaps).
+ *
  * Cost is proportional to the cells a scan touches plus the active dynamic cells: decay is applied
  * lazily from a per-cell time stamp, and the exported band grids are kept up to date cell by cell,
  * so no operation per scan walks the whole grid.
@@ -121,7 +126,8 @@ private:
     float dynamic_prob = 0.0f;
     uint32_t touched_in = 0;  //!< id of the last update that observed the cell
     uint8_t observed = 0;
-    uint8_t active = 0;  //!< listed in active_ (dynamic_prob > 0)
+    uint8_t active = 0;    //!< listed in active_ (dynamic_prob > 0)
+    uint8_t ever_hit = 0;  //!< an echo has ever fallen in the cell
   };
   inline bool markTouched(size_t cell);
   bool nearStaticStructure(size_t cell) const;
@@ -191,6 +197,7 @@ inline void DynamicOccupancyGrid::observeHit(size_t cell)
     c.static_logodds = std::min(c.static_logodds + l_hit_, l_max_);
   }
   c.observed = 1;
+  c.ever_hit = 1;
 }
 
 inline void DynamicOccupancyGrid::observeFree(size_t cell)
