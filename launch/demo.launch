@@ -11,7 +11,8 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <!-- start sim time once the grid and the recorder listen -->
-    <arg name="wait_for_subscribers" value="2"/>
+    <arg name="wait_for_subscribers" value="1"/>
+    <arg name="wait_for_topics" value="[scan:2, ground_truth:1, tf:1]"/>
   </include>
 
   <include file="$(find v2x_perception)/launch/dynamic_grid.launch">

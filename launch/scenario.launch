@@ -18,6 +18,9 @@
        record:=true set it to 1 so the recorder misses nothing. -->
   <arg name="wait_for_subscribers" default="$(eval 1 if arg('record') else 0)"/>
 
+  <!-- Topics to wait for: names (wait_for_subscribers each) or "name:count". -->
+  <arg name="wait_for_topics" default="$(eval '[scan, ground_truth, tf]' if arg('record') else '[scan]')"/>
+
   <param name="/use_sim_time" value="true"/>
 
   <node pkg="v2x_perception" type="scenario_node" name="scenario_node" output="screen"
@@ -27,7 +30,7 @@
     <param name="wait_for_subscribers" value="$(arg wait_for_subscribers)"/>
     <param if="$(eval float(arg('duration_s')) > 0)" name="duration_s" value="$(arg duration_s)"/>
     <!-- The recorder subscribes to every topic: wait for all outputs, not only scan. -->
-    <rosparam param="wait_for_topics" subst_value="true">$(eval "[scan, ground_truth, tf]" if arg('record') else "[scan]")</rosparam>
+    <rosparam param="wait_for_topics" subst_value="true">$(arg wait_for_topics)</rosparam>
   </node>
 
   <!-- -a records everything, including the outputs of grid nodes started next to this launch. -->

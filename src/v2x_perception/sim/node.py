@@ -23,7 +23,8 @@ Name                      Type     Default            Meaning
                                                       until each ``~wait_for_topics`` topic has
                                                       this many subscribers
 ``~wait_for_topics``      str list ``[scan]``         of ``scan``, ``ground_truth``, ``tf``,
-                                                      ``clock``
+                                                      ``clock``; ``name:count`` sets that
+                                                      topic's own count
 ``~wait_timeout_s``       float    30.0               then start anyway, with a warning [s]
 ``~duration_s``           float    scenario's         simulated duration override [s]
 ``~seed``                 int      scenario's         noise seed override
@@ -138,7 +139,11 @@ class ScenarioNode:
         if self.real_time_factor < 0.0:
             raise ValueError("~real_time_factor must be >= 0, got %r" % self.real_time_factor)
         self.wait_for_subscribers = int(rospy.get_param("~wait_for_subscribers", 0))
-        self.wait_for_topics = list(rospy.get_param("~wait_for_topics", ["scan"]))
+        # Entries are topic names (wait for ~wait_for_subscribers) or "topic:count".
+        self.wait_for_topics = {}
+        for entry in rospy.get_param("~wait_for_topics", ["scan"]):
+            name, _, count = str(entry).partition(":")
+            self.wait_for_topics[name] = int(count) if count else self.wait_for_subscribers
         unknown = [t for t in self.wait_for_topics if t not in WAITABLE_TOPICS]
         if unknown:
             raise ValueError("~wait_for_topics: unknown %s (allowed: %s)"
@@ -197,17 +202,16 @@ class ScenarioNode:
         self.tf_static_pub.publish(msg)
 
     def _wait_for_subscribers(self):
-        if self.wait_for_subscribers <= 0:
-            return
         publishers = {"scan": self.scan_pub, "ground_truth": self.ground_truth_pub,
                       "tf": self.tf_pub, "clock": self.clock_pub}
-        wanted = [publishers[t] for t in self.wait_for_topics]
-        self.rospy.loginfo("waiting up to %.0f s (wall) for %d subscriber(s) on %s",
-                           self.wait_timeout_s, self.wait_for_subscribers,
-                           ", ".join(p.resolved_name for p in wanted))
+        wanted = [(publishers[t], n) for t, n in self.wait_for_topics.items() if n > 0]
+        if not wanted:
+            return
+        self.rospy.loginfo("waiting up to %.0f s (wall) for subscribers: %s", self.wait_timeout_s,
+                           ", ".join("%d on %s" % (n, p.resolved_name) for p, n in wanted))
         deadline = time.monotonic() + self.wait_timeout_s
         while not self.rospy.is_shutdown():
-            if all(p.get_num_connections() >= self.wait_for_subscribers for p in wanted):
+            if all(p.get_num_connections() >= n for p, n in wanted):
                 return
             if time.monotonic() > deadline:
                 self.rospy.logwarn("subscribers still missing after %.0f s; starting anyway",
