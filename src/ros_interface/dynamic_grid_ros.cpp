@@ -13,56 +13,45 @@
 
 namespace v2x_perception
 {
-namespace
-{
-template <typename T>
-T param(const ros::NodeHandle& nh, const std::string& name, const T& default_value)
-{
-  T value;
-  nh.param<T>(name, value, default_value);
-  return value;
-}
-}  // namespace
-
 DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   : nh_(nh), tf_buffer_(ros::Duration(30.0)), tf_listener_(tf_buffer_, nh, true, ros::TransportHints().tcpNoDelay())
 {
-  grid_frame_ = param<std::string>(pnh, "grid_frame", "map");
-  rolling_window_ = param(pnh, "rolling_window", false);
-  rolling_window_shift_m_ = param(pnh, "rolling_window_shift_m", 1.0);
-  tf_timeout_s_ = param(pnh, "tf_timeout_s", 0.1);
-  tf_tolerance_s_ = param(pnh, "tf_tolerance_s", 0.01);
-  publish_period_ = ros::Duration(std::max(0.0, param(pnh, "publish_period_s", 0.0)));
+  grid_frame_ = pnh.param<std::string>("grid_frame", "map");
+  rolling_window_ = pnh.param("rolling_window", false);
+  rolling_window_shift_m_ = pnh.param("rolling_window_shift_m", 1.0);
+  tf_timeout_s_ = pnh.param("tf_timeout_s", 0.1);
+  tf_tolerance_s_ = pnh.param("tf_tolerance_s", 0.01);
+  publish_period_ = ros::Duration(std::max(0.0, pnh.param("publish_period_s", 0.0)));
 
   GridGeometry g;
-  g.resolution_m = param(pnh, "resolution_m", 0.05);
-  const double width_m = param(pnh, "width_m", 40.0), height_m = param(pnh, "height_m", 40.0);
+  g.resolution_m = pnh.param("resolution_m", 0.05);
+  const double width_m = pnh.param("width_m", 40.0), height_m = pnh.param("height_m", 40.0);
   if (!(g.resolution_m > 0.0) || !(width_m > 0.0) || !(height_m > 0.0))
     throw std::invalid_argument("dynamic_grid: resolution_m, width_m and height_m must be > 0");
   g.width = static_cast<int>(std::lround(width_m / g.resolution_m));
   g.height = static_cast<int>(std::lround(height_m / g.resolution_m));
-  g.origin_x_m = param(pnh, "origin_x_m", -0.5 * width_m);
-  g.origin_y_m = param(pnh, "origin_y_m", -0.5 * height_m);
+  g.origin_x_m = pnh.param("origin_x_m", -0.5 * width_m);
+  g.origin_y_m = pnh.param("origin_y_m", -0.5 * height_m);
 
   DynamicGridParams p;
-  p.static_hit_probability = param(pnh, "static_hit_probability", p.static_hit_probability);
-  p.static_miss_probability = param(pnh, "static_miss_probability", p.static_miss_probability);
-  p.static_slow_hit_probability = param(pnh, "static_slow_hit_probability", p.static_slow_hit_probability);
-  p.static_min_probability = param(pnh, "static_min_probability", p.static_min_probability);
-  p.static_max_probability = param(pnh, "static_max_probability", p.static_max_probability);
-  p.static_free_threshold = param(pnh, "static_free_threshold", p.static_free_threshold);
-  p.dynamic_hit_probability = param(pnh, "dynamic_hit_probability", p.dynamic_hit_probability);
-  p.dynamic_free_factor = param(pnh, "dynamic_free_factor", p.dynamic_free_factor);
-  p.dynamic_decay_time_s = param(pnh, "dynamic_decay_time_s", p.dynamic_decay_time_s);
-  p.dynamic_keep_threshold = param(pnh, "dynamic_keep_threshold", p.dynamic_keep_threshold);
-  p.static_neighbourhood_cells = param(pnh, "static_neighbourhood_cells", p.static_neighbourhood_cells);
-  p.dynamic_min_probability = param(pnh, "dynamic_min_probability", p.dynamic_min_probability);
-  p.binary_occupied_threshold = param(pnh, "binary_occupied_threshold", p.binary_occupied_threshold);
-  p.free_as_unknown = param(pnh, "free_as_unknown", p.free_as_unknown);
+  p.static_hit_probability = pnh.param("static_hit_probability", p.static_hit_probability);
+  p.static_miss_probability = pnh.param("static_miss_probability", p.static_miss_probability);
+  p.static_slow_hit_probability = pnh.param("static_slow_hit_probability", p.static_slow_hit_probability);
+  p.static_min_probability = pnh.param("static_min_probability", p.static_min_probability);
+  p.static_max_probability = pnh.param("static_max_probability", p.static_max_probability);
+  p.static_free_threshold = pnh.param("static_free_threshold", p.static_free_threshold);
+  p.dynamic_hit_probability = pnh.param("dynamic_hit_probability", p.dynamic_hit_probability);
+  p.dynamic_free_factor = pnh.param("dynamic_free_factor", p.dynamic_free_factor);
+  p.dynamic_decay_time_s = pnh.param("dynamic_decay_time_s", p.dynamic_decay_time_s);
+  p.dynamic_keep_threshold = pnh.param("dynamic_keep_threshold", p.dynamic_keep_threshold);
+  p.static_neighbourhood_cells = pnh.param("static_neighbourhood_cells", p.static_neighbourhood_cells);
+  p.dynamic_min_probability = pnh.param("dynamic_min_probability", p.dynamic_min_probability);
+  p.binary_occupied_threshold = pnh.param("binary_occupied_threshold", p.binary_occupied_threshold);
+  p.free_as_unknown = pnh.param("free_as_unknown", p.free_as_unknown);
 
   ScanIntegratorParams sp;
-  sp.no_return_clear_range_m = param(pnh, "no_return_clear_range_m", sp.no_return_clear_range_m);
-  sp.max_hit_range_m = param(pnh, "max_hit_range_m", sp.max_hit_range_m);
+  sp.no_return_clear_range_m = pnh.param("no_return_clear_range_m", sp.no_return_clear_range_m);
+  sp.max_hit_range_m = pnh.param("max_hit_range_m", sp.max_hit_range_m);
 
   // Invalid parameters stop the nodelet here with the offending name (fail loudly, once).
   grid_ = std::make_unique<DynamicOccupancyGrid>(g, p);

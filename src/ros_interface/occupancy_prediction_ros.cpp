@@ -18,45 +18,38 @@ namespace v2x_perception
 {
 namespace
 {
-template <typename T>
-T param(const ros::NodeHandle& nh, const std::string& name, const T& default_value)
-{
-  T value;
-  nh.param<T>(name, value, default_value);
-  return value;
-}
 
 ObjectExtractorParams extractorParams(const ros::NodeHandle& pnh)
 {
   ObjectExtractorParams p;
-  p.seed_probability = param(pnh, "seed_probability", p.seed_probability);
-  p.min_cells = param(pnh, "min_cells", p.min_cells);
-  p.connectivity = param(pnh, "connectivity", p.connectivity);
-  p.max_gap_cells = param(pnh, "max_gap_cells", p.max_gap_cells);
+  p.seed_probability = pnh.param("seed_probability", p.seed_probability);
+  p.min_cells = pnh.param("min_cells", p.min_cells);
+  p.connectivity = pnh.param("connectivity", p.connectivity);
+  p.max_gap_cells = pnh.param("max_gap_cells", p.max_gap_cells);
   return p;
 }
 
 ObjectTrackerParams trackerParams(const ros::NodeHandle& pnh)
 {
   ObjectTrackerParams p;
-  p.white_acceleration_psd_m2ps3 = param(pnh, "white_acceleration_psd_m2ps3", p.white_acceleration_psd_m2ps3);
-  p.initial_velocity_std_mps = param(pnh, "initial_velocity_std_mps", p.initial_velocity_std_mps);
-  p.measurement_std_m = param(pnh, "measurement_std_m", p.measurement_std_m);
-  p.footprint_covariance_weight = param(pnh, "footprint_covariance_weight", p.footprint_covariance_weight);
-  p.gate_chi2 = param(pnh, "gate_chi2", p.gate_chi2);
-  p.confirm_hits = param(pnh, "confirm_hits", p.confirm_hits);
-  p.max_misses = param(pnh, "max_misses", p.max_misses);
-  p.max_tentative_misses = param(pnh, "max_tentative_misses", p.max_tentative_misses);
-  p.max_position_std_m = param(pnh, "max_position_std_m", p.max_position_std_m);
+  p.white_acceleration_psd_m2ps3 = pnh.param("white_acceleration_psd_m2ps3", p.white_acceleration_psd_m2ps3);
+  p.initial_velocity_std_mps = pnh.param("initial_velocity_std_mps", p.initial_velocity_std_mps);
+  p.measurement_std_m = pnh.param("measurement_std_m", p.measurement_std_m);
+  p.footprint_covariance_weight = pnh.param("footprint_covariance_weight", p.footprint_covariance_weight);
+  p.gate_chi2 = pnh.param("gate_chi2", p.gate_chi2);
+  p.confirm_hits = pnh.param("confirm_hits", p.confirm_hits);
+  p.max_misses = pnh.param("max_misses", p.max_misses);
+  p.max_tentative_misses = pnh.param("max_tentative_misses", p.max_tentative_misses);
+  p.max_position_std_m = pnh.param("max_position_std_m", p.max_position_std_m);
   return p;
 }
 
 OccupancyPredictorParams predictorParams(const ros::NodeHandle& pnh)
 {
   OccupancyPredictorParams p;
-  p.horizon_max_s = param(pnh, "horizon_max_s", p.horizon_max_s);
-  p.horizon_step_s = param(pnh, "horizon_step_s", p.horizon_step_s);
-  const std::string mode = param<std::string>(pnh, "mode", "tracked");
+  p.horizon_max_s = pnh.param("horizon_max_s", p.horizon_max_s);
+  p.horizon_step_s = pnh.param("horizon_step_s", p.horizon_step_s);
+  const std::string mode = pnh.param<std::string>("mode", "tracked");
   if (mode == "tracked")
     p.mode = PredictionMode::kTracked;
   else if (mode == "paper_exact")
@@ -64,15 +57,15 @@ OccupancyPredictorParams predictorParams(const ros::NodeHandle& pnh)
   else
     throw std::invalid_argument("occupancy_prediction: mode must be 'tracked' or 'paper_exact', not '" + mode + "'");
   p.prediction_acceleration_psd_m2ps3 =
-      param(pnh, "prediction_acceleration_psd_m2ps3", p.prediction_acceleration_psd_m2ps3);
-  p.min_speed_mps = param(pnh, "min_speed_mps", p.min_speed_mps);
-  p.standing_speed_sigmas = param(pnh, "standing_speed_sigmas", p.standing_speed_sigmas);
-  p.paper_speed_mps = param(pnh, "paper_speed_mps", p.paper_speed_mps);
-  p.paper_heading_rad = param(pnh, "paper_heading_deg", p.paper_heading_rad * 180.0 / M_PI) * M_PI / 180.0;
-  p.paper_spread_growth_mps = param(pnh, "paper_spread_growth_mps", p.paper_spread_growth_mps);
-  p.kernel_radius_sigmas = param(pnh, "kernel_radius_sigmas", p.kernel_radius_sigmas);
-  p.min_cell_probability = param(pnh, "min_cell_probability", p.min_cell_probability);
-  p.free_as_unknown = param(pnh, "free_as_unknown", p.free_as_unknown);
+      pnh.param("prediction_acceleration_psd_m2ps3", p.prediction_acceleration_psd_m2ps3);
+  p.min_speed_mps = pnh.param("min_speed_mps", p.min_speed_mps);
+  p.standing_speed_sigmas = pnh.param("standing_speed_sigmas", p.standing_speed_sigmas);
+  p.paper_speed_mps = pnh.param("paper_speed_mps", p.paper_speed_mps);
+  p.paper_heading_rad = pnh.param("paper_heading_deg", p.paper_heading_rad * 180.0 / M_PI) * M_PI / 180.0;
+  p.paper_spread_growth_mps = pnh.param("paper_spread_growth_mps", p.paper_spread_growth_mps);
+  p.kernel_radius_sigmas = pnh.param("kernel_radius_sigmas", p.kernel_radius_sigmas);
+  p.min_cell_probability = pnh.param("min_cell_probability", p.min_cell_probability);
+  p.free_as_unknown = pnh.param("free_as_unknown", p.free_as_unknown);
   const std::string err = p.validate();
   if (!err.empty())
     throw std::invalid_argument("occupancy_prediction: " + err);
@@ -108,8 +101,8 @@ float OccupancyPredictionRos::bandProbability(int8_t value)
 OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   : extractor_(extractorParams(pnh)), tracker_(trackerParams(pnh)), predictor_params_(predictorParams(pnh))
 {
-  update_period_s_ = param(pnh, "update_period_s", update_period_s_);
-  display_horizon_s_ = param(pnh, "display_horizon_s", display_horizon_s_);
+  update_period_s_ = pnh.param("update_period_s", update_period_s_);
+  display_horizon_s_ = pnh.param("display_horizon_s", display_horizon_s_);
   if (!(update_period_s_ >= 0.0 && std::isfinite(update_period_s_)))
     throw std::invalid_argument("occupancy_prediction: update_period_s must be >= 0");
   const std::vector<double> h = predictor_params_.horizons();
