@@ -15,18 +15,17 @@ namespace v2x_perception
 namespace
 {
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-bool isProbability(double p) { return p > 0.0 && p < 1.0; }
 }  // namespace
 
 std::string BinaryGridParams::validate() const
 {
-  if (!isProbability(occupied_probability) || occupied_probability <= 0.5)
+  if (!isOpenProbability(occupied_probability) || occupied_probability <= 0.5)
     return "occupied_probability must lie in (0.5, 1)";
-  if (!isProbability(free_probability) || free_probability >= 0.5)
+  if (!isOpenProbability(free_probability) || free_probability >= 0.5)
     return "free_probability must lie in (0, 0.5)";
-  if (!isProbability(min_probability) || min_probability > free_probability)
+  if (!isOpenProbability(min_probability) || min_probability > free_probability)
     return "min_probability must lie in (0, free_probability]";
-  if (!isProbability(max_probability) || max_probability < occupied_probability)
+  if (!isOpenProbability(max_probability) || max_probability < occupied_probability)
     return "max_probability must lie in [occupied_probability, 1)";
   if (!(spatial_sigma_m >= 0.0) || !std::isfinite(spatial_sigma_m))
     return "spatial_sigma_m must be >= 0";

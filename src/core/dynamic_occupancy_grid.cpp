@@ -9,11 +9,6 @@
 
 namespace v2x_perception
 {
-namespace
-{
-bool isProbability(double p) { return p > 0.0 && p < 1.0; }
-}  // namespace
-
 std::string DynamicGridParams::validate() const
 {
   std::ostringstream err;
@@ -21,27 +16,27 @@ std::string DynamicGridParams::validate() const
     if (!ok && err.tellp() == 0)
       err << what;
   };
-  check(isProbability(static_hit_probability) && static_hit_probability > 0.5,
+  check(isOpenProbability(static_hit_probability) && static_hit_probability > 0.5,
         "static_hit_probability must lie in (0.5, 1)");
-  check(isProbability(static_miss_probability) && static_miss_probability < 0.5,
+  check(isOpenProbability(static_miss_probability) && static_miss_probability < 0.5,
         "static_miss_probability must lie in (0, 0.5)");
-  check(isProbability(static_slow_hit_probability) && static_slow_hit_probability >= 0.5,
+  check(isOpenProbability(static_slow_hit_probability) && static_slow_hit_probability >= 0.5,
         "static_slow_hit_probability must lie in [0.5, 1)");
-  check(isProbability(static_min_probability) && static_min_probability < ProbabilityBands::kLowerEdge,
+  check(isOpenProbability(static_min_probability) && static_min_probability < ProbabilityBands::kLowerEdge,
         "static_min_probability must lie in (0, 0.1) so that free cells reach the free band");
-  check(isProbability(static_max_probability) && static_max_probability >= ProbabilityBands::kCertainEdge,
+  check(isOpenProbability(static_max_probability) && static_max_probability >= ProbabilityBands::kCertainEdge,
         "static_max_probability must lie in [0.75, 1) so that walls reach band 100");
   check(static_free_threshold > static_min_probability && static_free_threshold < 0.5,
         "static_free_threshold must lie in (static_min_probability, 0.5)");
-  check(isProbability(dynamic_hit_probability), "dynamic_hit_probability must lie in (0, 1)");
+  check(isOpenProbability(dynamic_hit_probability), "dynamic_hit_probability must lie in (0, 1)");
   check(dynamic_free_factor >= 0.0 && dynamic_free_factor < 1.0, "dynamic_free_factor must lie in [0, 1)");
   check(dynamic_decay_time_s > 0.0 && std::isfinite(dynamic_decay_time_s), "dynamic_decay_time_s must be > 0");
-  check(dynamic_keep_threshold > 0.0 && dynamic_keep_threshold < 1.0, "dynamic_keep_threshold must lie in (0, 1)");
+  check(isOpenProbability(dynamic_keep_threshold), "dynamic_keep_threshold must lie in (0, 1)");
   check(dynamic_min_probability > 0.0 && dynamic_min_probability < ProbabilityBands::kLowerEdge,
         "dynamic_min_probability must lie in (0, 0.1)");
   check(static_neighbourhood_cells >= 0 && static_neighbourhood_cells <= 5,
         "static_neighbourhood_cells must lie in [0, 5]");
-  check(isProbability(binary_occupied_threshold), "binary_occupied_threshold must lie in (0, 1)");
+  check(isOpenProbability(binary_occupied_threshold), "binary_occupied_threshold must lie in (0, 1)");
   return err.str();
 }
 

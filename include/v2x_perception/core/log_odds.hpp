@@ -5,6 +5,9 @@
 
 namespace v2x_perception
 {
+/*! p lies in the open interval (0, 1), where log-odds are finite. */
+inline bool isOpenProbability(double p) { return p > 0.0 && p < 1.0; }
+
 /*! log(p / (1 - p)); p must lie in (0, 1). */
 inline double logOdds(double p) { return std::log(p / (1.0 - p)); }
 
