@@ -17,6 +17,7 @@ from v2x_perception.obu.ros_conversions import (mount_transform, rigid_from_tran
                                                 transform_stamped)
 from v2x_perception.v2x.conversions import object_list_to_msg
 from v2x_perception.v2x.objects import ObjectList, Sensor, StationType, V2XObject
+from v2x_perception.node_runner import run_node
 
 TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
              tf2_ros.ExtrapolationException)
@@ -167,6 +168,4 @@ class CameraDetectorNode:
 
 
 def main():
-    rospy.init_node("camera_detector")
-    CameraDetectorNode()
-    rospy.spin()
+    run_node("camera_detector", CameraDetectorNode)

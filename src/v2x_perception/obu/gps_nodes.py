@@ -24,6 +24,7 @@ from sensor_msgs.msg import NavSatFix, NavSatStatus
 from v2x_perception.obu.geodesy import (LocalCartesian, RigidTransform, enu_to_enu,
                                         is_valid_fix, rotate_covariance)
 from v2x_perception.obu.ros_conversions import rigid_from_pose, set_pose, transform_stamped
+from v2x_perception.node_runner import run_node
 
 
 def _float_param(name, default=float("nan")):
@@ -223,16 +224,8 @@ class GlobalFrameNode:
 
 
 def main_geo_nav_transform():
-    rospy.init_node("geo_nav_transform")
-    GeoNavTransformNode()
-    rospy.spin()
+    run_node("geo_nav_transform", GeoNavTransformNode)
 
 
 def main_global_frame():
-    rospy.init_node("global_frame")
-    try:
-        GlobalFrameNode()
-    except ValueError as exc:
-        rospy.logfatal(str(exc))
-        raise SystemExit(1)
-    rospy.spin()
+    run_node("global_frame", GlobalFrameNode)

@@ -16,6 +16,7 @@ from v2x_perception.obu.ros_conversions import (radar_msg_to_detections, rigid_f
                                                 rigid_from_transform)
 from v2x_perception.v2x.conversions import object_list_from_msg, object_list_to_msg
 from v2x_perception.v2x.objects import EgoState, StationType
+from v2x_perception.node_runner import run_node
 
 TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
              tf2_ros.ExtrapolationException)
@@ -126,6 +127,4 @@ class ObuNode:
 
 
 def main():
-    rospy.init_node("obu")
-    ObuNode()
-    rospy.spin()
+    run_node("obu", ObuNode)

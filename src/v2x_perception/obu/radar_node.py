@@ -10,6 +10,7 @@ from nav_msgs.msg import Odometry
 from v2x_perception.msg import RadarObjectArray
 from v2x_perception.obu import can_io
 from v2x_perception.obu.ars408 import CycleAssembler, EgoMotion, MountPose
+from v2x_perception.node_runner import run_node
 from v2x_perception.obu.ros_conversions import (mount_transform, radar_cycle_to_msg,
                                                 rigid_from_transform, transform_stamped)
 
@@ -161,6 +162,4 @@ class RadarNode:
 
 
 def main():
-    rospy.init_node("ars408_radar")
-    RadarNode()
-    rospy.spin()
+    run_node("ars408_radar", RadarNode)

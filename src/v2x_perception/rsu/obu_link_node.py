@@ -7,6 +7,7 @@ import rospy
 from v2x_perception.rsu.envelope import MsgType
 from v2x_perception.rsu.ros_link import LinkNode, merge_object_lists
 from v2x_perception.rsu.rsu_node import DEFAULT_PORT, parse_address
+from v2x_perception.node_runner import run_node
 
 
 class ObuLinkNode:
@@ -55,10 +56,4 @@ class ObuLinkNode:
 
 
 def main():
-    rospy.init_node('obu_link')
-    try:
-        ObuLinkNode()
-    except (ValueError, OSError, IOError) as e:
-        rospy.logfatal('obu_link: %s' % e)
-        raise SystemExit(1)
-    rospy.spin()
+    run_node('obu_link', ObuLinkNode)

@@ -21,6 +21,7 @@ from v2x_perception.rsu.ros_link import LinkNode, merge_object_lists
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
 from v2x_perception.v2x import conversions
 from v2x_perception.v2x.objects import ObjectList, StationType
+from v2x_perception.node_runner import run_node
 
 DEFAULT_PORT = 47000
 
@@ -214,10 +215,4 @@ class RsuNode:
 
 
 def main():
-    rospy.init_node('rsu')
-    try:
-        RsuNode()
-    except (ValueError, OSError, IOError) as e:
-        rospy.logfatal('rsu: %s' % e)
-        raise SystemExit(1)
-    rospy.spin()
+    run_node('rsu', RsuNode)
