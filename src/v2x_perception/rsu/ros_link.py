@@ -1,7 +1,8 @@
 """rospy side of the OBU<->RSU link shared by both bridge nodes: payload (de)serialisation,
 segmentation of object lists, the receive thread, parameters and diagnostics.
 
-Payloads are plain ROS 1 serialisations (genpy ``serialize``/``deserialize``); each envelope
+Payloads are plain ROS 1 serialisations (genpy ``serialize``/``deserialize``, or the same bytes
+from :mod:`.list_codec` where the RSU handles object lists as arrays); each envelope
 carries the first 4 bytes of the message type's md5sum so a peer built with a different
 message definition is rejected as ``bad_payload`` instead of being misread.
 """
@@ -94,13 +95,17 @@ class LinkNode:
     ``replay_window``, ``max_datagram_bytes``, ``diagnostics_period_s``.
 
     :param name: diagnostics status name.
-    :param handler: called as ``handler(msg_type, [ros messages], envelopes, addr)`` for every
-        complete, authenticated, deserialised list (from the receive thread).
+    :param handler: called as ``handler(msg_type, [decoded payloads], envelopes, addr)`` for
+        every complete, authenticated, decoded list (from the receive thread).
+    :param decoders: ``{MsgType: decode(payload bytes)}`` for types not to be deserialised into
+        genpy messages (e.g. :func:`.list_codec.decode_list`); a decoder raises ValueError on
+        bad payloads.
     """
 
-    def __init__(self, name: str, handler, default_port: int = 0):
+    def __init__(self, name: str, handler, default_port: int = 0, decoders=None):
         self.name = name
         self.handler = handler
+        self.decoders = dict(decoders or {})
         self.station_id = _param('~station_id', 0, int)
         if not 0 < self.station_id < 2 ** 32:
             raise ValueError('~station_id must be set to a station id in 1..2^32-1')
@@ -152,14 +157,25 @@ class LinkNode:
                 payloads = split_object_list(msg, self.link.max_payload_bytes)
             else:
                 payloads = [serialize(msg)]
+        except Exception as e:  # a bad message must not kill the node
+            self._send_failed(msg_type, addr, e)
+            return False
+        return self.send_payloads(msg_type, payloads, addr, destination_id)
+
+    def send_payloads(self, msg_type: MsgType, payloads, addr, destination_id: int = 0) -> bool:
+        """Send already serialised payloads (the segments of one message); never raises."""
+        try:
             if len(payloads) > 1:
                 self.count('segmented_lists')
             return self.link.send(msg_type, payloads, addr, destination_id, self.hashes[msg_type])
-        except Exception as e:  # a bad message or a socket error must not kill the node
-            self.count('send_failures')
-            rospy.logwarn_throttle(5.0, '%s: cannot send %s to %s: %s' % (
-                self.name, MsgType(msg_type).name, addr, e))
+        except Exception as e:  # a socket error must not kill the node
+            self._send_failed(msg_type, addr, e)
             return False
+
+    def _send_failed(self, msg_type, addr, e):
+        self.count('send_failures')
+        rospy.logwarn_throttle(5.0, '%s: cannot send %s to %s: %s' % (
+            self.name, MsgType(msg_type).name, addr, e))
 
     def _on_reject(self, reason: Reason, detail: str, addr):
         rospy.logwarn_throttle(5.0, '%s: rejected datagram from %s:%d: %s %s' % (
@@ -182,7 +198,9 @@ class LinkNode:
             if any(e.type_hash not in (0, self.hashes[msg_type]) for e in envelopes):
                 raise ValueError('message definition differs (type hash %08x, expected %08x)' % (
                     envelopes[0].type_hash, self.hashes[msg_type]))
-            msgs = [deserialize(cls, e.payload) for e in envelopes]
+            decode = self.decoders.get(msg_type)
+            msgs = [decode(e.payload) if decode else deserialize(cls, e.payload)
+                    for e in envelopes]
         except Exception as e:
             self.policy.count(Reason.BAD_PAYLOAD)
             rospy.logwarn_throttle(5.0, '%s: bad %s payload from station %d: %s' % (

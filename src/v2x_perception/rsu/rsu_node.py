@@ -3,6 +3,7 @@ sends each vehicle the objects in its range in its local frame plus an advisory,
 the crossing's signal. See the README section "rsu_node" for topics and parameters.
 """
 
+import dataclasses
 import math
 import os
 import threading
@@ -12,15 +13,15 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import numpy as np  # noqa: E402
 import rospy
 
-from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
+from v2x_perception.rsu import list_codec
+from v2x_perception.rsu.batch import EGO_OBJECT_ID
 from v2x_perception.rsu.envelope import MsgType
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
-from v2x_perception.rsu.polar_filter import RangeModel, localise_many, select_for_vehicles
+from v2x_perception.rsu.polar_filter import RangeModel, localise_flat, select_flat
 from v2x_perception.rsu.recommender import Recommender, RecommenderConfig
-from v2x_perception.rsu.ros_link import LinkNode, merge_object_lists
+from v2x_perception.rsu.ros_link import LinkNode, serialize
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
-from v2x_perception.v2x import conversions
-from v2x_perception.v2x.objects import ObjectList, StationType
+from v2x_perception.v2x.objects import StationType
 from v2x_perception.node_runner import run_node
 
 DEFAULT_PORT = 47000
@@ -74,7 +75,11 @@ class RsuNode:
                                                                        '~recommender'))
         from v2x_perception.msg import Advisory, SignalState, V2XObjectList
 
-        self.Advisory, self.SignalState, self.V2XObjectList = Advisory, SignalState, V2XObjectList
+        if V2XObjectList._md5sum != list_codec.MD5SUM:
+            raise ValueError('msg/V2XObjectList.msg (md5sum %s) differs from the layout '
+                             'list_codec implements (%s): update list_codec' % (
+                                 V2XObjectList._md5sum, list_codec.MD5SUM))
+        self.Advisory, self.SignalState = Advisory, SignalState
         self.fused_pub = rospy.Publisher('rsu/fused_objects', V2XObjectList, queue_size=2)
         self.signal_pub = rospy.Publisher('rsu/signal_state', SignalState, queue_size=2,
                                           latch=True)
@@ -83,10 +88,13 @@ class RsuNode:
         self.cycles = 0
         self.sent_lists = 0
         self.last_cycle_ms = 0.0
-        self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT)
+        self.missed_cycles = 0
+        self.period_s = 1.0 / float(rospy.get_param('~cycle_hz', 10.0))
+        self.source_tails = list_codec.SourceIdTails()
+        self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT,
+                             decoders={MsgType.OBJECT_LIST_UP: list_codec.decode_list})
         self.link.status_values = self._status_values
-        self.timer = rospy.Timer(rospy.Duration(1.0 / float(rospy.get_param('~cycle_hz', 10.0))),
-                                 self._cycle)
+        self.timer = rospy.Timer(rospy.Duration(self.period_s), self._cycle)
         self.link.start()
 
     def _on_receive(self, msg_type, msgs, envelopes, addr):
@@ -95,20 +103,15 @@ class RsuNode:
             rospy.logwarn_throttle(5.0, 'rsu: ignoring %s from station %d' % (
                 msg_type.name, envelopes[0].station_id))
             return
-        msg = merge_object_lists(msgs)
+        olist = list_codec.merge_lists(msgs)
         sid = envelopes[0].station_id
-        if msg.station_id != sid:
+        if olist.station_id != sid:
             # The envelope's authenticated id wins; a mismatch hints at misconfiguration.
             self.link.count('station_id_mismatch')
             rospy.logwarn_throttle(5.0, 'rsu: list claims station %d inside an envelope signed '
-                                   'by %d; using %d' % (msg.station_id, sid, sid))
-        try:
-            olist = conversions.object_list_from_msg(msg)
-            objects = ObjectBatch.from_objects(olist.objects, sid)
-        except Exception as e:
-            self.link.count('bad_lists')
-            rospy.logwarn_throttle(5.0, 'rsu: unusable list from station %d: %s' % (sid, e))
-            return
+                                   'by %d; using %d' % (olist.station_id, sid, sid))
+        objects = dataclasses.replace(olist.objects,
+                                      station=np.full(len(olist.objects), sid, dtype=np.int64))
         with self._lock:
             self.store.update(sid, olist.stamp_s, olist.ego, objects,
                               rospy.Time.now().to_sec(), addr)
@@ -116,7 +119,10 @@ class RsuNode:
     def _range(self, sid):
         return self.ranges.get(sid, self.default_range)
 
-    def _cycle(self, _event):
+    def _cycle(self, event):
+        if event.last_real is not None:  # timer ticks skipped because a cycle overran
+            late = (event.current_real - event.last_real).to_sec() / self.period_s
+            self.missed_cycles += max(int(round(late)) - 1, 0)
         try:
             self._run_cycle()
         except Exception as e:  # one bad cycle must not stop the RSU
@@ -132,29 +138,52 @@ class RsuNode:
             objects = self.store.all_objects(include_ego=self.include_ego)
         fused = self.fuser.fuse(objects, t)
         signal = self.optimizer.step(t, fused.batch)
-        self.signal_pub.publish(self._signal_msg(now, signal))
-        self.fused_pub.publish(self._list_msg(now, self.frame_id, fused, np.arange(len(fused)),
-                                              fused.batch))
+        signal_msg = self._signal_msg(now, signal)
+        signal_payload = [serialize(signal_msg)]  # before publish() sets header.seq
+        self.signal_pub.publish(signal_msg)
+        # Every outgoing list is serialised straight from the arrays (list_codec): source ids
+        # once per fused object, the fixed part of all sent objects in one structured array.
+        tails, n_ids = self.source_tails.tails(fused.station, fused.object_id, fused.order,
+                                               fused.starts)
+        if self.fused_pub.get_num_connections():
+            self.fused_pub.publish(self._any_msg(list_codec.encode_segments(
+                self._head(now, self.frame_id), list_codec.object_records(fused.batch, n_ids),
+                tails, None)[0]))
         # Vehicle poses predicted to the fusion stamp: the local frame of the sent lists.
         vehicles = []
         for e in entries:
             dt = min(max(t - e.stamp_s, 0.0), self.store.expiry_s)
             vehicles.append((e.ego.position + e.ego.velocity * dt, e.ego.yaw, self._range(
                 e.station_id)))
-        selections = select_for_vehicles(fused.batch.pos, vehicles)
-        if self.exclude_self and self.include_ego:
-            own = fused.fused_with_source(EGO_OBJECT_ID)  # the fused object that is the vehicle
-            selections = [sel[~np.isin(sel, own[e.station_id])] if e.station_id in own else sel
-                          for e, sel in zip(entries, selections)]
-        local, offsets = localise_many(fused.batch, selections, vehicles)
+        idx, offsets = select_flat(fused.batch.pos, vehicles)
+        if self.exclude_self and self.include_ego and len(idx):
+            # Drop the fused object that is the vehicle itself from the vehicle's own list.
+            own = fused.fused_with_source(EGO_OBJECT_ID)
+            owner = np.repeat(np.arange(len(entries)), np.diff(offsets))
+            drop = np.zeros(len(idx), dtype=bool)
+            for k, e in enumerate(entries):
+                if e.station_id in own:
+                    a, b = offsets[k], offsets[k + 1]
+                    drop[a:b] = np.isin(idx[a:b], own[e.station_id])
+            idx, owner = idx[~drop], owner[~drop]
+            offsets = np.r_[0, np.cumsum(np.bincount(owner, minlength=len(entries)))]
+        local = localise_flat(fused.batch, idx, offsets, vehicles)
+        records = list_codec.object_records(local, n_ids[idx])
+        local_tails = [tails[k] for k in idx.tolist()]
+        head = self._head(now, self.vehicle_frame_id)
+        max_payload = self.link.link.max_payload_bytes
         for k, e in enumerate(entries):
             addr = self.static_addresses.get(e.station_id, e.address)
             if addr is None:
                 continue
-            rows = np.arange(offsets[k], offsets[k + 1])
-            msg = self._list_msg(now, self.vehicle_frame_id, fused, selections[k],
-                                 local.take(rows))
-            if self.link.send(MsgType.OBJECT_LIST_DOWN, msg, addr, e.station_id):
+            try:
+                payloads = list_codec.encode_segments(head, records, local_tails, max_payload,
+                                                      range(offsets[k], offsets[k + 1]))
+            except ValueError as exc:
+                self.link._send_failed(MsgType.OBJECT_LIST_DOWN, addr, exc)
+                payloads = None
+            if payloads and self.link.send_payloads(MsgType.OBJECT_LIST_DOWN, payloads, addr,
+                                                    e.station_id):
                 self.sent_lists += 1
             advice = self.recommender.advise(vehicles[k][0], e.ego.yaw, e.ego.speed_mps, signal,
                                              fused.batch)
@@ -162,21 +191,19 @@ class RsuNode:
             self.advisory_pub.publish(adv)
             self.link.send(MsgType.ADVISORY, adv, addr, e.station_id)
             if self.send_signal:
-                self.link.send(MsgType.SIGNAL_STATE, self._signal_msg(now, signal), addr,
-                               e.station_id)
+                self.link.send_payloads(MsgType.SIGNAL_STATE, signal_payload, addr, e.station_id)
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
 
-    def _list_msg(self, stamp, frame_id, fused, index, batch):
-        """V2XObjectList of ``batch`` (rows = fused objects ``index``) from this RSU."""
-        objs = batch.to_objects()
-        for o, ids in zip(objs, fused.source_ids(index)):
-            o.source_ids = ids
-        olist = ObjectList(station_id=self.link.station_id, stamp_s=stamp.to_sec(),
-                           frame_id=frame_id, station_type=StationType.ROADSIDE_UNIT,
-                           objects=objs)
-        msg = conversions.object_list_to_msg(olist)
-        msg.header.stamp = stamp
+    def _head(self, stamp, frame_id):
+        return list_codec.encode_head(stamp.secs, stamp.nsecs, frame_id, self.link.station_id,
+                                      int(StationType.ROADSIDE_UNIT))
+
+    @staticmethod
+    def _any_msg(payload):
+        """A pre-serialised message for ``Publisher.publish`` (header.seq stays 0)."""
+        msg = rospy.AnyMsg()
+        msg._buff = payload
         return msg
 
     def _signal_msg(self, stamp, s):
@@ -210,7 +237,7 @@ class RsuNode:
         return {'stations': ' '.join(str(s) for s in stations) or '-',
                 'station_count': len(stations), 'expired_stations': expired,
                 'out_of_order_lists': ooo, 'cycles': self.cycles,
-                'sent_object_lists': self.sent_lists,
+                'sent_object_lists': self.sent_lists, 'missed_cycles': self.missed_cycles,
                 'last_cycle_ms': '%.1f' % self.last_cycle_ms}
 
 

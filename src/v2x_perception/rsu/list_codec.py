@@ -1,0 +1,328 @@
+"""V2XObjectList payloads straight from and to :class:`~.batch.ObjectBatch` arrays.
+
+The RSU handles about 20,000 objects per cycle in each direction; one genpy ``V2XObject`` per
+object (plus the ROS-free ``V2XObject`` in between) costs seconds per cycle. This module writes
+and parses the same ROS 1 serialization with numpy structured arrays and ``struct``: the bytes
+are identical to genpy's ``serialize`` of the message :mod:`v2x_perception.v2x.conversions`
+builds from the same objects, and parsing gives the same values as genpy ``deserialize``
+followed by ``object_list_from_msg`` (``test/python/test_rsu_codec.py`` checks both against
+genpy). The wire format does not change.
+
+Layout (little-endian, as every ROS 1 serialization): the list head (Header, station_id,
+station_type, ego pose and velocity with covariances), the object count, then per object a
+fixed 730-byte record (:data:`OBJECT_DTYPE`, up to and including the ``source_ids`` count)
+followed by its source ids (uint32 length + UTF-8 bytes each).
+
+No rospy or genpy here. :data:`MD5SUM` is the md5sum of the message definition this layout
+implements; ``rsu_node`` refuses to start when the built message differs.
+"""
+
+import dataclasses
+import math
+import struct
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
+from v2x_perception.v2x.objects import EgoState, ObjectClass, StationType
+
+#: md5sum of v2x_perception/V2XObjectList (with V2XObject) that this layout implements.
+MD5SUM = '3e2fe19ed1a49ac6b9abfe23a33b7771'
+
+#: One V2XObject up to and including the length of ``source_ids`` (packed, little-endian).
+OBJECT_DTYPE = np.dtype([
+    ('object_id', '<u4'), ('secs', '<u4'), ('nsecs', '<u4'), ('cls', 'u1'), ('cls_conf', '<f4'),
+    ('position', '<f8', (3,)), ('orientation', '<f8', (4,)), ('pose_cov', '<f8', (36,)),
+    ('linear', '<f8', (3,)), ('angular', '<f8', (3,)), ('twist_cov', '<f8', (36,)),
+    ('dims', '<f8', (3,)), ('sensors', 'u1'), ('existence', '<f4'), ('n_ids', '<u4')])
+RECORD_BYTES = OBJECT_DTYPE.itemsize  # 730
+assert RECORD_BYTES == 730
+
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<3I')  # header seq, stamp secs, stamp nsecs
+_EGO = struct.Struct('<IB7d36d6d36d')  # station_id, station_type, ego pose, cov, twist, cov
+#: Flat indices of the planar 2x2 block in a row-major 6x6 covariance.
+_COV2 = np.array([0, 1, 6, 7])
+_MAX_U32 = 2 ** 32
+
+
+@dataclasses.dataclass
+class DecodedList:
+    """A received V2XObjectList: the fields the RSU uses, objects as one batch."""
+
+    station_id: int
+    stamp_s: float
+    frame_id: str
+    station_type: StationType
+    ego: EgoState
+    objects: ObjectBatch
+
+
+def time_from_sec(t) -> (np.ndarray, np.ndarray):
+    """(secs, nsecs) of float seconds as ``rospy.Time.from_sec(max(t, 0))`` gives them."""
+    t = np.maximum(np.asarray(t, dtype=float), 0.0)
+    if not np.all(np.isfinite(t)) or np.any(t >= _MAX_U32):
+        raise ValueError('time stamps must be finite and below 2^32 s')
+    secs = np.trunc(t)
+    nsecs = np.trunc((t - secs) * 1000000000).astype(np.int64)
+    secs = secs.astype(np.int64) + nsecs // 1000000000  # genpy's canonical form
+    return secs, nsecs % 1000000000
+
+
+def time_to_sec(secs, nsecs) -> np.ndarray:
+    """``Time(secs, nsecs).to_sec()`` (canonicalised as genpy does), vectorised."""
+    secs = np.asarray(secs, dtype=np.int64)
+    nsecs = np.asarray(nsecs, dtype=np.int64)
+    over = nsecs // 1000000000
+    return (secs + over).astype(float) + (nsecs - over * 1000000000).astype(float) / 1e9
+
+
+def _cov36(cov2) -> np.ndarray:
+    """(N, 36) row-major 6x6 covariances holding (N, 2, 2) planar blocks, zero elsewhere."""
+    cov2 = np.asarray(cov2, dtype=float).reshape(-1, 4)
+    out = np.zeros((len(cov2), 36))
+    out[:, _COV2] = cov2
+    return out
+
+
+def _checked(values, bits: int, name: str) -> np.ndarray:
+    values = np.asarray(values, dtype=np.int64)
+    if len(values) and (values.min() < 0 or values.max() >= 2 ** bits):
+        raise ValueError('%s out of range for uint%d' % (name, bits))
+    return values
+
+
+def encode_head(stamp_secs: int, stamp_nsecs: int, frame_id: str, station_id: int,
+                station_type: int, ego: Optional[EgoState] = None, seq: int = 0) -> bytes:
+    """The list's bytes before the object count (as ``conversions.object_list_to_msg``)."""
+    ego = ego if ego is not None else EgoState()
+    frame = frame_id.encode('utf-8')
+    half = ego.yaw / 2.0
+    return b''.join((
+        _STAMP.pack(seq, stamp_secs, stamp_nsecs), _U32.pack(len(frame)), frame,
+        _EGO.pack(station_id, station_type, float(ego.position[0]), float(ego.position[1]), 0.0,
+                  0.0, 0.0, math.sin(half), math.cos(half), *_cov36(ego.position_cov)[0],
+                  float(ego.velocity[0]), float(ego.velocity[1]), 0.0, 0.0, 0.0, 0.0,
+                  *([0.0] * 36))))
+
+
+def object_records(batch: ObjectBatch, n_ids=None) -> np.ndarray:
+    """The fixed part of every object of ``batch`` (N records of :data:`OBJECT_DTYPE`), as
+    ``conversions.object_to_msg`` fills it; ``n_ids``: each object's number of source ids.
+
+    :raises ValueError: on values genpy could not serialise either (ids out of range, ...).
+    """
+    n = len(batch)
+    rec = np.zeros(n, dtype=OBJECT_DTYPE)
+    rec['object_id'] = _checked(batch.object_id, 32, 'object_id')
+    rec['secs'], rec['nsecs'] = time_from_sec(batch.stamp)
+    rec['cls'] = _checked(batch.cls, 8, 'classification')
+    rec['cls_conf'] = batch.cls_conf
+    rec['position'][:, :2] = batch.pos
+    rec['position'][:, 2] = batch.z
+    # math.sin/cos, not numpy's: SIMD builds of numpy may differ in the last bit.
+    half = (np.asarray(batch.yaw, dtype=float) / 2.0).tolist()
+    rec['orientation'][:, 2] = np.fromiter(map(math.sin, half), dtype=float, count=n)
+    rec['orientation'][:, 3] = np.fromiter(map(math.cos, half), dtype=float, count=n)
+    rec['pose_cov'][:, _COV2] = batch.pos_cov.reshape(n, 4)
+    rec['linear'][:, :2] = batch.vel
+    rec['twist_cov'][:, _COV2] = batch.vel_cov.reshape(n, 4)
+    rec['dims'] = batch.dims
+    rec['sensors'] = _checked(batch.sensors, 8, 'source_sensors')
+    rec['existence'] = batch.existence
+    if n_ids is not None:
+        rec['n_ids'] = n_ids
+    return rec
+
+
+def string_entry(text: str) -> bytes:
+    """One serialised string (uint32 length + UTF-8)."""
+    data = text.encode('utf-8')
+    return _U32.pack(len(data)) + data
+
+
+class SourceIdTails:
+    """Serialised ``source_ids`` ("station:object", ``"station:ego"`` for ego states) of fused
+    objects; each (station, object) string is encoded once and cached across cycles.
+
+    :param max_cached: the cache is cleared when it grows beyond this many entries.
+    """
+
+    def __init__(self, max_cached: int = 1000000):
+        self.max_cached = max_cached
+        self._cache: Dict[int, bytes] = {}
+
+    def entries(self, station: np.ndarray, object_id: np.ndarray) -> List[bytes]:
+        if len(self._cache) > self.max_cached:
+            self._cache.clear()
+        cache = self._cache
+        keys = ((np.asarray(station, dtype=np.int64) << 32) |
+                np.asarray(object_id, dtype=np.int64)).tolist()
+        out = []
+        for key in keys:
+            entry = cache.get(key)
+            if entry is None:
+                oid = key & 0xFFFFFFFF
+                entry = string_entry('%d:%s' % (key >> 32, 'ego' if oid == EGO_OBJECT_ID
+                                                  else oid))
+                cache[key] = entry
+            out.append(entry)
+        return out
+
+    def tails(self, station: np.ndarray, object_id: np.ndarray, order: np.ndarray,
+              starts: np.ndarray) -> (List[bytes], np.ndarray):
+        """The source-id bytes and id count of each group: group ``k`` holds the input rows
+        ``order[starts[k]:starts[k + 1]]`` (as :class:`~.fusion.FusedObjects`)."""
+        order = np.asarray(order, dtype=np.int64)
+        entries = self.entries(np.take(station, order), np.take(object_id, order))
+        bounds = np.r_[starts, len(order)].astype(np.int64).tolist()
+        tails = [b''.join(entries[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
+        return tails, np.diff(bounds)
+
+
+def _payload(head: bytes, view: memoryview, tails: Optional[Sequence[bytes]], a: int,
+             b: int) -> bytes:
+    parts = [head, _U32.pack(b - a)]
+    if tails is None:
+        parts.append(view[a * RECORD_BYTES:b * RECORD_BYTES])
+    else:
+        for i in range(a, b):
+            parts.append(view[i * RECORD_BYTES:(i + 1) * RECORD_BYTES])
+            parts.append(tails[i])
+    return b''.join(parts)
+
+
+def encode_segments(head: bytes, records: np.ndarray, tails: Optional[Sequence[bytes]],
+                    max_payload_bytes: Optional[int], rows: Optional[range] = None
+                    ) -> List[bytes]:
+    """One list (``head`` + objects ``rows`` of ``records`` with their source-id ``tails``) as
+    few payloads as fit ``max_payload_bytes`` each; the same segments, byte for byte, as
+    ``ros_link.split_object_list`` makes of the equivalent genpy message.
+
+    :param records: from :func:`object_records` (``n_ids`` matching ``tails``).
+    :param tails: serialised source ids per record, None if no record has any.
+    :param max_payload_bytes: None: one payload, whatever its size.
+    """
+    rows = range(len(records)) if rows is None else rows
+    a0, n = rows.start, len(rows)
+    view = memoryview(np.ascontiguousarray(records).view(np.uint8))
+    sizes = np.full(n, RECORD_BYTES, dtype=np.int64)
+    if tails is not None:
+        sizes += np.fromiter((len(tails[i]) for i in rows), dtype=np.int64, count=n)
+    fixed = len(head) + 4
+    whole = fixed + int(sizes.sum())
+    if max_payload_bytes is None or whole <= max_payload_bytes:
+        return [_payload(head, view, tails, a0, a0 + n)]
+    cum = np.r_[0, np.cumsum(sizes)]
+    count = max(2, int(math.ceil(whole / float(max_payload_bytes))))
+    while count <= min(255, max(n, 1)):
+        size = int(math.ceil(n / float(count)))
+        cuts = list(range(0, n, size)) + [n]
+        if all(fixed + cum[b] - cum[a] <= max_payload_bytes for a, b in zip(cuts[:-1], cuts[1:])):
+            return [_payload(head, view, tails, a0 + a, a0 + b)
+                    for a, b in zip(cuts[:-1], cuts[1:])]
+        count += 1
+    raise ValueError('object list of %d bytes cannot be split into 255 segments of %d bytes'
+                     % (whole, max_payload_bytes))
+
+
+def _text(data) -> str:
+    # genpy decodes with its 'rosmsg' handler, which replaces undecodable bytes.
+    return bytes(data).decode('utf-8', 'replace')
+
+
+def _yaw(q: np.ndarray) -> np.ndarray:
+    """``quaternion_to_yaw`` of (N, 4) (x, y, z, w), with math.atan2 for identical results."""
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    num = (2.0 * (w * z + x * y)).tolist()
+    den = (1.0 - 2.0 * (y * y + z * z)).tolist()
+    return np.fromiter(map(math.atan2, num, den), dtype=float, count=len(num))
+
+
+def decode_list(payload, station: Optional[int] = None) -> DecodedList:
+    """Parse a V2XObjectList payload into a batch (``station`` fills the batch's station
+    column; default: the list's ``station_id``).
+
+    :raises ValueError: on truncated, oversized or trailing data and on unknown object classes
+        (where ``object_list_from_msg`` fails too); never anything else.
+    """
+    data = memoryview(payload).cast('B') if not isinstance(payload, bytes) else payload
+    end = len(data)
+    try:
+        _, secs, nsecs = _STAMP.unpack_from(data, 0)
+        (flen,) = _U32.unpack_from(data, 12)
+        p = 16 + flen
+        if p > end:
+            raise ValueError('frame_id runs past the payload')
+        frame_id = _text(data[16:p])
+        ego_fields = _EGO.unpack_from(data, p)
+        p += _EGO.size
+        (n,) = _U32.unpack_from(data, p)
+        p += 4
+    except struct.error as e:
+        raise ValueError('truncated list head: %s' % e)
+    if n * RECORD_BYTES > end - p:
+        raise ValueError('%d objects need %d bytes, %d present' % (n, n * RECORD_BYTES, end - p))
+    ids = None
+    if end - p == n * RECORD_BYTES:  # no object has source ids: one zero-copy view
+        rec = np.frombuffer(data, dtype=OBJECT_DTYPE, count=n, offset=p)
+        if n and rec['n_ids'].any():
+            raise ValueError('source ids run past the payload')
+    else:
+        starts = np.empty(n, dtype=np.int64)
+        ids = []
+        for i in range(n):
+            if p + RECORD_BYTES > end:
+                raise ValueError('object %d runs past the payload' % i)
+            starts[i] = p
+            (count,) = _U32.unpack_from(data, p + RECORD_BYTES - 4)
+            p += RECORD_BYTES
+            strings = []
+            for _ in range(count):
+                if p + 4 > end:
+                    raise ValueError('source id of object %d runs past the payload' % i)
+                (length,) = _U32.unpack_from(data, p)
+                p += 4
+                if p + length > end:
+                    raise ValueError('source id of object %d runs past the payload' % i)
+                strings.append(_text(data[p:p + length]))
+                p += length
+            ids.append(strings)
+        if p != end:
+            raise ValueError('%d trailing bytes' % (end - p))
+        raw = np.frombuffer(data, dtype=np.uint8)
+        rec = raw[starts[:, None] + np.arange(RECORD_BYTES)].reshape(-1).view(OBJECT_DTYPE)
+        if not any(ids):
+            ids = None
+    cls = rec['cls'].astype(np.int64)
+    if n and not np.isin(cls, [int(c) for c in ObjectClass]).all():
+        raise ValueError('unknown object class %d' % cls[~np.isin(cls, list(ObjectClass))][0])
+    pose_cov = rec['pose_cov'][:, _COV2].reshape(n, 2, 2)
+    sid = ego_fields[0]
+    objects = ObjectBatch(
+        station=np.full(n, sid if station is None else station, dtype=np.int64),
+        object_id=rec['object_id'].astype(np.int64),
+        stamp=time_to_sec(rec['secs'], rec['nsecs']), cls=cls,
+        cls_conf=rec['cls_conf'].astype(float), pos=rec['position'][:, :2].copy(),
+        pos_cov=pose_cov, vel=rec['linear'][:, :2].copy(),
+        vel_cov=rec['twist_cov'][:, _COV2].reshape(n, 2, 2), yaw=_yaw(rec['orientation']),
+        z=rec['position'][:, 2].copy(), dims=rec['dims'].copy(),
+        sensors=rec['sensors'].astype(np.int64), existence=rec['existence'].astype(float),
+        source_ids=ids)
+    ego_q = np.array([ego_fields[5:9]])
+    ego_cov = np.array(ego_fields[9:45])[_COV2].reshape(2, 2)
+    ego = EgoState(position=ego_fields[2:4], yaw=float(_yaw(ego_q)[0]),
+                   velocity=ego_fields[45:47], position_cov=ego_cov)
+    stype = ego_fields[1]
+    return DecodedList(station_id=sid, stamp_s=float(time_to_sec(secs, nsecs)),
+                       frame_id=frame_id,
+                       station_type=StationType(stype) if stype in StationType._value2member_map_
+                       else StationType.UNKNOWN, ego=ego, objects=objects)
+
+
+def merge_lists(lists: Sequence[DecodedList]) -> DecodedList:
+    """The segments of one list as one (head of the first, objects of all)."""
+    if len(lists) == 1:
+        return lists[0]
+    return dataclasses.replace(lists[0], objects=ObjectBatch.concat([d.objects for d in lists]))

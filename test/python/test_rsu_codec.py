@@ -1,0 +1,270 @@
+"""list_codec against genpy: the payloads the RSU writes from arrays are byte-identical to genpy's
+serialize of the message conversions.object_list_to_msg builds (and split_object_list's
+segments), and parsing gives exactly what genpy deserialize + object_list_from_msg give.
+Random lists (seeded) plus edge cases: empty lists, unicode and long strings, id and time
+limits, non-canonical nanoseconds; truncated and random payloads only ever raise ValueError.
+
+Needs the built workspace (generated message classes); skipped with a message otherwise.
+"""
+
+import io
+import math
+
+import numpy as np
+import pytest
+
+from v2x_perception.rsu import list_codec
+from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
+from v2x_perception.v2x.objects import EgoState, ObjectList, StationType
+
+msg = pytest.importorskip('v2x_perception.msg', reason='needs the built workspace (make build)')
+conversions = pytest.importorskip('v2x_perception.v2x.conversions')
+ros_link = pytest.importorskip('v2x_perception.rsu.ros_link', reason='needs rospy')
+
+IDS = ['1:2', '100:ego', 'ünïcødé:ß→✓', 'x' * 3000, '', '4294967295:4294967294']
+
+
+def serialize(m) -> bytes:
+    buf = io.BytesIO()
+    m.serialize(buf)
+    return buf.getvalue()
+
+
+def random_batch(rng, n, with_ids):
+    """n objects with values over their full ranges; every few with source ids."""
+    ids = [[IDS[j] for j in rng.integers(0, len(IDS), rng.integers(0, 4))] for _ in range(n)]
+    return ObjectBatch(
+        station=np.full(n, 7, dtype=np.int64),
+        object_id=rng.choice([0, 1, 12345, 2 ** 31, 2 ** 32 - 1], n).astype(np.int64),
+        stamp=rng.choice([0.0, -5.0, 0.999999999, 1.7e9 + 0.123456789, 4.2e9], n) +
+        rng.uniform(0, 1, n) * rng.integers(0, 2, n),
+        cls=rng.integers(0, 4, n).astype(np.int64), cls_conf=rng.uniform(0, 1, n),
+        pos=rng.normal(0, 1e3, (n, 2)), pos_cov=rng.normal(0, 1, (n, 2, 2)),
+        vel=rng.normal(0, 10, (n, 2)), vel_cov=rng.normal(0, 1, (n, 2, 2)),
+        yaw=rng.uniform(-10, 10, n), z=rng.normal(0, 1, n), dims=rng.uniform(0, 20, (n, 3)),
+        sensors=rng.integers(0, 256, n).astype(np.int64), existence=rng.uniform(0, 1, n),
+        source_ids=ids if with_ids else None)
+
+
+def reference_payload(batch, stamp_s, frame_id, station_id, stype, ego):
+    """The RSU's former path: V2XObject per row, genpy message, genpy serialize."""
+    objs = batch.to_objects()
+    olist = ObjectList(station_id=station_id, stamp_s=stamp_s, frame_id=frame_id,
+                       station_type=stype, ego=ego, objects=objs)
+    return conversions.object_list_to_msg(olist)
+
+
+def codec_inputs(batch):
+    if batch.source_ids is None:
+        return list_codec.object_records(batch), None
+    tails = [b''.join(list_codec.string_entry(s) for s in ids) for ids in batch.source_ids]
+    n_ids = [len(ids) for ids in batch.source_ids]
+    return list_codec.object_records(batch, n_ids), tails
+
+
+def codec_head(stamp_s, frame_id, station_id, stype, ego):
+    secs, nsecs = list_codec.time_from_sec([stamp_s])
+    return list_codec.encode_head(int(secs[0]), int(nsecs[0]), frame_id, station_id, int(stype),
+                                  ego)
+
+
+def test_md5sum_is_the_built_message():
+    assert msg.V2XObjectList._md5sum == list_codec.MD5SUM
+
+
+@pytest.mark.parametrize('seed', range(12))
+def test_encode_byte_identical_to_genpy(seed):
+    rng = np.random.default_rng(seed)
+    n = [0, 1, 2, 37, 200][seed % 5]
+    batch = random_batch(rng, n, with_ids=seed % 2 == 1)
+    ego = EgoState(position=rng.normal(0, 100, 2), yaw=float(rng.uniform(-4, 4)),
+                   velocity=rng.normal(0, 5, 2), position_cov=rng.normal(0, 1, (2, 2)))
+    frame = ['map', 'base_link', 'ünï/frame', 'f' * 500, ''][seed % 5]
+    stamp = float(rng.choice([0.0, 1.7e9 + 0.5, 12.000000001]))
+    stype = [StationType.ROADSIDE_UNIT, StationType.PASSENGER_CAR, StationType.UNKNOWN][seed % 3]
+    ref = reference_payload(batch, stamp, frame, 4242, stype, ego)
+    head = codec_head(stamp, frame, 4242, stype, ego)
+    records, tails = codec_inputs(batch)
+    assert list_codec.encode_segments(head, records, tails, None) == [serialize(ref)]
+    # Segmentation: the same segments as split_object_list, for several datagram sizes.
+    whole = len(serialize(ref))
+    for limit in sorted({whole, whole - 1, whole // 2 + 1, whole // 3, 6000, 2000}):
+        assert_same_segments(ref, head, records, tails, limit)
+    # A sub-range of rows (one vehicle's share of all sent objects).
+    if n > 4:
+        part = reference_payload(batch.take(np.arange(2, n - 1)), stamp, frame, 4242, stype, ego)
+        for limit in (20000, 6000):
+            assert_same_segments(part, head, records, tails, limit, range(2, n - 1))
+
+
+def assert_same_segments(ref, head, records, tails, limit, rows=None):
+    try:
+        expected = ros_link.split_object_list(ref, limit)
+    except ValueError:
+        with pytest.raises(ValueError):
+            list_codec.encode_segments(head, records, tails, limit, rows)
+        return
+    assert list_codec.encode_segments(head, records, tails, limit, rows) == expected, limit
+
+
+def test_encode_rejects_what_genpy_cannot_serialise():
+    rng = np.random.default_rng(5)
+    for field, value in (('object_id', 2 ** 32), ('object_id', -1), ('cls', 256),
+                         ('sensors', -1), ('stamp', float('nan')), ('stamp', 2.0 ** 32)):
+        batch = random_batch(rng, 3, False)
+        getattr(batch, field)[1] = value
+        with pytest.raises(ValueError):
+            list_codec.object_records(batch)
+
+
+def test_source_id_tails_equal_fused_source_ids():
+    from v2x_perception.rsu.fusion import Fuser
+
+    rng = np.random.default_rng(3)
+    parts = []
+    for s in range(1, 6):
+        b = random_batch(rng, 30, False)
+        b.station[:] = s
+        b.object_id = np.arange(30, dtype=np.int64)
+        b.object_id[0] = EGO_OBJECT_ID
+        b.stamp[:] = 100.0
+        b.pos = rng.uniform(0, 40, (30, 2))
+        b.pos_cov = np.eye(2)[None].repeat(30, 0) * 0.2
+        b.vel_cov = b.pos_cov.copy()
+        b.cls[:] = 1
+        parts.append(b)
+    fused = Fuser().fuse(ObjectBatch.concat(parts), 100.0)
+    cache = list_codec.SourceIdTails()
+    for _ in range(2):  # second round: from the cache
+        tails, n_ids = cache.tails(fused.station, fused.object_id, fused.order, fused.starts)
+        expected = fused.source_ids()
+        assert n_ids.tolist() == [len(e) for e in expected]
+        assert tails == [b''.join(list_codec.string_entry(s) for s in e) for e in expected]
+    assert any(len(e) > 1 for e in expected) and any('ego' in s for e in expected for s in e)
+
+
+def random_message(rng, n, with_ids):
+    """A genpy list with arbitrary field values (also ones no encoder of ours writes)."""
+    m = msg.V2XObjectList()
+    m.header.seq = int(rng.integers(0, 2 ** 32))
+    m.header.stamp.secs = int(rng.integers(0, 2 ** 32))
+    m.header.stamp.nsecs = int(rng.integers(0, 2 ** 32))  # also non-canonical (>= 1e9)
+    m.header.frame_id = ['map', 'ünï', ''][n % 3]
+    m.station_id = int(rng.integers(0, 2 ** 32))
+    m.station_type = int(rng.choice([0, 5, 15, 99]))
+    m.ego_pose.pose.position.x, m.ego_pose.pose.position.y = rng.normal(0, 100, 2).tolist()
+    q = rng.normal(0, 1, 4)
+    (m.ego_pose.pose.orientation.x, m.ego_pose.pose.orientation.y,
+     m.ego_pose.pose.orientation.z, m.ego_pose.pose.orientation.w) = q.tolist()
+    m.ego_pose.covariance = rng.normal(0, 1, 36).tolist()
+    m.ego_velocity.twist.linear.x, m.ego_velocity.twist.linear.y = rng.normal(0, 5, 2).tolist()
+    for i in range(n):
+        o = msg.V2XObject()
+        o.object_id = int(rng.integers(0, 2 ** 32))
+        o.measurement_time.secs = int(rng.integers(0, 2 ** 32))
+        o.measurement_time.nsecs = int(rng.integers(0, 2 ** 32))
+        o.classification = int(rng.integers(0, 4))
+        o.classification_confidence = float(rng.uniform(0, 1))
+        o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = \
+            rng.normal(0, 1e3, 3).tolist()
+        (o.pose.pose.orientation.x, o.pose.pose.orientation.y, o.pose.pose.orientation.z,
+         o.pose.pose.orientation.w) = rng.normal(0, 1, 4).tolist()
+        o.pose.covariance = rng.normal(0, 1, 36).tolist()
+        o.velocity.twist.linear.x, o.velocity.twist.linear.y = rng.normal(0, 10, 2).tolist()
+        o.velocity.covariance = rng.normal(0, 1, 36).tolist()
+        o.dimensions.x, o.dimensions.y, o.dimensions.z = rng.uniform(0, 9, 3).tolist()
+        o.source_sensors = int(rng.integers(0, 256))
+        o.existence_confidence = float(rng.uniform(0, 1))
+        if with_ids:
+            o.source_ids = [IDS[j] for j in rng.integers(0, len(IDS), rng.integers(0, 3))]
+        m.objects.append(o)
+    return m
+
+
+def assert_batches_equal(got, ref):
+    for name in ('station', 'object_id', 'stamp', 'cls', 'cls_conf', 'pos', 'pos_cov', 'vel',
+                 'vel_cov', 'yaw', 'z', 'dims', 'sensors', 'existence'):
+        a, b = getattr(got, name), getattr(ref, name)
+        assert a.shape == b.shape and a.dtype == b.dtype, name
+        assert np.array_equal(a, b), name
+    assert got.source_ids == ref.source_ids
+
+
+@pytest.mark.parametrize('seed', range(10))
+def test_decode_equals_genpy_and_object_list_from_msg(seed):
+    rng = np.random.default_rng(100 + seed)
+    n = [0, 1, 5, 80, 200][seed % 5]
+    m = random_message(rng, n, with_ids=seed % 2 == 1)
+    data = serialize(m)
+    ref = conversions.object_list_from_msg(msg.V2XObjectList().deserialize(data))
+    got = list_codec.decode_list(data, station=33)
+    assert_batches_equal(got.objects, ObjectBatch.from_objects(ref.objects, 33))
+    assert (got.station_id, got.stamp_s, got.frame_id, got.station_type) == (
+        ref.station_id, ref.stamp_s, ref.frame_id, ref.station_type)
+    for name in ('position', 'velocity', 'position_cov'):
+        assert np.array_equal(getattr(got.ego, name), getattr(ref.ego, name)), name
+    assert got.ego.yaw == ref.ego.yaw
+    assert list_codec.decode_list(memoryview(data)).objects.station.tolist() == [m.station_id] * n
+
+
+def test_decode_merges_segments():
+    rng = np.random.default_rng(9)
+    m = random_message(rng, 120, with_ids=True)
+    parts = ros_link.split_object_list(m, 20000)
+    assert len(parts) > 2
+    merged = list_codec.merge_lists([list_codec.decode_list(p, 4) for p in parts])
+    whole = list_codec.decode_list(serialize(m), 4)
+    assert_batches_equal(merged.objects, whole.objects)
+
+
+def test_bad_payloads_raise_value_error_only():
+    rng = np.random.default_rng(11)
+    for with_ids in (False, True):
+        data = serialize(random_message(rng, 4, with_ids))
+        for cut in range(len(data)):  # every truncation
+            with pytest.raises(ValueError):
+                list_codec.decode_list(data[:cut])
+        with pytest.raises(ValueError):
+            list_codec.decode_list(data + b'\0')
+    # Random bytes and random corruptions of a valid list: parsed or ValueError, nothing else.
+    good = serialize(random_message(rng, 3, True))
+    for k in range(2000):
+        if k % 2:
+            data = bytes(rng.integers(0, 256, rng.integers(0, 3000), dtype=np.uint8))
+        else:
+            arr = np.frombuffer(good, dtype=np.uint8).copy()
+            arr[rng.integers(0, len(arr), 3)] = rng.integers(0, 256, 3)
+            data = arr.tobytes()
+        try:
+            list_codec.decode_list(data)
+        except ValueError:
+            pass
+    # An unknown class is refused like object_list_from_msg refuses it.
+    m = random_message(rng, 2, False)
+    m.objects[1].classification = 9
+    with pytest.raises(ValueError):
+        conversions.object_list_from_msg(m)
+    with pytest.raises(ValueError):
+        list_codec.decode_list(serialize(m))
+
+
+def test_invalid_utf8_replaced_as_genpy_does():
+    m = random_message(np.random.default_rng(2), 1, True)
+    m.objects[0].source_ids = ['ok']
+    data = serialize(m).replace(b'\x02\x00\x00\x00ok', b'\x02\x00\x00\x00\xff\xfe')
+    ref = msg.V2XObjectList().deserialize(data)
+    assert list_codec.decode_list(data).objects.source_ids == [list(ref.objects[0].source_ids)]
+
+
+def test_round_trip_through_codec():
+    rng = np.random.default_rng(4)
+    batch = random_batch(rng, 50, True)
+    batch.stamp = np.abs(batch.stamp) % 4e9
+    records, tails = codec_inputs(batch)
+    head = codec_head(1.5e9, 'map', 9, StationType.PASSENGER_CAR, EgoState())
+    (payload,) = list_codec.encode_segments(head, records, tails, None)
+    back = list_codec.decode_list(payload, station=7)
+    np.testing.assert_allclose(back.objects.pos, batch.pos)
+    np.testing.assert_allclose(np.cos(back.objects.yaw - batch.yaw), 1.0)
+    assert back.objects.source_ids == [list(i) for i in batch.source_ids]
+    assert math.isclose(back.stamp_s, 1.5e9)
