@@ -35,7 +35,8 @@ class TestDvsEventNode(unittest.TestCase):
         self.pub_carla = rospy.Publisher("dvs/events_in", PointCloud2, queue_size=5)
         self.assertTrue(wait_for(lambda: self.pub.get_num_connections() > 0
                                  and self.pub_carla.get_num_connections() > 0
-                                 and self.images._subscriber.get_num_connections() > 0,
+                                 and all(c._subscriber.get_num_connections() > 0 for c in
+                                         (self.images, self.counts, self.events)),
                                  timeout_s=60), "dvs_event_node did not connect")
 
     def publish(self, img, stamp_s, encoding="mono8"):
@@ -51,7 +52,9 @@ class TestDvsEventNode(unittest.TestCase):
         self.assertEqual(list(self.counts.snapshot()[0].data), [0, 0])
         # 2) the bar moves 3 px right: ON at columns 20-22, OFF at 10-12
         self.publish(frame(13), 100.1)
-        self.assertTrue(self.images.wait_for_count(2, 60))
+        # three topics, each in its own connection: wait for all three
+        for collector in (self.images, self.counts, self.events):
+            self.assertTrue(collector.wait_for_count(2, 60), collector.topic)
         img = image_to_numpy(self.images.snapshot()[1])
         self.assertEqual(self.images.snapshot()[1].encoding, "bgr8")
         blue = np.nonzero(img[:, :, 0].max(axis=0) > 0)[0].tolist()
@@ -60,7 +63,6 @@ class TestDvsEventNode(unittest.TestCase):
         self.assertEqual(red, [10, 11, 12])
         on, off = self.counts.snapshot()[1].data
         self.assertEqual((on, off), (3 * H * 5, 3 * H * 5))   # 5 thresholds of 0.3 per pixel
-        self.assertTrue(self.events.wait_for_count(2, 60))
         ev = events_from_pointcloud2(self.events.snapshot()[1])
         self.assertEqual(len(ev), on + off)
         # 3) a bad encoding is dropped (throttled error), the node keeps going
