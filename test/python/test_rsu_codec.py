@@ -57,9 +57,8 @@ def reference_payload(batch, stamp_s, frame_id, station_id, stype, ego):
 def codec_inputs(batch):
     if batch.source_ids is None:
         return list_codec.object_records(batch), None
-    tails = [b''.join(list_codec.string_entry(s) for s in ids) for ids in batch.source_ids]
-    n_ids = [len(ids) for ids in batch.source_ids]
-    return list_codec.object_records(batch, n_ids), tails
+    tails = list_codec.Tails.from_strings(batch.source_ids)
+    return list_codec.object_records(batch, tails.count), tails
 
 
 def codec_head(stamp_s, frame_id, station_id, stype, ego):
@@ -122,25 +121,32 @@ def test_source_id_tails_equal_fused_source_ids():
 
     rng = np.random.default_rng(3)
     parts = []
-    for s in range(1, 6):
+    for s in (1, 9, 10, 99, 12345, 2 ** 32 - 1):  # every digit count edge
         b = random_batch(rng, 30, False)
         b.station[:] = s
-        b.object_id = np.arange(30, dtype=np.int64)
-        b.object_id[0] = EGO_OBJECT_ID
+        b.object_id = rng.choice([0, 9, 10, 99, 100, 2 ** 32 - 2], 30).astype(np.int64)
+        b.object_id[:6] = [0, 1, 9, 10, 2 ** 32 - 2, EGO_OBJECT_ID]
+        b.object_id = np.unique(b.object_id)
+        n = len(b.object_id)
+        b = b.take(np.arange(n))
         b.stamp[:] = 100.0
-        b.pos = rng.uniform(0, 40, (30, 2))
-        b.pos_cov = np.eye(2)[None].repeat(30, 0) * 0.2
+        b.pos = rng.uniform(0, 40, (n, 2))
+        b.pos_cov = np.eye(2)[None].repeat(n, 0) * 0.2
         b.vel_cov = b.pos_cov.copy()
         b.cls[:] = 1
         parts.append(b)
     fused = Fuser().fuse(ObjectBatch.concat(parts), 100.0)
+    expected = fused.source_ids()
+    ref = list_codec.Tails.from_strings(expected)
     cache = list_codec.SourceIdTails()
-    for _ in range(2):  # second round: from the cache
-        tails, n_ids = cache.tails(fused.station, fused.object_id, fused.order, fused.starts)
-        expected = fused.source_ids()
-        assert n_ids.tolist() == [len(e) for e in expected]
-        assert tails == [b''.join(list_codec.string_entry(s) for s in e) for e in expected]
+    for _ in range(2):  # the second time from the cache
+        tails = cache.tails(fused.station, fused.object_id, fused.order, fused.starts)
+        assert tails.count.tolist() == ref.count.tolist()
+        assert [tails.data[a:b] for a, b in zip(tails.start, tails.stop)] == \
+            [ref.data[a:b] for a, b in zip(ref.start, ref.stop)]
     assert any(len(e) > 1 for e in expected) and any('ego' in s for e in expected for s in e)
+    empty = cache.tails(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
+    assert empty.data == b'' and len(empty.count) == 0
 
 
 def random_message(rng, n, with_ids):

@@ -142,65 +142,86 @@ def string_entry(text: str) -> bytes:
     return _U32.pack(len(data)) + data
 
 
-class SourceIdTails:
-    """Serialised ``source_ids`` ("station:object", ``"station:ego"`` for ego states) of fused
-    objects; each (station, object) string is encoded once and cached across cycles.
+@dataclasses.dataclass
+class Tails:
+    """The serialised ``source_ids`` strings of each record: record ``i``'s bytes are
+    ``data[start[i]:stop[i]]`` and it has ``count[i]`` strings."""
 
-    :param max_cached: the cache is cleared when it grows beyond this many entries.
+    data: bytes
+    start: np.ndarray
+    stop: np.ndarray
+    count: np.ndarray
+
+    def take(self, index) -> 'Tails':
+        index = np.asarray(index, dtype=np.int64)
+        return Tails(self.data, self.start[index], self.stop[index], self.count[index])
+
+    @classmethod
+    def from_strings(cls, ids: Sequence[Sequence[str]]) -> 'Tails':
+        parts = [b''.join(string_entry(s) for s in group) for group in ids]
+        sizes = np.array([len(p) for p in parts], dtype=np.int64)
+        stop = np.cumsum(sizes)
+        return cls(b''.join(parts), stop - sizes, stop,
+                   np.array([len(g) for g in ids], dtype=np.int64))
+
+
+class SourceIdTails:
+    """Serialised ``source_ids`` ("station:object", "station:ego" for
+    :data:`~.batch.EGO_OBJECT_ID`) of fused objects. Each (station, object) string is
+    encoded once and cached across cycles (objects keep their ids from list to list).
+
+    :param max_cached: the cache is cleared when it holds more entries than this.
     """
 
     def __init__(self, max_cached: int = 1000000):
         self.max_cached = max_cached
         self._cache: Dict[int, bytes] = {}
 
-    def entries(self, station: np.ndarray, object_id: np.ndarray) -> List[bytes]:
+    def tails(self, station: np.ndarray, object_id: np.ndarray, order: np.ndarray,
+              starts: np.ndarray) -> Tails:
+        """The source ids of groups of input rows: group ``k`` holds the rows
+        ``order[starts[k]:starts[k + 1]]`` (as :class:`~.fusion.FusedObjects`)."""
         if len(self._cache) > self.max_cached:
             self._cache.clear()
         cache = self._cache
-        keys = ((np.asarray(station, dtype=np.int64) << 32) |
-                np.asarray(object_id, dtype=np.int64)).tolist()
-        out = []
+        order = np.asarray(order, dtype=np.int64)
+        keys = ((_checked(np.take(station, order), 32, 'station').astype(np.uint64) << 32) |
+                _checked(np.take(object_id, order), 32, 'object_id').astype(np.uint64)).tolist()
+        entries = []
         for key in keys:
             entry = cache.get(key)
             if entry is None:
                 oid = key & 0xFFFFFFFF
-                entry = string_entry('%d:%s' % (key >> 32, 'ego' if oid == EGO_OBJECT_ID
-                                                  else oid))
-                cache[key] = entry
-            out.append(entry)
-        return out
-
-    def tails(self, station: np.ndarray, object_id: np.ndarray, order: np.ndarray,
-              starts: np.ndarray) -> (List[bytes], np.ndarray):
-        """The source-id bytes and id count of each group: group ``k`` holds the input rows
-        ``order[starts[k]:starts[k + 1]]`` (as :class:`~.fusion.FusedObjects`)."""
-        order = np.asarray(order, dtype=np.int64)
-        entries = self.entries(np.take(station, order), np.take(object_id, order))
-        bounds = np.r_[starts, len(order)].astype(np.int64).tolist()
-        tails = [b''.join(entries[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
-        return tails, np.diff(bounds)
+                entry = cache[key] = string_entry('%d:%s' % (
+                    key >> 32, 'ego' if oid == EGO_OBJECT_ID else oid))
+            entries.append(entry)
+        ends = np.r_[0, np.cumsum(np.fromiter(map(len, entries), dtype=np.int64,
+                                              count=len(entries)))]
+        groups = np.r_[starts, len(order)].astype(np.int64)
+        bounds = ends[groups]
+        return Tails(b''.join(entries), bounds[:-1], bounds[1:], np.diff(groups))
 
 
-def _payload(head: bytes, view: memoryview, tails: Optional[Sequence[bytes]], a: int,
-             b: int) -> bytes:
+def _payload(head: bytes, view: memoryview, tails: Optional[Tails], a: int, b: int) -> bytes:
     parts = [head, _U32.pack(b - a)]
     if tails is None:
         parts.append(view[a * RECORD_BYTES:b * RECORD_BYTES])
     else:
-        for i in range(a, b):
+        data = memoryview(tails.data)
+        for i, s, e in zip(range(a, b), tails.start[a:b].tolist(), tails.stop[a:b].tolist()):
             parts.append(view[i * RECORD_BYTES:(i + 1) * RECORD_BYTES])
-            parts.append(tails[i])
+            parts.append(data[s:e])
     return b''.join(parts)
 
 
-def encode_segments(head: bytes, records: np.ndarray, tails: Optional[Sequence[bytes]],
+def encode_segments(head: bytes, records: np.ndarray, tails: Optional[Tails],
                     max_payload_bytes: Optional[int], rows: Optional[range] = None
                     ) -> List[bytes]:
     """One list (``head`` + objects ``rows`` of ``records`` with their source-id ``tails``) as
     few payloads as fit ``max_payload_bytes`` each; the same segments, byte for byte, as
     ``ros_link.split_object_list`` makes of the equivalent genpy message.
 
-    :param records: from :func:`object_records` (``n_ids`` matching ``tails``).
+    :param records: from :func:`object_records` (``n_ids`` = ``tails.count``).
     :param tails: serialised source ids per record, None if no record has any.
     :param max_payload_bytes: None: one payload, whatever its size.
     """
@@ -209,7 +230,7 @@ def encode_segments(head: bytes, records: np.ndarray, tails: Optional[Sequence[b
     view = memoryview(np.ascontiguousarray(records).view(np.uint8))
     sizes = np.full(n, RECORD_BYTES, dtype=np.int64)
     if tails is not None:
-        sizes += np.fromiter((len(tails[i]) for i in rows), dtype=np.int64, count=n)
+        sizes += tails.stop[a0:a0 + n] - tails.start[a0:a0 + n]
     fixed = len(head) + 4
     whole = fixed + int(sizes.sum())
     if max_payload_bytes is None or whole <= max_payload_bytes:

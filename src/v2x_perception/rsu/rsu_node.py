@@ -19,7 +19,7 @@ from v2x_perception.rsu.envelope import MsgType
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
 from v2x_perception.rsu.polar_filter import RangeModel, localise_flat, select_flat
 from v2x_perception.rsu.recommender import Recommender, RecommenderConfig
-from v2x_perception.rsu.ros_link import LinkNode, serialize
+from v2x_perception.rsu.ros_link import LinkNode
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
 from v2x_perception.v2x.objects import StationType
 from v2x_perception.node_runner import run_node
@@ -90,7 +90,7 @@ class RsuNode:
         self.last_cycle_ms = 0.0
         self.missed_cycles = 0
         self.period_s = 1.0 / float(rospy.get_param('~cycle_hz', 10.0))
-        self.source_tails = list_codec.SourceIdTails()
+        self.source_ids = list_codec.SourceIdTails()
         self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT,
                              decoders={MsgType.OBJECT_LIST_UP: list_codec.decode_list})
         self.link.status_values = self._status_values
@@ -139,16 +139,15 @@ class RsuNode:
         fused = self.fuser.fuse(objects, t)
         signal = self.optimizer.step(t, fused.batch)
         signal_msg = self._signal_msg(now, signal)
-        signal_payload = [serialize(signal_msg)]  # before publish() sets header.seq
         self.signal_pub.publish(signal_msg)
         # Every outgoing list is serialised straight from the arrays (list_codec): source ids
         # once per fused object, the fixed part of all sent objects in one structured array.
-        tails, n_ids = self.source_tails.tails(fused.station, fused.object_id, fused.order,
-                                               fused.starts)
+        tails = self.source_ids.tails(fused.station, fused.object_id, fused.order,
+                                      fused.starts)
         if self.fused_pub.get_num_connections():
             self.fused_pub.publish(self._any_msg(list_codec.encode_segments(
-                self._head(now, self.frame_id), list_codec.object_records(fused.batch, n_ids),
-                tails, None)[0]))
+                self._head(now, self.frame_id),
+                list_codec.object_records(fused.batch, tails.count), tails, None)[0]))
         # Vehicle poses predicted to the fusion stamp: the local frame of the sent lists.
         vehicles = []
         for e in entries:
@@ -168,14 +167,16 @@ class RsuNode:
             idx, owner = idx[~drop], owner[~drop]
             offsets = np.r_[0, np.cumsum(np.bincount(owner, minlength=len(entries)))]
         local = localise_flat(fused.batch, idx, offsets, vehicles)
-        records = list_codec.object_records(local, n_ids[idx])
-        local_tails = [tails[k] for k in idx.tolist()]
+        local_tails = tails.take(idx)
+        records = list_codec.object_records(local, local_tails.count)
         head = self._head(now, self.vehicle_frame_id)
         max_payload = self.link.link.max_payload_bytes
+        addrs = []
         for k, e in enumerate(entries):
             addr = self.static_addresses.get(e.station_id, e.address)
             if addr is None:
                 continue
+            addrs.append(addr)
             try:
                 payloads = list_codec.encode_segments(head, records, local_tails, max_payload,
                                                       range(offsets[k], offsets[k + 1]))
@@ -190,8 +191,9 @@ class RsuNode:
             adv = self._advisory_msg(now, e.station_id, advice, vehicles[k][0], e.ego.yaw)
             self.advisory_pub.publish(adv)
             self.link.send(MsgType.ADVISORY, adv, addr, e.station_id)
-            if self.send_signal:
-                self.link.send_payloads(MsgType.SIGNAL_STATE, signal_payload, addr, e.station_id)
+        if self.send_signal and addrs:
+            # The same state for everyone: one signed datagram (destination 0) sent to all.
+            self.link.broadcast(MsgType.SIGNAL_STATE, signal_msg, addrs)
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
 
