@@ -172,6 +172,15 @@ class LinkNode:
             self._send_failed(msg_type, addr, e)
             return False
 
+    def broadcast(self, msg_type: MsgType, msg, addrs) -> int:
+        """Send one message to every address as one signed datagram (destination 0); never
+        raises; returns the number of successful sends."""
+        try:
+            return self.link.broadcast(msg_type, serialize(msg), addrs, self.hashes[msg_type])
+        except Exception as e:
+            self._send_failed(msg_type, addrs, e)
+            return 0
+
     def _send_failed(self, msg_type, addr, e):
         self.count('send_failures')
         rospy.logwarn_throttle(5.0, '%s: cannot send %s to %s: %s' % (

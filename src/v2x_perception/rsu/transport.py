@@ -161,6 +161,24 @@ class SecureLink:
                 ok = False
         return ok
 
+    def broadcast(self, msg_type: int, payload: bytes, addrs: List[Address],
+                  type_hash: int = 0) -> int:
+        """Send one datagram (destination 0 = any, one sequence number, one signature) to every
+        address in ``addrs`` (each receiver's replay window sees it once); returns the number
+        of successful sends."""
+        data = encode(Envelope(msg_type=msg_type, station_id=self.station_id,
+                               sequence=self.next_sequences(1), timestamp_ns=self.clock_ns(),
+                               payload=payload, type_hash=type_hash), self.signer, self.max_bytes)
+        ok = 0
+        for addr in addrs:
+            if self.endpoint.send(data, addr):
+                self.sent_datagrams += 1
+                self.sent_bytes += len(data)
+                ok += 1
+            else:
+                self.send_errors += 1
+        return ok
+
     def poll(self, timeout_s: float,
              on_reject: Optional[Callable[[Reason, str, Address], None]] = None,
              max_datagrams: int = 1000) -> List[Tuple[List[Envelope], Address]]:
