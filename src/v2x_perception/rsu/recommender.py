@@ -92,30 +92,44 @@ class Recommender:
                  config: Optional[RecommenderConfig] = None):
         self.polygon = np.asarray(crossing_polygon, dtype=float).reshape(-1, 2)
         self.config = config or RecommenderConfig()
+        self._on_crossing = None  # (objects, times, points) of the last objects seen
+
+    def _predicted_on_crossing(self, objects: ObjectBatch):
+        """(t, position) of every predicted pedestrian position on the crossing; the same for
+        every vehicle of a cycle, so computed once per ``objects`` batch."""
+        cached = self._on_crossing
+        if cached is not None and cached[0] is objects:
+            return cached[1], cached[2]
+        cfg = self.config
+        t = np.arange(0.0, cfg.horizon_s + 1e-9, cfg.step_s)
+        ped = np.flatnonzero(objects.cls == int(ObjectClass.PEDESTRIAN))
+        # Only pedestrians that can reach the crossing's bounding box within the horizon.
+        lo, hi = self.polygon.min(axis=0), self.polygon.max(axis=0)
+        p, v = objects.pos[ped], objects.vel[ped]
+        gap = np.hypot(*np.maximum(np.maximum(lo - p, p - hi), 0.0).T)
+        ped = ped[gap <= np.hypot(v[:, 0], v[:, 1]) * t[-1] + 1e-9]
+        pos = objects.pos[ped][None] + objects.vel[ped][None] * t[:, None, None]
+        flat = pos.reshape(-1, 2)
+        inside = points_in_polygon(flat, self.polygon)
+        times = np.repeat(t, len(ped))[inside]
+        self._on_crossing = (objects, times, flat[inside])
+        return times, flat[inside]
 
     def _conflict_times(self, origin, heading, pedestrians: ObjectBatch) -> np.ndarray:
         """Times [s] at which some pedestrian is predicted on the crossing in the path."""
-        cfg = self.config
-        ped = pedestrians.cls == int(ObjectClass.PEDESTRIAN)
-        if not ped.any():
-            return np.zeros(0)
-        t = np.arange(0.0, cfg.horizon_s + 1e-9, cfg.step_s)
-        pos = pedestrians.pos[ped][None] + pedestrians.vel[ped][None] * t[:, None, None]
-        flat = pos.reshape(-1, 2)
-        inside = points_in_polygon(flat, self.polygon)
-        rel = flat - np.asarray(origin, dtype=float)
+        times, points = self._predicted_on_crossing(pedestrians)
+        rel = points - np.asarray(origin, dtype=float)
         lateral = np.abs(-math.sin(heading) * rel[:, 0] + math.cos(heading) * rel[:, 1])
-        conflict = (inside & (lateral <= cfg.corridor_half_width_m)).reshape(len(t), -1)
-        return t[conflict.any(axis=1)]
+        return np.unique(times[lateral <= self.config.corridor_half_width_m])
 
     def advise(self, ego_pos, ego_yaw: float, ego_speed: float, signal: Optional[SignalOutput],
                objects: ObjectBatch) -> Advice:
         cfg = self.config
         interval = ray_polygon_interval(ego_pos, ego_yaw, self.polygon)
-        inside_now = bool(points_in_polygon(np.asarray(ego_pos).reshape(1, 2), self.polygon)[0])
         if interval is None or interval[1] < 0.0:
+            # (A vehicle on the crossing always has an edge ahead: interval is not None.)
             return Advice(Action.PROCEED, ego_speed, -1.0, -1.0, 'crossing not ahead')
-        if inside_now:
+        if points_in_polygon(np.asarray(ego_pos).reshape(1, 2), self.polygon)[0]:
             # Stopping on the crossing helps nobody: clear it.
             return Advice(Action.PROCEED, ego_speed, -1.0, 0.0, 'on the crossing: clear it')
         s_in, s_out = max(interval[0], 0.0), interval[1]
