@@ -1,0 +1,377 @@
+#!/usr/bin/python3
+"""Load benchmark of the real rsu_node process (not a test): N OBUs x M objects at R Hz over the
+real signed UDP link on 127.0.0.1.
+
+Processes: a rosmaster and ``scripts/rsu_node`` (real parameters, ECDSA keys for every station,
+signatures required); one sender process playing the N OBUs (each signs and sends its list at
+its own phase within the period from its own socket, the list stamped when it is sent); this
+process receives what the RSU sends each vehicle (every OBU has a receive socket, given to the
+RSU as ``obu_addresses``). Every OBU list carries, besides its M - 1 detections (the
+``bench_rsu.py`` world: the nearest true objects, with noise), one marker object whose id
+encodes the list's number; the marker comes back to the vehicle inside its RSU list (as a
+source id "station:marker").
+
+Figures (over ``--duration`` s after ``--warmup`` s):
+- cycle time: RSU cycle stamp -> the last vehicle's list of that cycle received (fusion,
+  filtering, serialising, signing and sending 100 lists, plus the loopback delivery);
+- end-to-end latency: an OBU list's stamp -> its marker received back at that OBU (uplink,
+  verification, the wait for the next RSU cycle, the cycle, the downlink);
+- keeps up: RSU cycles missed (gaps between consecutive cycle stamps longer than 1.5 periods)
+  and OBU lists whose marker never came back.
+All processes share this machine's cores: the senders and the receiver take CPU the RSU would
+have to itself in the field, so the figures are conservative.
+
+Run:  cd /work/main && source build/ws/devel/setup.bash &&
+      /usr/bin/python3 test/bench/bench_rsu_node.py
+      (options: --obus 100 --objects 200 --rate 10 --duration 20 --warmup 8 --seed 1)
+"""
+
+import argparse
+import itertools
+import json
+import os
+import re
+import select
+import shutil
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+import numpy as np  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+try:  # the workspace's package (with the generated messages) if it is on the path
+    import v2x_perception.rsu  # noqa: F401
+except ImportError:
+    sys.path.insert(0, os.path.join(HERE, '..', '..', 'src'))
+
+from v2x_perception.rsu import list_codec, security  # noqa: E402
+from v2x_perception.rsu.envelope import HEADER, HEADER_BYTES, MsgType  # noqa: E402
+
+RSU_ID = 1000
+MARKER_BASE = 2 ** 31  # marker object ids: MARKER_BASE + list number
+PCT = (50, 95, 99, 100)
+
+
+def sender(args):
+    """The N OBUs: one signed list per OBU and period, at evenly spread phases."""
+    from bench_rsu import make_world
+    from v2x_perception.rsu.batch import ObjectBatch
+    from v2x_perception.rsu.envelope import SecurityPolicy
+    from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+    from v2x_perception.v2x.objects import EgoState, StationType
+
+    rng = np.random.default_rng(args.seed)
+    truth_pos, truth_vel, truth_cls, obus, yaws, _ = make_world(rng, args.obus, args.objects)
+    rsu = ('127.0.0.1', args.rsu_port)
+    type_hash = int(list_codec.MD5SUM[:8], 16)
+    period = 1.0 / args.rate
+    m = args.objects - 1
+    obu = []
+    for s in range(args.obus):
+        sid = s + 1
+        near = np.argsort(np.hypot(*(truth_pos - obus[s]).T))[:m]
+        var = rng.uniform(0.05, 0.3, m)
+        template = ObjectBatch(
+            station=np.full(m + 1, sid, dtype=np.int64),
+            object_id=np.r_[near, MARKER_BASE].astype(np.int64), stamp=np.zeros(m + 1),
+            cls=np.r_[truth_cls[near], 0].astype(np.int64), cls_conf=np.full(m + 1, 0.9),
+            pos=np.zeros((m + 1, 2)), pos_cov=np.eye(2)[None] * np.r_[var, 0.1][:, None, None],
+            vel=np.r_[truth_vel[near], [[0.0, 0.0]]], vel_cov=np.eye(2)[None].repeat(m + 1, 0) *
+            0.04, yaw=np.zeros(m + 1), z=np.zeros(m + 1), dims=np.ones((m + 1, 3)),
+            sensors=np.full(m + 1, 4, dtype=np.int64), existence=np.full(m + 1, 0.9))
+        records = list_codec.object_records(template)
+        link = SecureLink(UdpEndpoint('127.0.0.1', 0), sid, security.Signer.from_file(
+            security.private_key_path(args.keys, sid)), SecurityPolicy(security.TrustStore()))
+        ego = EgoState(position=obus[s], yaw=float(yaws[s]))
+        obu.append((sid, near, np.sqrt(var), records, link, ego))
+    start, end = args.start, args.start + args.seconds
+    sent = {sid: [] for sid in range(1, args.obus + 1)}
+    late = []
+    schedule = ((start + (n + s / float(args.obus)) * period, n, s)
+                for n in itertools.count() for s in range(args.obus))
+    for due, n, s in schedule:
+        if due >= end:
+            break
+        sid, near, std, records, link, ego = obu[s]
+        wait = due - time.time()
+        if wait > 0:
+            time.sleep(wait)
+        now = time.time()
+        late.append(now - due)
+        records['position'][:-1, :2] = truth_pos[near] + truth_vel[near] * (now - start) + \
+            rng.normal(0, 1, (len(near), 2)) * std[:, None]
+        records['position'][-1, :2] = ego.position + (1.0, 0.0)
+        records['object_id'][-1] = MARKER_BASE + n
+        secs, nsecs = list_codec.time_from_sec([now])
+        records['secs'], records['nsecs'] = secs[0], nsecs[0]
+        head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', sid,
+                                      int(StationType.PASSENGER_CAR), ego)
+        payloads = list_codec.encode_segments(head, records, None, link.max_payload_bytes)
+        link.send(MsgType.OBJECT_LIST_UP, payloads, rsu, RSU_ID, type_hash)
+        sent[sid].append(now)
+    with open(args.out, 'w') as f:
+        json.dump({'sent': sent, 'late_ms': (np.percentile(late, PCT) * 1e3).tolist()}, f)
+
+
+PROFILED_NODE = '''import atexit, cProfile, os
+from v2x_perception.rsu import ros_link, rsu_node
+out = %r
+os.makedirs(out, exist_ok=True)
+profiles = {}
+def wrap(cls, name, key):
+    orig = getattr(cls, name)
+    prof = profiles[key] = cProfile.Profile()
+    def run(*a, **kw):
+        prof.enable()
+        try:
+            return orig(*a, **kw)
+        finally:
+            prof.disable()
+    setattr(cls, name, run)
+wrap(rsu_node.RsuNode, '_run_cycle', 'cycle')
+wrap(ros_link.LinkNode, '_dispatch', 'receive')
+atexit.register(lambda: [p.dump_stats(os.path.join(out, 'rsu_%%s.prof' %% k))
+                         for k, p in profiles.items()])
+rsu_node.main()
+'''
+
+
+def cpu_seconds(pid):
+    with open('/proc/%d/stat' % pid) as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def serialisation_reference(n_lists, n_objects, seed):
+    """One cycle's worth of lists (``n_lists`` x ``n_objects``, one source id per object)
+    through the former genpy path and through list_codec, same data, same run: [ms]."""
+    from bench_rsu import make_world, obu_list
+    from v2x_perception.msg import V2XObjectList
+    from v2x_perception.rsu.batch import ObjectBatch
+    from v2x_perception.rsu.ros_link import serialize, split_object_list
+    from v2x_perception.v2x import conversions
+    from v2x_perception.v2x.objects import ObjectList
+
+    rng = np.random.default_rng(seed)
+    truth_pos, truth_vel, truth_cls, obus, _, _ = make_world(rng, n_lists, n_objects)
+    batches = []
+    for s in range(n_lists):
+        b = obu_list(rng, s + 1, 1000.0, obus[s], (truth_pos, truth_vel, truth_cls), n_objects)
+        b.source_ids = [['%d:%d' % (s + 1, o)] for o in b.object_id]
+        batches.append(b)
+    limit = 65000 - 105
+    out = {}
+    t = time.perf_counter()
+    genpy_down = [split_object_list(conversions.object_list_to_msg(ObjectList(
+        RSU_ID, 1.7e9, 'base_link', objects=b.to_objects())), limit) for b in batches]
+    out['encode_genpy'] = time.perf_counter() - t
+    t = time.perf_counter()
+    codec_down = []
+    secs, nsecs = list_codec.time_from_sec([1.7e9])
+    head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'base_link', RSU_ID, 5)
+    for b in batches:
+        tails = list_codec.Tails.from_strings(b.source_ids)
+        codec_down.append(list_codec.encode_segments(
+            head, list_codec.object_records(b, tails.count), tails, limit))
+    out['encode_codec'] = time.perf_counter() - t
+    assert codec_down == genpy_down  # byte-identical
+    up = [serialize(conversions.object_list_to_msg(ObjectList(s + 1, 1.7e9, 'map',
+                                                              objects=b.to_objects())))
+          for s, b in enumerate(batches)]
+    t = time.perf_counter()
+    for s, data in enumerate(up):
+        olist = conversions.object_list_from_msg(V2XObjectList().deserialize(data))
+        ObjectBatch.from_objects(olist.objects, s + 1)
+    out['decode_genpy'] = time.perf_counter() - t
+    t = time.perf_counter()
+    for s, data in enumerate(up):
+        list_codec.decode_list(data, s + 1)
+    out['decode_codec'] = time.perf_counter() - t
+    return {k: v * 1e3 for k, v in out.items()}
+
+
+def measure(args, n_obus, n_objects):
+    """One run of the real node at ``n_obus`` x ``n_objects``; returns the figures."""
+    from v2x_perception.rsu.multimaster import Harness, free_port
+
+    tmp = tempfile.mkdtemp(prefix='bench_rsu_node_')
+    keys = os.path.join(tmp, 'keys')
+    for sid in [RSU_ID] + list(range(1, n_obus + 1)):
+        security.generate_station_key(keys, sid)
+    socks = {}
+    for sid in range(1, n_obus + 1):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 * 1024 * 1024)
+        s.bind(('127.0.0.1', 0))
+        s.setblocking(False)
+        socks[s] = sid
+    h = Harness(tmp)
+    period = 1.0 / args.rate
+    load0 = os.getloadavg()[0]
+    try:
+        rsu_port = free_port(socket.SOCK_DGRAM)
+        uri = h.master()
+        script = 'rsu_node'
+        if args.profile:
+            script = os.path.join(tmp, 'rsu_node_profiled')
+            with open(script, 'w') as f:
+                f.write(PROFILED_NODE % os.path.abspath(args.profile))
+        rsu = h.node(script, 'rsu', uri, {
+            'station_id': RSU_ID, 'bind_address': '127.0.0.1', 'port': rsu_port,
+            'private_key': security.private_key_path(keys, RSU_ID), 'trust_store': keys,
+            'cycle_hz': args.rate, 'expiry_s': 1.0, 'range': {'default': {'radius_m': 60.0}},
+            'obu_addresses': {str(sid): '127.0.0.1:%d' % s.getsockname()[1]
+                              for s, sid in socks.items()}})
+        h.probe('rsu_probe', uri, [('/diagnostics', 'DiagnosticArray')])
+        # The RSU is up once it reports diagnostics.
+        if not any(r['probe'] == 'rsu_probe' for r in h.records(60.0)):
+            h.check_alive()
+            raise RuntimeError('rsu_node never published diagnostics')
+        start = time.time() + 2.0
+        t_measure, t_end = start + args.warmup, start + args.warmup + args.duration
+        out = os.path.join(tmp, 'sent.json')
+        snd = subprocess.Popen([sys.executable, os.path.abspath(__file__), '--sender', '--keys',
+                                keys, '--rsu-port', str(rsu_port), '--start', repr(start),
+                                '--seconds', repr(t_end - start), '--out', out,
+                                '--obus', str(n_obus), '--objects', str(n_objects),
+                                '--rate', str(args.rate), '--seed', str(args.seed)],
+                               env=dict(os.environ, OPENBLAS_NUM_THREADS='1'))
+        # A marker's source id "station:2147483648+n" with its length prefix (exact start).
+        marker = {sid: re.compile(re.escape(struct.pack('<I', len(b'%d:' % sid) + 10) +
+                                            b'%d:' % sid) + rb'(2\d{9})')
+                  for sid in socks.values()}
+        cycle_done = {}  # cycle stamp -> [last list datagram arrival, vehicles reached]
+        back = {}  # (station, list number) -> first arrival of its marker
+        cpu0 = None
+        while time.time() < t_end + 1.0:
+            if cpu0 is None and time.time() >= t_measure:
+                cpu0 = [cpu_seconds(p) for p in (rsu.pid, snd.pid, os.getpid())] + [time.time()]
+            ready, _, _ = select.select(list(socks), [], [], 0.2)
+            for s in ready:
+                while True:
+                    try:
+                        data = s.recv(70000)
+                    except BlockingIOError:
+                        break
+                    t = time.time()
+                    if HEADER.unpack_from(data)[2] != MsgType.OBJECT_LIST_DOWN:
+                        continue
+                    sid = socks[s]
+                    _, secs, nsecs = struct.unpack_from('<3I', data, HEADER_BYTES)
+                    c = cycle_done.setdefault(secs + nsecs * 1e-9, [t, set()])
+                    c[0] = max(c[0], t)
+                    c[1].add(sid)
+                    for mid in marker[sid].findall(data, HEADER_BYTES):
+                        back.setdefault((sid, int(mid) - MARKER_BASE), t)
+        cpu1 = [cpu_seconds(p) for p in (rsu.pid, snd.pid, os.getpid())] + [time.time()]
+        snd.wait(timeout=60)
+        with open(out) as f:
+            sender_report = json.load(f)
+        diag = None
+        for rec in h.records(1.5):
+            diag = rec if rec['probe'] == 'rsu_probe' else diag
+        h.check_alive()
+    finally:
+        h.close()
+        for s in socks:
+            s.close()
+        shutil.rmtree(tmp, ignore_errors=True)
+    stamps = np.array(sorted(c for c in cycle_done if t_measure <= c < t_end))
+    gaps = np.diff(stamps) / period
+    latency, lists = [], 0
+    for sid, times in sender_report['sent'].items():
+        for n, t in enumerate(times):
+            if t_measure <= t < t_end - 1.0:
+                lists += 1
+                if (int(sid), n) in back:
+                    latency.append((back[(int(sid), n)] - t) * 1e3)
+    wall = cpu1[-1] - cpu0[-1]
+    return {
+        'obus': n_obus, 'objects': n_objects, 'cycles': len(stamps),
+        'cycle_ms': np.array([(cycle_done[c][0] - c) * 1e3 for c in stamps]),
+        'reached': np.array([len(cycle_done[c][1]) for c in stamps]),
+        'missed': int(sum(max(int(round(g)) - 1, 0) for g in gaps if g > 1.5)),
+        'latency_ms': np.array(latency), 'lists': lists, 'not_back': lists - len(latency),
+        'cpu': [100.0 * (b - a) / wall for a, b in zip(cpu0[:-1], cpu1[:-1])],
+        'late_p99_ms': sender_report['late_ms'][2], 'load': (load0, os.getloadavg()[0]),
+        'values': diag['status'][0]['values'] if diag else {}}
+
+
+def report(args, r):
+    def fmt(a):
+        return 'p50 %7.1f  p95 %7.1f  p99 %7.1f  max %7.1f' % tuple(np.percentile(a, PCT)) \
+            if len(a) else '(no samples)'
+
+    budget = 1e3 / args.rate
+    print('--- %d OBUs x %d objects at %.0f Hz (%.0f s measured after %.0f s warm-up)' % (
+        r['obus'], r['objects'], args.rate, args.duration, args.warmup))
+    print('RSU cycles: %d of %d expected; vehicles reached per cycle: min %d, median %d' % (
+        r['cycles'], int(round(args.duration * args.rate)),
+        r['reached'].min() if len(r['reached']) else 0,
+        np.median(r['reached']) if len(r['reached']) else 0))
+    print('cycle time      [ms] ' + fmt(r['cycle_ms']) +
+          '  (cycle stamp -> last vehicle list received)')
+    print('end-to-end lat. [ms] ' + fmt(r['latency_ms']) +
+          '  (OBU list stamp -> its marker back at the OBU)')
+    v = r['values']
+    print('CPU [%% of a core]: rsu_node %.0f, OBU senders %.0f, receiver %.0f; load average %.1f '
+          '-> %.1f; sender lateness p99 %.1f ms' % (*r['cpu'], *r['load'], r['late_p99_ms']))
+    print('rsu_node counters: ' + ', '.join('%s %s' % (k, v.get(k, 0)) for k in (
+        'accepted', 'stale', 'replayed', 'incomplete_lists', 'bad_payload', 'missed_cycles')))
+    p99 = np.percentile(r['cycle_ms'], 99) if len(r['cycle_ms']) else float('inf')
+    keeps = r['missed'] == 0 and p99 < budget and r['cycles'] > 0
+    print('keeps up: %s (%d cycles missed, p99 cycle %.1f ms vs budget %.1f ms; %d of %d OBU '
+          'lists superseded or lost before a cycle used them)' % (
+              'yes' if keeps else 'NO', r['missed'], p99, budget, r['not_back'], r['lists']))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument('--loads', default='100x200,100x50',
+                    help='comma-separated OBUSxOBJECTS loads, each measured in turn')
+    ap.add_argument('--obus', type=int, default=100, help=argparse.SUPPRESS)
+    ap.add_argument('--objects', type=int, default=200, help=argparse.SUPPRESS)
+    ap.add_argument('--rate', type=float, default=10.0, help='OBU list rate and RSU cycle [Hz]')
+    ap.add_argument('--duration', type=float, default=20.0, help='measured seconds')
+    ap.add_argument('--warmup', type=float, default=8.0, help='seconds before measuring')
+    ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--profile', metavar='DIR',
+                    help='cProfile the RSU cycle and receive threads into DIR/rsu_{cycle,receive}'
+                    '.prof')
+    ap.add_argument('--sender', action='store_true', help=argparse.SUPPRESS)
+    ap.add_argument('--keys', help=argparse.SUPPRESS)
+    ap.add_argument('--rsu-port', type=int, help=argparse.SUPPRESS)
+    ap.add_argument('--start', type=float, help=argparse.SUPPRESS)
+    ap.add_argument('--seconds', type=float, help=argparse.SUPPRESS)
+    ap.add_argument('--out', help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.sender:
+        return sender(args)
+    from v2x_perception.rsu.multimaster import DEVEL_SETUP
+
+    if not os.path.exists(DEVEL_SETUP) or not shutil.which('rosmaster', path='/usr/bin'):
+        print('skipped: needs the built workspace (make build) and rosmaster')
+        return
+    print('command: source build/ws/devel/setup.bash && /usr/bin/python3 '
+          'test/bench/bench_rsu_node.py ' + ' '.join(sys.argv[1:]))
+    print('the real rsu_node over signed UDP on 127.0.0.1; %d cores shared by the RSU, the OBU '
+          'senders and the receiver' % os.cpu_count())
+    loads = [tuple(int(v) for v in load.split('x')) for load in args.loads.split(',')]
+    ref = serialisation_reference(*loads[0], args.seed)
+    print('one cycle\'s lists (%d x %d objects), same data, same run: sending genpy %.0f ms vs '
+          'list_codec %.1f ms (%.0fx, byte-identical); receiving genpy %.0f ms vs list_codec '
+          '%.1f ms (%.0fx)' % (*loads[0], ref['encode_genpy'], ref['encode_codec'],
+                               ref['encode_genpy'] / ref['encode_codec'], ref['decode_genpy'],
+                               ref['decode_codec'], ref['decode_genpy'] / ref['decode_codec']))
+    for n_obus, n_objects in loads:
+        report(args, measure(args, n_obus, n_objects))
+
+
+if __name__ == '__main__':
+    main()
