@@ -10,10 +10,12 @@ add_compile_options(-Wall -Wextra)
 
 set(CATKIN_COMPONENTS
   roscpp nodelet pluginlib message_generation std_msgs geometry_msgs sensor_msgs nav_msgs
-  visualization_msgs tf2 tf2_ros tf2_eigen tf2_geometry_msgs)
+  visualization_msgs tf2 tf2_ros tf2_eigen tf2_geometry_msgs pcl_conversions)
 find_package(catkin REQUIRED COMPONENTS ${CATKIN_COMPONENTS})
 find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(PCL REQUIRED COMPONENTS common filters sample_consensus segmentation io)
+find_package(octomap REQUIRED)
 
 catkin_python_setup()
 
@@ -21,6 +23,9 @@ catkin_python_setup()
 file(GLOB MSG_FILES RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/msg CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/msg/*.msg)
 add_message_files(FILES ${MSG_FILES})
+file(GLOB SRV_FILES RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/srv CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/srv/*.srv)
+add_service_files(FILES ${SRV_FILES})
 generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs nav_msgs)
 
 catkin_package(
@@ -28,15 +33,17 @@ catkin_package(
   LIBRARIES ${PROJECT_NAME}_core ${PROJECT_NAME}_ros
   CATKIN_DEPENDS roscpp nodelet std_msgs geometry_msgs sensor_msgs nav_msgs visualization_msgs
                  tf2_ros message_runtime
-  DEPENDS EIGEN3)
+  DEPENDS EIGEN3 PCL OCTOMAP)
 
 include_directories(include ${EIGEN3_INCLUDE_DIR})
 
-# --- ROS-free core: STL, Eigen, OpenCV only -------------------------------------------------
+# --- ROS-free core: STL, Eigen, OpenCV, PCL, OctoMap only -----------------------------------
 file(GLOB CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
 add_library(${PROJECT_NAME}_core ${CORE_SOURCES})
-target_include_directories(${PROJECT_NAME}_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(${PROJECT_NAME}_core ${OpenCV_LIBS})
+target_include_directories(${PROJECT_NAME}_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS} ${PCL_INCLUDE_DIRS}
+                           ${OCTOMAP_INCLUDE_DIRS})
+target_compile_definitions(${PROJECT_NAME}_core PUBLIC ${PCL_DEFINITIONS})
+target_link_libraries(${PROJECT_NAME}_core ${OpenCV_LIBS} ${PCL_LIBRARIES} ${OCTOMAP_LIBRARIES})
 
 # --- ROS glue: messages, parameters, tf -----------------------------------------------------
 file(GLOB ROS_SOURCES CONFIGURE_DEPENDS src/ros_interface/*.cpp)

@@ -31,4 +31,20 @@
       constant-velocity Kalman filter) and predicts the Table 1 occupancy at 0..30 s.
     </description>
   </class>
+  <class name="v2x_perception/PointCloudGridNodelet"
+         type="v2x_perception::PointCloudGridNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>
+      3D lidar sensor_msgs/PointCloud2 -> ground removal (RANSAC plane or height band), obstacle
+      height band, voxel filter -> Gmapping-style binary grid and a synthetic LaserScan (PCL).
+    </description>
+  </class>
+  <class name="v2x_perception/StaticMappingNodelet"
+         type="v2x_perception::StaticMappingNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>
+      Static environment map from depth point clouds (OctoMap): 2D binary grid, occupied voxels
+      coloured by the Table 1 bands, voxel-filtered point cloud map; save/load by service.
+    </description>
+  </class>
 </library>

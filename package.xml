@@ -32,6 +32,9 @@
   <depend>tf2_geometry_msgs</depend>
   <depend>eigen</depend>
   <depend>libopencv-dev</depend>
+  <depend>libpcl-all-dev</depend>
+  <depend>pcl_conversions</depend>
+  <depend>octomap</depend>
 
   <exec_depend>rospy</exec_depend>
   <exec_depend>rosbag</exec_depend>

@@ -26,6 +26,26 @@ std::string ProbabilityBands::colourName(int8_t value)
   }
 }
 
+std::array<uint8_t, 4> ProbabilityBands::costmapRgba(int8_t value)
+{
+  if (value == 0)
+    return { 0, 0, 0, 0 };
+  if (value >= 1 && value <= 98)
+  {
+    const auto v = static_cast<uint8_t>((255 * value) / 100);
+    return { v, 0, static_cast<uint8_t>(255 - v), 255 };
+  }
+  if (value == 99)
+    return { 0, 255, 255, 255 };
+  if (value == 100)
+    return { 255, 0, 255, 255 };
+  if (value == -1)
+    return { 0x70, 0x89, 0x86, 255 };
+  if (value > 100)
+    return { 0, 255, 0, 255 };  // illegal positive values: green
+  return { 255, static_cast<uint8_t>((255 * (static_cast<int>(static_cast<uint8_t>(value)) - 128)) / 126), 0, 255 };
+}
+
 float ProbabilityBands::lowerEdge(int8_t value)
 {
   switch (value)

@@ -5,7 +5,10 @@
 #include <sstream>
 
 // ROS
+#include <pcl/common/transforms.h>
+#include <pcl_conversions/pcl_conversions.h>
 #include <tf2/LinearMath/Matrix3x3.h>
+#include <tf2_eigen/tf2_eigen.h>
 #include <tf2/LinearMath/Quaternion.h>
 
 namespace v2x_perception
@@ -75,6 +78,46 @@ std::string fromMapMetaData(const nav_msgs::OccupancyGrid& msg, GridGeometry& g)
   g.origin_x_m = info.origin.position.x;
   g.origin_y_m = info.origin.position.y;
   return "";
+}
+
+std::string validateXyzCloud(const sensor_msgs::PointCloud2& msg)
+{
+  std::ostringstream err;
+  for (const char* name : { "x", "y", "z" })
+  {
+    bool found = false;
+    for (const auto& f : msg.fields)
+    {
+      if (f.name != name)
+        continue;
+      found = true;
+      if (f.datatype != sensor_msgs::PointField::FLOAT32 || f.count != 1)
+        err << "field '" << name << "' is not a single float32; ";
+      else if (f.offset + 4 > msg.point_step)
+        err << "field '" << name << "' lies outside point_step " << msg.point_step << "; ";
+    }
+    if (!found)
+      err << "no field '" << name << "'; ";
+  }
+  if (msg.is_bigendian)
+    err << "big-endian clouds are not supported; ";
+  if (static_cast<uint64_t>(msg.point_step) * msg.width > msg.row_step)
+    err << "row_step " << msg.row_step << " < point_step " << msg.point_step << " x width " << msg.width << "; ";
+  if (static_cast<uint64_t>(msg.row_step) * msg.height != msg.data.size())
+    err << msg.data.size() << " data bytes for row_step " << msg.row_step << " x height " << msg.height << "; ";
+  std::string s = err.str();
+  if (s.size() >= 2)
+    s.resize(s.size() - 2);
+  return s;
+}
+
+void toPclCloud(const sensor_msgs::PointCloud2& msg, const geometry_msgs::Transform& transform,
+                pcl::PointCloud<pcl::PointXYZ>& cloud)
+{
+  pcl::PointCloud<pcl::PointXYZ> raw;
+  pcl::fromROSMsg(msg, raw);
+  const Eigen::Affine3f t(tf2::transformToEigen(transform).matrix().cast<float>());
+  pcl::transformPointCloud(raw, cloud, t);
 }
 
 }  // namespace v2x_perception

@@ -5,11 +5,9 @@
 #include <stdexcept>
 #include <vector>
 
-// ROS
-#include <tf2/exceptions.h>
-
 // v2x_perception
 #include "v2x_perception/ros_interface/conversions.hpp"
+#include "v2x_perception/ros_interface/tf_lookup.hpp"
 
 namespace v2x_perception
 {
@@ -68,41 +66,15 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
 
 bool DynamicGridRos::lookupSensorPose(const sensor_msgs::LaserScan& msg, Pose2D& pose, bool& mirrored)
 {
-  // Bounded wait in wall time: with simulated time a stalled clock must not block us forever.
-  // Transforms up to tf_tolerance_s away from the stamp are accepted (drivers and bag converters
-  // stamp tf and scans from different clocks, often a few ns or ms apart).
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(tf_timeout_s_);
   const std::string& laser = msg.header.frame_id;
-  std::string error;
   geometry_msgs::TransformStamped t;
-  while (true)
+  std::string error;
+  if (!lookupTransformNear(tf_buffer_, grid_frame_, laser, msg.header.stamp, tf_timeout_s_, tf_tolerance_s_, t,
+                           error))
   {
-    error.clear();
-    try
-    {
-      if (tf_buffer_.canTransform(grid_frame_, laser, msg.header.stamp, &error))
-      {
-        t = tf_buffer_.lookupTransform(grid_frame_, laser, msg.header.stamp);
-        break;
-      }
-      if (tf_buffer_.canTransform(grid_frame_, laser, ros::Time(0)))
-      {
-        t = tf_buffer_.lookupTransform(grid_frame_, laser, ros::Time(0));
-        if (std::abs((t.header.stamp - msg.header.stamp).toSec()) <= tf_tolerance_s_)
-          break;
-      }
-    }
-    catch (const tf2::TransformException& e)
-    {
-      error = e.what();
-    }
-    if (ros::WallTime::now() >= deadline || !ros::ok())
-    {
-      ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan at %.3f: no transform %s -> %s (%s)",
-                        msg.header.stamp.toSec(), laser.c_str(), grid_frame_.c_str(), error.c_str());
-      return false;
-    }
-    ros::WallDuration(0.002).sleep();
+    ROS_WARN_THROTTLE(2.0, "dynamic_grid: dropping scan at %.3f: no transform %s -> %s (%s)",
+                      msg.header.stamp.toSec(), laser.c_str(), grid_frame_.c_str(), error.c_str());
+    return false;
   }
   if (!toSensorPose(t.transform, pose, mirrored))
   {

@@ -146,7 +146,9 @@ TEST(ScanIntegrator, walkingObjectOnFreeGroundIsDynamicAndLeavesNoTrail)
     const auto r = rangesWithObjectAt(-1.0 + k * 0.04, true);
     integrator.integrate(scanOf(r, 0.0, inc, t), Pose2D{ 0.0, 0.0, 0.0 }, grid);
     if (k == 1)
+    {
       EXPECT_EQ(grid.totalBands()[cellAt(grid, -0.96, 1.76)], 100) << "object within two scans";
+    }
   }
   EXPECT_EQ(grid.totalBands()[cellAt(grid, 1.0, 1.76)], 100);
   EXPECT_EQ(grid.dynamicBands()[cellAt(grid, 1.0, 1.76)], 100);

@@ -1,6 +1,7 @@
 #pragma once
 
 // STL
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -77,6 +78,13 @@ public:
    * "pink", "transparent" for 0, "teal-grey" for -1); "invalid" for anything else.
    */
   static std::string colourName(int8_t value);
+
+  /*!
+   * RGBA (0..255) that rviz's costmap scheme draws for a grid value (rviz map_display's
+   * palette): 1..98 blend blue -> red, 99 cyan, 100 magenta, -1 teal-grey, 0 transparent.
+   * Used to colour 3D voxels like the 2D grids.
+   */
+  static std::array<uint8_t, 4> costmapRgba(int8_t value);
 
   /*! Lower probability edge of a band value (0 for free, NaN for unknown or invalid). */
   static float lowerEdge(int8_t value);

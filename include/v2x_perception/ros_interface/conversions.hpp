@@ -8,6 +8,11 @@
 #include <geometry_msgs/Transform.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <sensor_msgs/LaserScan.h>
+#include <sensor_msgs/PointCloud2.h>
+
+// PCL
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
 
 // v2x_perception
 #include "v2x_perception/core/grid_geometry.hpp"
@@ -33,5 +38,19 @@ void toMapMetaData(const GridGeometry& geometry, nav_msgs::MapMetaData& info);
  * @return an empty string, or what is wrong (size mismatch, bad resolution, rotated origin).
  */
 std::string fromMapMetaData(const nav_msgs::OccupancyGrid& msg, GridGeometry& geometry);
+
+/*!
+ * Checks that a PointCloud2 can be read as x, y, z: float32 fields inside point_step, and data,
+ * row_step and point_step consistent with width x height.
+ * @return an empty string, or what is wrong.
+ */
+std::string validateXyzCloud(const sensor_msgs::PointCloud2& msg);
+
+/*!
+ * The x, y, z of a validated PointCloud2, transformed by `transform` (e.g. sensor -> grid frame).
+ * Non-finite points are kept (the core skips them).
+ */
+void toPclCloud(const sensor_msgs::PointCloud2& msg, const geometry_msgs::Transform& transform,
+                pcl::PointCloud<pcl::PointXYZ>& cloud);
 
 }  // namespace v2x_perception
