@@ -7,6 +7,7 @@ import dataclasses
 import math
 import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 # Before numpy loads: idle BLAS threads spinning on the second core slow the fusion down.
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
@@ -91,6 +92,9 @@ class RsuNode:
         self.missed_cycles = 0
         self.period_s = 1.0 / float(rospy.get_param('~cycle_hz', 10.0))
         self.source_ids = list_codec.SourceIdTails()
+        # Signing and sending (hashlib, OpenSSL and sendto release the GIL) overlap with
+        # serialising the next vehicle's list; one thread keeps every vehicle's order.
+        self._sender = ThreadPoolExecutor(1, thread_name_prefix='rsu-send')
         self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT,
                              decoders={MsgType.OBJECT_LIST_UP: list_codec.decode_list})
         self.link.status_values = self._status_values
@@ -171,7 +175,7 @@ class RsuNode:
         records = list_codec.object_records(local, local_tails.count)
         head = self._head(now, self.vehicle_frame_id)
         max_payload = self.link.link.max_payload_bytes
-        addrs = []
+        addrs, lists_sent, others = [], [], []
         for k, e in enumerate(entries):
             addr = self.static_addresses.get(e.station_id, e.address)
             if addr is None:
@@ -183,17 +187,24 @@ class RsuNode:
             except ValueError as exc:
                 self.link._send_failed(MsgType.OBJECT_LIST_DOWN, addr, exc)
                 payloads = None
-            if payloads and self.link.send_payloads(MsgType.OBJECT_LIST_DOWN, payloads, addr,
-                                                    e.station_id):
-                self.sent_lists += 1
+            if payloads:
+                lists_sent.append(self._sender.submit(
+                    self.link.send_payloads, MsgType.OBJECT_LIST_DOWN, payloads, addr,
+                    e.station_id))
             advice = self.recommender.advise(vehicles[k][0], e.ego.yaw, e.ego.speed_mps, signal,
                                              fused.batch)
             adv = self._advisory_msg(now, e.station_id, advice, vehicles[k][0], e.ego.yaw)
             self.advisory_pub.publish(adv)
-            self.link.send(MsgType.ADVISORY, adv, addr, e.station_id)
+            others.append(self._sender.submit(self.link.send, MsgType.ADVISORY, adv, addr,
+                                              e.station_id))
         if self.send_signal and addrs:
             # The same state for everyone: one signed datagram (destination 0) sent to all.
-            self.link.broadcast(MsgType.SIGNAL_STATE, signal_msg, addrs)
+            others.append(self._sender.submit(self.link.broadcast, MsgType.SIGNAL_STATE,
+                                              signal_msg, addrs))
+        # The cycle ends when everything is sent (cycles never overlap).
+        self.sent_lists += sum(bool(f.result()) for f in lists_sent)
+        for f in others:
+            f.result()
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
 
