@@ -119,15 +119,16 @@ def test_batch_object_round_trip():
     assert np.allclose(p.pos[3], q.position) and np.allclose(p.pos_cov[3], q.position_cov)
 
 
-def test_localise_many_equals_per_vehicle():
-    from v2x_perception.rsu.polar_filter import localise_many
+def test_localise_flat_equals_per_vehicle():
+    from v2x_perception.rsu.polar_filter import localise_flat, select_flat
 
     b = batch(300, seed=4)
     rng = np.random.default_rng(9)
     vehicles = [(rng.uniform(-40, 40, 2), rng.uniform(-4, 4), RangeModel(30, 2.0))
                 for _ in range(6)]
     sel = select_for_vehicles(b.pos, vehicles)
-    local, offsets = localise_many(b, sel, vehicles)
+    local = localise_flat(b, *select_flat(b.pos, vehicles), vehicles)
+    offsets = np.r_[0, np.cumsum([len(s) for s in sel])]
     for k, ((pos, yaw, _), idx) in enumerate(zip(vehicles, sel)):
         want = global_to_local(b.take(idx), pos, yaw)
         got = local.take(np.arange(offsets[k], offsets[k + 1]))

@@ -16,8 +16,7 @@ from v2x_perception.rsu.batch import ObjectBatch
 from v2x_perception.rsu.fusion import (Fuser, FusionConfig, StationStore, covariance_intersection,
                                        ego_batch)
 from v2x_perception.rsu.polar_filter import (RangeModel, global_to_local, in_range,
-                                             localise_flat, localise_many, select_flat,
-                                             select_for_vehicles)
+                                             localise_flat, select_flat, select_for_vehicles)
 from v2x_perception.v2x.objects import EgoState, Sensor
 
 FIELDS = [f.name for f in dataclasses.fields(ObjectBatch) if f.name != 'source_ids']
@@ -360,17 +359,14 @@ def test_localise_flat_equals_global_to_local(seed):
     b.pos_cov[:5, 0, 1] += 0.01  # asymmetric input is rotated as given
     vehicles = vehicles_for(rng, 7)
     sel = ref_select(b.pos, vehicles)
-    local, offsets = localise_many(b, sel, vehicles)
+    offsets = np.r_[0, np.cumsum([len(s) for s in sel])]
     flat = localise_flat(b, np.concatenate(sel), offsets, vehicles)
     for k, ((pos, yaw, _), s) in enumerate(zip(vehicles, sel)):
         want = global_to_local(b.take(s), pos, yaw)
-        rows = np.arange(offsets[k], offsets[k + 1])
-        for got in (local.take(rows), flat.take(rows)):
-            for name in FIELDS:
-                assert np.allclose(getattr(got, name), getattr(want, name), rtol=1e-12,
-                                   atol=1e-12), name
-    empty, off = localise_many(b, [np.zeros(0, np.int64)] * 2, vehicles[:2])
-    assert len(empty) == 0 and off.tolist() == [0, 0, 0]
+        got = flat.take(np.arange(offsets[k], offsets[k + 1]))
+        for name in FIELDS:
+            assert np.allclose(getattr(got, name), getattr(want, name), rtol=1e-12,
+                               atol=1e-12), name
     assert len(localise_flat(b, np.zeros(0, np.int64), np.zeros(3, np.int64), vehicles[:2])) == 0
 
 

@@ -191,19 +191,3 @@ def localise_flat(batch: ObjectBatch, idx: np.ndarray, offsets: np.ndarray,
     out.vel_cov = _rotate_cov_into(out.vel_cov, c, s)
     out.yaw = wrap_angle(out.yaw - ego_yaw[owner])
     return out
-
-
-def localise_many(batch: ObjectBatch, selections: Sequence[np.ndarray],
-                  vehicles: Sequence[Tuple[Sequence[float], float, RangeModel]]
-                  ) -> Tuple[ObjectBatch, np.ndarray]:
-    """All vehicles' selections in their local frames at once (one gather, per-row rotations).
-
-    :returns: (batch of every selected object in its vehicle's frame, offsets) where vehicle
-        ``k``'s objects are rows ``offsets[k]:offsets[k + 1]``.
-    """
-    sizes = np.array([len(s) for s in selections], dtype=np.int64)
-    offsets = np.r_[0, np.cumsum(sizes)]
-    if offsets[-1] == 0:
-        return batch.take(np.zeros(0, dtype=np.int64)), offsets
-    idx = np.concatenate([np.asarray(s, dtype=np.int64) for s in selections])
-    return localise_flat(batch, idx, offsets, vehicles), offsets
