@@ -13,6 +13,8 @@
    frame ``map`` and the costmap scheme on its Map displays; rviz loads it with no error record,
    stays up, shows the config's background, and the synthetic grid published on its enabled Map
    topics appears in all five band colours.
+3. ``test_shipped_configs_present`` / ``test_shipped_configs_consistent`` (no rviz needed, never
+   skipped): the four configs exist; fixed frame, topics and colour schemes as in 2.
 
 Every wait polls screenshots until the condition holds or ``TIMEOUT_S`` passes; no fixed sleeps.
 Xvfb and rviz are killed in every case. Screenshots and rviz logs are kept next to the result
@@ -70,6 +72,8 @@ KNOWN_TOPICS = {
 }
 #: Map topics that may use rviz's "map" scheme: Gmapping-style binary grids (100 black, 0 white).
 MAP_SCHEME_ALLOWED = {"/binary_grid"}
+#: Tests that need neither rviz nor a screen (never skipped).
+NO_GUI_TESTS = ("test_shipped_configs_present", "test_shipped_configs_consistent")
 MIN_CLASS_PIXELS = 100     # each band colour must cover at least this many pixels (shipped configs)
 MIN_BACKGROUND_SHARE = 0.1  # of the screen showing the config's background colour
 
@@ -247,7 +251,7 @@ class TestRvizCostmapColours(unittest.TestCase):
             cls.screen.close()
 
     def setUp(self):
-        if self.missing:
+        if self.missing and self._testMethodName not in NO_GUI_TESTS:
             self.skipTest("not installed: %s (Debian: rviz xvfb x11-apps imagemagick)"
                           % ", ".join(self.missing))
 
@@ -309,11 +313,14 @@ class TestRvizCostmapColours(unittest.TestCase):
                  for p in glob.glob(os.path.join(RVIZ_DIR, "*.rviz"))}
         self.assertLessEqual(set(SHIPPED_CONFIGS), found)
 
-    def check_shipped_config(self, path):
-        name = os.path.splitext(os.path.basename(path))[0]
-        config = load_config(path)
+    def test_shipped_configs_consistent(self):
+        for path in sorted(glob.glob(os.path.join(RVIZ_DIR, "*.rviz"))):
+            self.lint_config(os.path.splitext(os.path.basename(path))[0], load_config(path))
+
+    def lint_config(self, name, config):
+        """Fixed frame map, package topics, costmap scheme. Returns the enabled costmap topics."""
         manager = config["Visualization Manager"]
-        self.assertEqual(manager["Global Options"]["Fixed Frame"], "map")
+        self.assertEqual(manager["Global Options"]["Fixed Frame"], "map", name)
         map_topics = []
         for display in displays_of(config):
             cls, topic = display.get("Class"), display.get("Topic", display.get("Marker Topic"))
@@ -327,7 +334,14 @@ class TestRvizCostmapColours(unittest.TestCase):
                 if display.get("Enabled") and display.get("Color Scheme") == "costmap":
                     map_topics.append(topic)
         self.assertTrue(map_topics, "%s: no enabled costmap Map display" % name)
-        background = parse_rgb(manager["Global Options"]["Background Color"])
+        return map_topics
+
+    def check_shipped_config(self, path):
+        name = os.path.splitext(os.path.basename(path))[0]
+        config = load_config(path)
+        map_topics = self.lint_config(name, config)
+        options = config["Visualization Manager"]["Global Options"]
+        background = parse_rgb(options["Background Color"])
         for topic in map_topics:
             self.publish_grid(topic, view_centre(config))
 
