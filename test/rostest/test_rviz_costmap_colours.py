@@ -68,7 +68,8 @@ KNOWN_TOPICS = {
                  "/predicted_grid", "/cloud_binary_grid", "/static_map"},
     "rviz/MarkerArray": {"/tracked_objects_markers", "/occupied_voxels"},
     "rviz/LaserScan": {"/scan", "/cloud_scan"},
-    "rviz/PointCloud2": {"/points", "/map_cloud"},
+    "rviz/PointCloud2": {"/points", "/carla/lidar/points", "/map_cloud"},
+    "rviz/Image": {"/dvs/event_image", "/carla/dvs/event_image"},
 }
 #: Map topics that may use rviz's "map" scheme: Gmapping-style binary grids (100 black, 0 white).
 MAP_SCHEME_ALLOWED = {"/binary_grid"}
@@ -323,7 +324,8 @@ class TestRvizCostmapColours(unittest.TestCase):
         self.assertEqual(manager["Global Options"]["Fixed Frame"], "map", name)
         map_topics = []
         for display in displays_of(config):
-            cls, topic = display.get("Class"), display.get("Topic", display.get("Marker Topic"))
+            cls = display.get("Class")
+            topic = display.get("Topic", display.get("Marker Topic", display.get("Image Topic")))
             if cls in KNOWN_TOPICS:
                 self.assertIn(topic, KNOWN_TOPICS[cls], "%s: %s %r is not a topic of the package"
                               % (name, cls, display.get("Name")))
