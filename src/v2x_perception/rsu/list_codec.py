@@ -18,6 +18,7 @@ implements; ``rsu_node`` refuses to start when the built message differs.
 """
 
 import dataclasses
+import itertools
 import math
 import struct
 from typing import Dict, List, Optional, Sequence
@@ -203,15 +204,14 @@ class SourceIdTails:
 
 
 def _payload(head: bytes, view: memoryview, tails: Optional[Tails], a: int, b: int) -> bytes:
-    parts = [head, _U32.pack(b - a)]
     if tails is None:
-        parts.append(view[a * RECORD_BYTES:b * RECORD_BYTES])
-    else:
-        data = memoryview(tails.data)
-        for i, s, e in zip(range(a, b), tails.start[a:b].tolist(), tails.stop[a:b].tolist()):
-            parts.append(view[i * RECORD_BYTES:(i + 1) * RECORD_BYTES])
-            parts.append(data[s:e])
-    return b''.join(parts)
+        return b''.join((head, _U32.pack(b - a), view[a * RECORD_BYTES:b * RECORD_BYTES]))
+    data = memoryview(tails.data)
+    records = [view[i:i + RECORD_BYTES] for i in range(a * RECORD_BYTES, b * RECORD_BYTES,
+                                                        RECORD_BYTES)]
+    ids = [data[s:e] for s, e in zip(tails.start[a:b].tolist(), tails.stop[a:b].tolist())]
+    return b''.join(itertools.chain((head, _U32.pack(b - a)),
+                                    itertools.chain.from_iterable(zip(records, ids))))
 
 
 def encode_segments(head: bytes, records: np.ndarray, tails: Optional[Tails],
