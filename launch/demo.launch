@@ -12,7 +12,7 @@
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <!-- start sim time once the grid and the recorder listen -->
     <arg name="wait_for_subscribers" value="1"/>
-    <arg name="wait_for_topics" value="[scan:2, ground_truth:1, tf:1]"/>
+    <arg name="wait_for_topics" value="[scan:2, ground_truth:2, tf:1]"/>
   </include>
 
   <include file="$(find v2x_perception)/launch/dynamic_grid.launch">
@@ -28,6 +28,11 @@
         args="load v2x_perception/OccupancyPredictionNodelet v2x_manager" output="screen">
     <rosparam command="load" file="$(find v2x_perception)/config/occupancy_prediction.yaml"/>
   </node>
+  <!-- Validation of the prediction (dynamic occupancy only): tracked and paper_exact in the same
+       manager, recorded with the ground truth to <scenario>_prediction.bag (prediction_report). -->
+  <include file="$(find v2x_perception)/launch/prediction_eval.launch">
+    <arg name="record_bag" value="$(arg output_dir)/$(arg scenario)_prediction.bag"/>
+  </include>
   <param name="dynamic_grid/width_m" value="32.0"/>
   <param name="dynamic_grid/height_m" value="16.0"/>
   <param name="dynamic_grid/origin_x_m" value="-6.0"/>
