@@ -1,0 +1,135 @@
+#!/usr/bin/python3
+"""The prediction validation's two nodelets (launch/prediction_eval.launch) on the paper's scene.
+
+Checks the wiring that make demo's prediction_report relies on, with the real nodelets:
+both publish predicted_occupancy at the same stamps in their own mode; the layers hold the dynamic
+occupancy alone (the static kerbs and sign post of the window, in static_grid, never appear); and,
+scored against the ground truth with v2x_perception.prediction, the paper's model (which knows the
+pedestrian's 0.1 m/s in +Y) overlaps the true footprint 5 s later while "nothing moves" does not,
+and the tracked model's positions beat "nothing moves" in ADE at 5 s.
+
+The test node waits for the scenario's last ground truth (wall-clock timeout, no fixed sleeps).
+"""
+import math
+import unittest
+
+import numpy as np
+import rospy
+from nav_msgs.msg import OccupancyGrid
+
+from v2x_perception.msg import GroundTruth, PredictedOccupancy, TrackedObject, TrackedObjectArray
+from v2x_perception.prediction import evaluation as E
+from v2x_perception.prediction import metrics as M
+from v2x_perception.testing import rostest_runner
+from v2x_perception.testing.harness import MessageCollector, stamp_seconds
+
+START_S = 1.0
+NS = "/prediction_eval/%s/"
+
+
+def _layer(msg, horizon_s):
+    k = int(np.argmin(np.abs(np.asarray(msg.horizons_s) - horizon_s)))
+    assert abs(msg.horizons_s[k] - horizon_s) < 1e-3
+    n = msg.info.width * msg.info.height
+    data = np.frombuffer(msg.data, dtype=np.int8) if isinstance(msg.data, bytes) else np.asarray(msg.data, np.int8)
+    return data[k * n:(k + 1) * n].reshape(msg.info.height, msg.info.width)
+
+
+class TestPredictionEval(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.end_s = START_S + rospy.get_param("~duration_s")
+        cls.pred = {m: MessageCollector(NS % m + "predicted_occupancy", PredictedOccupancy, queue_size=200)
+                    for m in ("tracked", "paper_exact")}
+        cls.tracks = MessageCollector(NS % "tracked" + "tracked_objects", TrackedObjectArray)
+        cls.dynamic = MessageCollector("/dynamic_grid", OccupancyGrid, queue_size=1000)
+        cls.static = MessageCollector("/static_grid", OccupancyGrid, queue_size=1000)
+        cls.gt = MessageCollector("/ground_truth", GroundTruth)  # last: the simulator waits for it
+        ok = cls.gt.wait_for(lambda m: bool(m) and stamp_seconds(m[-1]) >= cls.end_s - 0.05, timeout_s=100)
+        assert ok, "scenario did not reach %.1f s" % cls.end_s
+        for c in list(cls.pred.values()) + [cls.tracks]:
+            c.wait_for(lambda m: bool(m) and stamp_seconds(m[-1]) >= cls.end_s - 0.3, timeout_s=30)
+        cls.p = {m: c.snapshot() for m, c in cls.pred.items()}
+        cls.track_msgs, cls.gt_msgs = cls.tracks.snapshot(), cls.gt.snapshot()
+        cls.dyn = {m.header.stamp.to_nsec(): m for m in cls.dynamic.snapshot()}
+        cls.static_msgs = cls.static.snapshot()
+        cls.truth_at = E._Stamped([(m.header.stamp.to_nsec(), m) for m in cls.gt_msgs])
+
+    def test_both_models_publish_at_the_same_stamps_in_their_mode(self):
+        for m, mode in (("tracked", PredictedOccupancy.MODE_TRACKED), ("paper_exact", PredictedOccupancy.MODE_PAPER_EXACT)):
+            self.assertGreaterEqual(len(self.p[m]), 40, "%s: %d predictions" % (m, len(self.p[m])))
+            self.assertTrue(all(msg.mode == mode for msg in self.p[m]), m)
+            self.assertEqual(len(self.p[m][0].horizons_s), 31)
+        a = {msg.header.stamp for msg in self.p["tracked"]}
+        b = {msg.header.stamp for msg in self.p["paper_exact"]}
+        self.assertGreaterEqual(len(a & b), 0.9 * len(a), "stamps differ: %d common of %d" % (len(a & b), len(a)))
+
+    def test_layers_hold_the_dynamic_occupancy_only(self):
+        info = self.static_msgs[-1].info
+        static_band = np.asarray(self.static_msgs[-1].data, np.int8).reshape(info.height, info.width)
+        self.assertGreater(np.count_nonzero(static_band == 100), 50, "the window holds no static structure")
+        geometry = E.geometry_of(info)
+        checked = 0
+        for m in ("tracked", "paper_exact"):
+            for msg in self.p[m]:
+                gt = self.truth_at.get(msg.header.stamp.to_nsec())
+                ped = gt.pedestrians[0]
+                for h in (0.0, 5.0):
+                    layer = _layer(msg, h)
+                    # Static layer unknown: every cell is -1 (no object) or an object's band; with a
+                    # static layer the seen-free road would be 0 and the kerbs 100.
+                    self.assertTrue(np.isin(layer, (-1, 20, 40, 70, 100)).all(), "%s: values %s"
+                                    % (m, np.unique(layer)))
+                    rows, cols = np.nonzero(layer >= 20)
+                    if rows.size == 0:
+                        continue
+                    x = geometry.origin_x_m + (cols + 0.5) * geometry.resolution_m
+                    y = geometry.origin_y_m + (rows + 0.5) * geometry.resolution_m
+                    # Farther than the walk of 5 s (0.5 m) plus spread and footprint from the pedestrian: none.
+                    far = np.hypot(x - ped.position.x, y - ped.position.y) > 1.5
+                    self.assertFalse(far.any(), "%s t0 = %.1f h = %g: %d cells far from the pedestrian (static?)"
+                                     % (m, stamp_seconds(msg) - START_S, h, np.count_nonzero(far)))
+                    checked += 1
+        self.assertGreater(checked, 20)
+
+    def test_scores_against_ground_truth(self):
+        horizon = 5.0
+        paper, still, ade = [], [], {"tracked": [], "nothing_moves": []}
+        for msg in self.p["paper_exact"]:
+            t0 = msg.header.stamp.to_nsec()
+            future = self.truth_at.get(t0 + int(horizon * 1e9))
+            dyn = self.dyn.get(t0)
+            if future is None or dyn is None or stamp_seconds(msg) < START_S + 3.0:
+                continue
+            geometry = E.geometry_of(msg.info)
+            truth = E.rasterise_footprints(geometry, future.pedestrians)
+            paper.append(M.soft_iou(M.band_probability(_layer(msg, horizon)), truth))
+            still.append(M.soft_iou(M.band_probability(np.asarray(dyn.data, np.int8).reshape(truth.shape)), truth))
+        self.assertGreaterEqual(len(paper), 15, "too few scored predictions")
+        print("Soft-IoU at 5 s: paper_exact %.3f, nothing moves %.3f (%d samples)"
+              % (np.mean(paper), np.mean(still), len(paper)), flush=True)
+        self.assertGreater(np.mean(paper), 0.03)
+        self.assertGreater(np.mean(paper), 3.0 * np.mean(still) + 0.01)
+        for msg in self.track_msgs:
+            t0 = msg.header.stamp.to_nsec()
+            futures = [self.truth_at.get(t0 + int(k * 1e9)) for k in range(1, 6)]
+            conf = [o for o in msg.objects if o.state != TrackedObject.STATE_TENTATIVE]
+            # From 5 s on: the velocity estimate has settled (the track is confirmed after ~2 s).
+            if any(f is None for f in futures) or not conf or stamp_seconds(msg) < START_S + 5.0:
+                continue
+            o = conf[0]
+            truth_xy = np.array([[f.pedestrians[0].position.x, f.pedestrians[0].position.y] for f in futures])
+            p0 = np.array([o.position.x, o.position.y])
+            v = np.array([o.velocity.x, o.velocity.y]) if o.moving else np.zeros(2)
+            steps = np.arange(1, 6)[:, None]
+            ade["tracked"].append(M.displacement_errors(p0 + v * steps, truth_xy)[0])
+            ade["nothing_moves"].append(M.displacement_errors(np.repeat(p0[None], 5, 0), truth_xy)[0])
+        self.assertGreaterEqual(len(ade["tracked"]), 15)
+        print("ADE over 5 s: tracked %.3f m, nothing moves %.3f m" % (np.mean(ade["tracked"]),
+                                                                    np.mean(ade["nothing_moves"])), flush=True)
+        self.assertLess(np.mean(ade["tracked"]), 0.8 * np.mean(ade["nothing_moves"]))
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_prediction_eval")
+    rostest_runner.rosrun("v2x_perception", "test_prediction_eval", TestPredictionEval)
