@@ -149,8 +149,9 @@ def cpu_seconds(pid):
 
 
 def serialisation_reference(n_lists, n_objects, seed):
-    """One cycle's worth of lists (``n_lists`` x ``n_objects``, one source id per object)
-    through the former genpy path and through list_codec, same data, same run: [ms]."""
+    """One cycle's worth of lists (``n_lists`` x ``n_objects``; sent lists with one source id
+    per object, received ones without) through the former genpy path (a genpy message and a
+    ``V2XObject`` per object) and through list_codec, same data, same run: [ms]."""
     from bench_rsu import make_world, obu_list
     from v2x_perception.msg import V2XObjectList
     from v2x_perception.rsu.batch import ObjectBatch
@@ -175,12 +176,16 @@ def serialisation_reference(n_lists, n_objects, seed):
     codec_down = []
     secs, nsecs = list_codec.time_from_sec([1.7e9])
     head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'base_link', RSU_ID, 5)
+    ids = list_codec.SourceIdTails()
     for b in batches:
-        tails = list_codec.Tails.from_strings(b.source_ids)
+        rows = np.arange(len(b))
+        tails = ids.tails(b.station, b.object_id, rows, rows)
         codec_down.append(list_codec.encode_segments(
             head, list_codec.object_records(b, tails.count), tails, limit))
     out['encode_codec'] = time.perf_counter() - t
     assert codec_down == genpy_down  # byte-identical
+    for b in batches:  # OBU lists carry no source ids
+        b.source_ids = None
     up = [serialize(conversions.object_list_to_msg(ObjectList(s + 1, 1.7e9, 'map',
                                                               objects=b.to_objects())))
           for s, b in enumerate(batches)]

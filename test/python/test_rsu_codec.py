@@ -213,12 +213,13 @@ def test_decode_equals_genpy_and_object_list_from_msg(seed):
     assert list_codec.decode_list(memoryview(data)).objects.station.tolist() == [m.station_id] * n
 
 
-def test_decode_merges_segments():
+@pytest.mark.parametrize('with_ids', [False, True])
+def test_decode_merges_segments(with_ids):
     rng = np.random.default_rng(9)
-    m = random_message(rng, 120, with_ids=True)
+    m = random_message(rng, 120, with_ids=with_ids)
     parts = ros_link.split_object_list(m, 20000)
     assert len(parts) > 2
-    merged = list_codec.merge_lists([list_codec.decode_list(p, 4) for p in parts])
+    merged = list_codec.decode_lists(parts, 4)
     whole = list_codec.decode_list(serialize(m), 4)
     assert_batches_equal(merged.objects, whole.objects)
 

@@ -261,13 +261,8 @@ def _yaw(q: np.ndarray) -> np.ndarray:
     return np.fromiter(map(math.atan2, num, den), dtype=float, count=len(num))
 
 
-def decode_list(payload, station: Optional[int] = None) -> DecodedList:
-    """Parse a V2XObjectList payload into a batch (``station`` fills the batch's station
-    column; default: the list's ``station_id``).
-
-    :raises ValueError: on truncated, oversized or trailing data and on unknown object classes
-        (where ``object_list_from_msg`` fails too); never anything else.
-    """
+def _parse(payload):
+    """(head fields, records, source ids or None) of one payload; ValueError if malformed."""
     data = memoryview(payload).cast('B') if not isinstance(payload, bytes) else payload
     end = len(data)
     try:
@@ -285,65 +280,83 @@ def decode_list(payload, station: Optional[int] = None) -> DecodedList:
         raise ValueError('truncated list head: %s' % e)
     if n * RECORD_BYTES > end - p:
         raise ValueError('%d objects need %d bytes, %d present' % (n, n * RECORD_BYTES, end - p))
-    ids = None
+    head = (secs, nsecs, frame_id, ego_fields)
     if end - p == n * RECORD_BYTES:  # no object has source ids: one zero-copy view
         rec = np.frombuffer(data, dtype=OBJECT_DTYPE, count=n, offset=p)
         if n and rec['n_ids'].any():
             raise ValueError('source ids run past the payload')
-    else:
-        starts = np.empty(n, dtype=np.int64)
-        ids = []
-        for i in range(n):
-            if p + RECORD_BYTES > end:
-                raise ValueError('object %d runs past the payload' % i)
-            starts[i] = p
-            (count,) = _U32.unpack_from(data, p + RECORD_BYTES - 4)
-            p += RECORD_BYTES
-            strings = []
-            for _ in range(count):
-                if p + 4 > end:
-                    raise ValueError('source id of object %d runs past the payload' % i)
-                (length,) = _U32.unpack_from(data, p)
-                p += 4
-                if p + length > end:
-                    raise ValueError('source id of object %d runs past the payload' % i)
-                strings.append(_text(data[p:p + length]))
-                p += length
-            ids.append(strings)
-        if p != end:
-            raise ValueError('%d trailing bytes' % (end - p))
-        raw = np.frombuffer(data, dtype=np.uint8)
-        rec = raw[starts[:, None] + np.arange(RECORD_BYTES)].reshape(-1).view(OBJECT_DTYPE)
-        if not any(ids):
-            ids = None
-    cls = rec['cls'].astype(np.int64)
-    if n and not np.isin(cls, [int(c) for c in ObjectClass]).all():
-        raise ValueError('unknown object class %d' % cls[~np.isin(cls, list(ObjectClass))][0])
-    pose_cov = rec['pose_cov'][:, _COV2].reshape(n, 2, 2)
+        return head, rec, None
+    starts = np.empty(n, dtype=np.int64)
+    ids = []
+    for i in range(n):
+        if p + RECORD_BYTES > end:
+            raise ValueError('object %d runs past the payload' % i)
+        starts[i] = p
+        (count,) = _U32.unpack_from(data, p + RECORD_BYTES - 4)
+        p += RECORD_BYTES
+        strings = []
+        for _ in range(count):
+            if p + 4 > end:
+                raise ValueError('source id of object %d runs past the payload' % i)
+            (length,) = _U32.unpack_from(data, p)
+            p += 4
+            if p + length > end:
+                raise ValueError('source id of object %d runs past the payload' % i)
+            strings.append(_text(data[p:p + length]))
+            p += length
+        ids.append(strings)
+    if p != end:
+        raise ValueError('%d trailing bytes' % (end - p))
+    raw = np.frombuffer(data, dtype=np.uint8)
+    rec = raw[starts[:, None] + np.arange(RECORD_BYTES)].reshape(-1).view(OBJECT_DTYPE)
+    return head, rec, ids
+
+
+_MAX_CLASS = max(int(c) for c in ObjectClass)  # classes are 0 .. _MAX_CLASS
+
+
+def decode_lists(payloads: Sequence, station: Optional[int] = None) -> DecodedList:
+    """Parse the segments of one V2XObjectList (or a single payload) into one list: the head
+    of the first segment, the objects of all as one batch (``station`` fills the batch's
+    station column; default: the list's ``station_id``).
+
+    :raises ValueError: on truncated, oversized or trailing data and on unknown object classes
+        (where ``object_list_from_msg`` fails too); never anything else.
+    """
+    parsed = [_parse(p) for p in payloads]
+    if not parsed:
+        raise ValueError('no payload')
+    secs, nsecs, frame_id, ego_fields = parsed[0][0]
+    rec = parsed[0][1] if len(parsed) == 1 else np.concatenate([r for _, r, _ in parsed])
+    ids = None
+    if any(i for _, _, i in parsed):
+        ids = [s for _, r, i in parsed for s in (i if i is not None else [[]] * len(r))]
+    n = len(rec)
+    if n and rec['cls'].max() > _MAX_CLASS:
+        raise ValueError('unknown object class %d' % rec['cls'].max())
     sid = ego_fields[0]
     objects = ObjectBatch(
         station=np.full(n, sid if station is None else station, dtype=np.int64),
         object_id=rec['object_id'].astype(np.int64),
-        stamp=time_to_sec(rec['secs'], rec['nsecs']), cls=cls,
+        stamp=time_to_sec(rec['secs'], rec['nsecs']), cls=rec['cls'].astype(np.int64),
         cls_conf=rec['cls_conf'].astype(float), pos=rec['position'][:, :2].copy(),
-        pos_cov=pose_cov, vel=rec['linear'][:, :2].copy(),
+        pos_cov=rec['pose_cov'][:, _COV2].reshape(n, 2, 2), vel=rec['linear'][:, :2].copy(),
         vel_cov=rec['twist_cov'][:, _COV2].reshape(n, 2, 2), yaw=_yaw(rec['orientation']),
         z=rec['position'][:, 2].copy(), dims=rec['dims'].copy(),
         sensors=rec['sensors'].astype(np.int64), existence=rec['existence'].astype(float),
         source_ids=ids)
-    ego_q = np.array([ego_fields[5:9]])
-    ego_cov = np.array(ego_fields[9:45])[_COV2].reshape(2, 2)
-    ego = EgoState(position=ego_fields[2:4], yaw=float(_yaw(ego_q)[0]),
-                   velocity=ego_fields[45:47], position_cov=ego_cov)
+    x, y, z, w = ego_fields[5:9]
+    cov = ego_fields[9:45]
+    ego = EgoState(position=ego_fields[2:4],
+                   yaw=math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
+                   velocity=ego_fields[45:47],
+                   position_cov=[cov[i] for i in _COV2.tolist()])
     stype = ego_fields[1]
-    return DecodedList(station_id=sid, stamp_s=float(time_to_sec(secs, nsecs)),
-                       frame_id=frame_id,
+    return DecodedList(station_id=sid, stamp_s=float(time_to_sec(secs, nsecs)), frame_id=frame_id,
                        station_type=StationType(stype) if stype in StationType._value2member_map_
                        else StationType.UNKNOWN, ego=ego, objects=objects)
 
 
-def merge_lists(lists: Sequence[DecodedList]) -> DecodedList:
-    """The segments of one list as one (head of the first, objects of all)."""
-    if len(lists) == 1:
-        return lists[0]
-    return dataclasses.replace(lists[0], objects=ObjectBatch.concat([d.objects for d in lists]))
+def decode_list(payload, station: Optional[int] = None) -> DecodedList:
+    """One payload: :func:`decode_lists` of ``[payload]``."""
+    return decode_lists([payload], station)

@@ -97,9 +97,9 @@ class LinkNode:
     :param name: diagnostics status name.
     :param handler: called as ``handler(msg_type, [decoded payloads], envelopes, addr)`` for
         every complete, authenticated, decoded list (from the receive thread).
-    :param decoders: ``{MsgType: decode(payload bytes)}`` for types not to be deserialised into
-        genpy messages (e.g. :func:`.list_codec.decode_list`); a decoder raises ValueError on
-        bad payloads.
+    :param decoders: ``{MsgType: decode([segment payloads])}`` for types not to be deserialised
+        into genpy messages (e.g. :func:`.list_codec.decode_lists`): the handler then gets
+        ``[decode(payloads)]``; a decoder raises ValueError on bad payloads.
     """
 
     def __init__(self, name: str, handler, default_port: int = 0, decoders=None):
@@ -208,8 +208,8 @@ class LinkNode:
                 raise ValueError('message definition differs (type hash %08x, expected %08x)' % (
                     envelopes[0].type_hash, self.hashes[msg_type]))
             decode = self.decoders.get(msg_type)
-            msgs = [decode(e.payload) if decode else deserialize(cls, e.payload)
-                    for e in envelopes]
+            msgs = [decode([e.payload for e in envelopes])] if decode else [
+                deserialize(cls, e.payload) for e in envelopes]
         except Exception as e:
             self.policy.count(Reason.BAD_PAYLOAD)
             rospy.logwarn_throttle(5.0, '%s: bad %s payload from station %d: %s' % (

@@ -93,10 +93,12 @@ class RsuNode:
         self.period_s = 1.0 / float(rospy.get_param('~cycle_hz', 10.0))
         self.source_ids = list_codec.SourceIdTails()
         # Signing and sending (hashlib, OpenSSL and sendto release the GIL) overlap with
-        # serialising the next vehicle's list; one thread keeps every vehicle's order.
+        # serialising the next vehicle's list and with the next cycle's fusion; one thread
+        # keeps the order of everything sent.
         self._sender = ThreadPoolExecutor(1, thread_name_prefix='rsu-send')
+        self._sending = []  # the previous cycle's sends: (is an object list, future)
         self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT,
-                             decoders={MsgType.OBJECT_LIST_UP: list_codec.decode_list})
+                             decoders={MsgType.OBJECT_LIST_UP: list_codec.decode_lists})
         self.link.status_values = self._status_values
         self.timer = rospy.Timer(rospy.Duration(self.period_s), self._cycle)
         self.link.start()
@@ -107,7 +109,7 @@ class RsuNode:
             rospy.logwarn_throttle(5.0, 'rsu: ignoring %s from station %d' % (
                 msg_type.name, envelopes[0].station_id))
             return
-        olist = list_codec.merge_lists(msgs)
+        olist = msgs[0]  # all segments in one (list_codec.decode_lists)
         sid = envelopes[0].station_id
         if olist.station_id != sid:
             # The envelope's authenticated id wins; a mismatch hints at misconfiguration.
@@ -175,7 +177,9 @@ class RsuNode:
         records = list_codec.object_records(local, local_tails.count)
         head = self._head(now, self.vehicle_frame_id)
         max_payload = self.link.link.max_payload_bytes
-        addrs, lists_sent, others = [], [], []
+        # At most one cycle's sends in flight: wait for the previous cycle's.
+        self._finish_sending()
+        addrs, sending = [], []
         for k, e in enumerate(entries):
             addr = self.static_addresses.get(e.station_id, e.address)
             if addr is None:
@@ -188,25 +192,28 @@ class RsuNode:
                 self.link._send_failed(MsgType.OBJECT_LIST_DOWN, addr, exc)
                 payloads = None
             if payloads:
-                lists_sent.append(self._sender.submit(
+                sending.append((True, self._sender.submit(
                     self.link.send_payloads, MsgType.OBJECT_LIST_DOWN, payloads, addr,
-                    e.station_id))
+                    e.station_id)))
             advice = self.recommender.advise(vehicles[k][0], e.ego.yaw, e.ego.speed_mps, signal,
                                              fused.batch)
             adv = self._advisory_msg(now, e.station_id, advice, vehicles[k][0], e.ego.yaw)
             self.advisory_pub.publish(adv)
-            others.append(self._sender.submit(self.link.send, MsgType.ADVISORY, adv, addr,
-                                              e.station_id))
+            sending.append((False, self._sender.submit(self.link.send, MsgType.ADVISORY, adv,
+                                                       addr, e.station_id)))
         if self.send_signal and addrs:
             # The same state for everyone: one signed datagram (destination 0) sent to all.
-            others.append(self._sender.submit(self.link.broadcast, MsgType.SIGNAL_STATE,
-                                              signal_msg, addrs))
-        # The cycle ends when everything is sent (cycles never overlap).
-        self.sent_lists += sum(bool(f.result()) for f in lists_sent)
-        for f in others:
-            f.result()
+            sending.append((False, self._sender.submit(self.link.broadcast, MsgType.SIGNAL_STATE,
+                                                       signal_msg, addrs)))
+        self._sending = sending
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
+
+    def _finish_sending(self):
+        for is_list, f in self._sending:
+            if f.result() and is_list:
+                self.sent_lists += 1
+        self._sending = []
 
     def _head(self, stamp, frame_id):
         return list_codec.encode_head(stamp.secs, stamp.nsecs, frame_id, self.link.station_id,
