@@ -238,6 +238,9 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
     duration_s = (truth_at.stamps[-1] - truth_at.stamps[0]) * 1e-9 if truth else 0.0
 
     scores = {h: {m: _Scores() for m in MODELS} for h in horizons_s}
+    # Brier score of predicting nothing anywhere (the fraction of truly occupied cells): a model
+    # below it adds information, one above it does worse than an empty grid.
+    empty_brier = {h: [] for h in horizons_s}
     sigma = math.radians(heading_sigma_deg)
     paper_dir = np.array([math.cos(math.radians(paper_heading_deg)), math.sin(math.radians(paper_heading_deg))])
     truth_cache = {}
@@ -273,6 +276,7 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
             if all_key not in truth_cache:
                 truth_cache[all_key] = rasterise_footprints(geometry, gth.pedestrians)
             t_obs, t_all = truth_cache[key], truth_cache[all_key]
+            empty_brier[h].append(float(np.count_nonzero(t_obs)) / t_obs.size)
             grids = {"tracked": M.band_probability(layers[h]),
                      "cv_heading": M.quantize(cv_sampled_heading_occupancy(geometry, confirmed, headings, h)),
                      "nothing_moves": dyn_p}
@@ -338,6 +342,7 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
                    "footprints at t0 + h of the pedestrians observed in the dynamic layer at t0 (*_all: of "
                    "every pedestrian); Soft-IoU / AUC over samples with non-empty truth"),
         "results": {"%g" % h: {m: scores[h][m].summary() for m in MODELS} for h in horizons_s},
+        "brier_empty_prediction": {"%g" % h: (float(np.mean(v)) if v else None) for h, v in empty_brier.items()},
     }
 
 
@@ -356,6 +361,9 @@ def format_table(result, title=""):
                 h, MODEL_TITLES[m], s["samples"], fmt(s["brier"], "%.3e"), fmt(s["soft_iou"], "%.3f"),
                 fmt(s["pr_auc"], "%.3f"), fmt(s["roc_auc"], "%.3f"), fmt(s["ece"], "%.1e"),
                 fmt(s["ade_m"], "%.2f"), fmt(s["fde_m"], "%.2f"), s["tracks_scored"]))
+    empty = result.get("brier_empty_prediction", {})
+    lines.append("Brier of an empty prediction (nothing occupied anywhere): " + ", ".join(
+        "%s s: %s" % (h, fmt(v, "%.3e")) for h, v in empty.items()))
     return "\n".join(lines)
 
 
