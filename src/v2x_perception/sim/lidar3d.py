@@ -127,3 +127,61 @@ def point_cloud2_message(points, stamp, frame_id):
     msg.is_dense = True
     msg.data = np.ascontiguousarray(points, dtype="<f4").tobytes()
     return msg
+
+
+def ray_box_distances(origin, directions, boxes):
+    """Distance from ``origin`` along each unit 3D direction to each axis-aligned box (slabs).
+
+    :param origin: ``(3,)`` [m]; :param directions: ``(N, 3)``; :param boxes: ``(B, 6)`` as
+        ``min_x, min_y, min_z, max_x, max_y, max_z`` [m].
+    :return: ``(N, B)`` distances [m], ``inf`` where the ray misses (or starts inside).
+    """
+    d = np.asarray(directions, dtype=float)[:, None, :]
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 6)
+    o = np.asarray(origin, dtype=float)[None, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (boxes[None, :, :3] - o) / d
+        t2 = (boxes[None, :, 3:] - o) / d
+    near = np.nanmax(np.minimum(t1, t2), axis=2)
+    far = np.nanmin(np.maximum(t1, t2), axis=2)
+    hit = (near <= far) & (near > 1e-9)
+    return np.where(hit, near, np.inf)
+
+
+@dataclass(frozen=True)
+class DepthCameraModel:
+    """A depth camera (RealSense D435-like field of view) as a grid of rays, no noise."""
+
+    cols: int = 80
+    rows: int = 60
+    hfov_deg: float = 69.0
+    vfov_deg: float = 42.0
+    range_max_m: float = 5.0
+
+    def rays(self):
+        """``(N, 3)`` unit rays in the camera body frame (x forward, y left, z up)."""
+        u = np.tan(np.radians(self.hfov_deg) / 2) * (1.0 - 2.0 * (np.arange(self.cols) + 0.5) / self.cols)
+        v = np.tan(np.radians(self.vfov_deg) / 2) * (1.0 - 2.0 * (np.arange(self.rows) + 0.5) / self.rows)
+        uu, vv = np.meshgrid(u, v)
+        rays = np.stack((np.ones(uu.size), uu.ravel(), vv.ravel()), axis=-1)
+        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+    def cast(self, boxes, origin, rotation):
+        """Points (camera body frame) where the rays of a camera at ``origin`` with body->world
+        ``rotation`` (3x3) hit the boxes or the ground z = 0 within range_max_m."""
+        body = self.rays()
+        world = body @ np.asarray(rotation, dtype=float).T
+        dist = ray_box_distances(origin, world, boxes).min(axis=1) if len(boxes) else np.full(len(body), np.inf)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ground = np.where(world[:, 2] < 0.0, -float(origin[2]) / world[:, 2], np.inf)
+        t = np.minimum(dist, ground)
+        keep = t <= self.range_max_m
+        return (body[keep] * t[keep, None]).astype(np.float32)
+
+
+def rotation_yaw_pitch(yaw_rad, pitch_rad):
+    """Body -> world rotation of a camera turned by yaw about z, then pitched up by pitch."""
+    cy, sy, cp, sp = np.cos(yaw_rad), np.sin(yaw_rad), np.cos(pitch_rad), np.sin(pitch_rad)
+    yaw = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    pitch = np.array([[cp, 0.0, -sp], [0.0, 1.0, 0.0], [sp, 0.0, cp]])  # nose up for pitch > 0
+    return yaw @ pitch
