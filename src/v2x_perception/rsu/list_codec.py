@@ -196,9 +196,10 @@ class SourceIdTails:
                 entry = cache[key] = string_entry('%d:%s' % (
                     key >> 32, 'ego' if oid == EGO_OBJECT_ID else oid))
             entries.append(entry)
-        ends = np.r_[0, np.cumsum(np.fromiter(map(len, entries), dtype=np.int64,
-                                              count=len(entries)))]
-        groups = np.r_[starts, len(order)].astype(np.int64)
+        ends = np.zeros(len(entries) + 1, dtype=np.int64)
+        np.cumsum(np.fromiter(map(len, entries), dtype=np.int64, count=len(entries)),
+                  out=ends[1:])
+        groups = np.append(np.asarray(starts, dtype=np.int64), len(order))
         bounds = ends[groups]
         return Tails(b''.join(entries), bounds[:-1], bounds[1:], np.diff(groups))
 
@@ -235,7 +236,8 @@ def encode_segments(head: bytes, records: np.ndarray, tails: Optional[Tails],
     whole = fixed + int(sizes.sum())
     if max_payload_bytes is None or whole <= max_payload_bytes:
         return [_payload(head, view, tails, a0, a0 + n)]
-    cum = np.r_[0, np.cumsum(sizes)]
+    cum = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(sizes, out=cum[1:])
     count = max(2, int(math.ceil(whole / float(max_payload_bytes))))
     while count <= min(255, max(n, 1)):
         size = int(math.ceil(n / float(count)))

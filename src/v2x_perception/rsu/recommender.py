@@ -71,7 +71,7 @@ def ray_polygon_interval(origin, heading: float, polygon: np.ndarray
     o = np.asarray(origin, dtype=float)
     d = np.array([math.cos(heading), math.sin(heading)])
     p1 = np.asarray(polygon, dtype=float)
-    p2 = np.roll(p1, -1, axis=0)
+    p2 = np.concatenate((p1[1:], p1[:1]))  # the next vertex of each
     e = p2 - p1
     denom = d[0] * e[:, 1] - d[1] * e[:, 0]
     w = p1 - o
