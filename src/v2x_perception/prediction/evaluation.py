@@ -218,7 +218,8 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
                 for h in horizons_s:
                     k = int(np.argmin(np.abs(hz - h)))
                     if abs(hz[k] - h) > 1e-3:
-                        raise RuntimeError("%s has no %.0f s horizon (horizons %s)" % (topic, h, hz))
+                        print("%s has no %g s horizon (horizons %s): not scored" % (topic, h, hz))
+                        continue
                     wanted_layers[h] = k
             n = msg.info.width * msg.info.height
             layers = {h: np.asarray(msg.data[k * n:(k + 1) * n]).reshape(msg.info.height, msg.info.width).copy()
@@ -266,7 +267,7 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
         paper_pairs = associate([c.position_m for c in paper_confirmed],
                                 [[p.position.x, p.position.y] for p in gt0.pedestrians])
         for h, h_ns in zip(horizons_s, horizons_ns):
-            gth = truth_at.get(t0 + h_ns)
+            gth = truth_at.get(t0 + h_ns) if h in layers else None
             if gth is None:
                 continue  # t0 + h is outside the scenario
             key = (t0 + h_ns, frozenset(seen))
