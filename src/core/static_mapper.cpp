@@ -85,9 +85,11 @@ size_t StaticMapper::insert(const Cloud& cloud, const Eigen::Vector3f& origin)
   }
   if (scan.size() == 0)
     return 0;
-  // discretize: one ray per end voxel, not per point (depth images hit each voxel many times).
+  // discretize: one ray per end voxel, not per point (depth images hit each voxel many times);
+  // lazy: inner nodes are updated once per cloud, not once per voxel update.
   tree_->insertPointCloud(scan, octomap::point3d(origin.x(), origin.y(), origin.z()), params_.max_range_m,
-                          /*lazy_eval=*/false, /*discretize=*/true);
+                          /*lazy_eval=*/true, /*discretize=*/true);
+  tree_->updateInnerOccupancy();
   ++inserted_clouds_;
 
   if (params_.max_range_m > 0.0)
