@@ -51,12 +51,16 @@
   <exec_depend>python3-pyproj</exec_depend>
   <exec_depend>python3-cryptography</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>rviz</exec_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>gtest</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-geographiclib</test_depend>
+  <test_depend>xvfb</test_depend>
+  <test_depend>x11-apps</test_depend>
+  <test_depend>imagemagick</test_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
