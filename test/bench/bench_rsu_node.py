@@ -278,9 +278,12 @@ def measure(args, n_obus, n_objects):
         snd.wait(timeout=60)
         with open(out) as f:
             sender_report = json.load(f)
-        diag = None
+        diag, node_ms = None, []  # the node's own last_cycle_ms, once per diagnostics period
         for rec in h.records(1.5):
-            diag = rec if rec['probe'] == 'rsu_probe' else diag
+            if rec['probe'] == 'rsu_probe':
+                diag = rec
+                if t_measure <= rec['t'] < t_end:
+                    node_ms.append(float(rec['status'][0]['values']['last_cycle_ms']))
         h.check_alive()
     finally:
         h.close()
@@ -305,6 +308,7 @@ def measure(args, n_obus, n_objects):
         'latency_ms': np.array(latency), 'lists': lists, 'not_back': lists - len(latency),
         'cpu': [100.0 * (b - a) / wall for a, b in zip(cpu0[:-1], cpu1[:-1])],
         'late_p99_ms': sender_report['late_ms'][2], 'load': (load0, os.getloadavg()[0]),
+        'node_ms': np.array(node_ms),
         'values': diag['status'][0]['values'] if diag else {}}
 
 
@@ -324,6 +328,8 @@ def report(args, r):
           '  (cycle stamp -> last vehicle list received)')
     print('end-to-end lat. [ms] ' + fmt(r['latency_ms']) +
           '  (OBU list stamp -> its marker back at the OBU)')
+    print('node compute    [ms] ' + fmt(r['node_ms']) + '  (rsu_node last_cycle_ms: fusion to '
+          'the last list handed to the sender thread; sampled at 1 Hz)')
     v = r['values']
     print('CPU [%% of a core]: rsu_node %.0f, OBU senders %.0f, receiver %.0f; load average %.1f '
           '-> %.1f; sender lateness p99 %.1f ms' % (*r['cpu'], *r['load'], r['late_p99_ms']))

@@ -133,3 +133,25 @@ def test_recommender_signal():
     assert a.action == Action.STOP and 'stop before the stop line' in a.reason
     # Standing at the line on red: keep standing.
     assert rec.advise((-4.5, 0.0), 0.0, 0.0, walk, NONE).action == Action.STOP
+
+
+def test_advise_many_equals_advise_and_cached_crossing_prediction():
+    """Many vehicles at once (rays computed together, the pedestrians' predicted positions on
+    the crossing once per batch) give each vehicle the advice advise() gives it alone."""
+    rng = np.random.default_rng(21)
+    opt = TrafficOptimizer(SignalConfig(crossing_polygon=CROSSING))
+    objects = peds(*[tuple(v) for v in np.c_[rng.uniform(-15, 15, (60, 2)),
+                                             rng.normal(0, 1.2, (60, 2))]])
+    signal = opt.step(0.0, objects)
+    pos = rng.uniform(-40, 40, (200, 2))
+    pos[:40] = np.c_[rng.uniform(-40, -5, 40), rng.uniform(-3, 3, 40)]  # heading at it
+    yaw = rng.uniform(-math.pi, math.pi, 200)
+    yaw[:40] = rng.normal(0, 0.05, 40)
+    speed = rng.uniform(0, 15, 200)
+    many = Recommender(CROSSING).advise_many(pos, yaw, speed, signal, objects)
+    alone = [Recommender(CROSSING).advise(p, y, v, signal, objects)
+             for p, y, v in zip(pos, yaw, speed)]
+    assert many == alone
+    assert {a.action for a in many} >= {Action.PROCEED, Action.STOP}
+    assert sum(a.reason.startswith('pedestrian') for a in many) > 0
+    assert Recommender(CROSSING).advise_many(np.zeros((0, 2)), [], [], signal, objects) == []

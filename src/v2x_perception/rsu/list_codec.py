@@ -229,15 +229,15 @@ def encode_segments(head: bytes, records: np.ndarray, tails: Optional[Tails],
     rows = range(len(records)) if rows is None else rows
     a0, n = rows.start, len(rows)
     view = memoryview(np.ascontiguousarray(records).view(np.uint8))
-    sizes = np.full(n, RECORD_BYTES, dtype=np.int64)
-    if tails is not None:
-        sizes += tails.stop[a0:a0 + n] - tails.start[a0:a0 + n]
     fixed = len(head) + 4
-    whole = fixed + int(sizes.sum())
+    if tails is None:
+        cum = range(0, (n + 1) * RECORD_BYTES, RECORD_BYTES)  # bytes before object i
+    else:
+        cum = [0] + list(itertools.accumulate((RECORD_BYTES + tails.stop[a0:a0 + n] -
+                                               tails.start[a0:a0 + n]).tolist()))
+    whole = fixed + cum[n]
     if max_payload_bytes is None or whole <= max_payload_bytes:
         return [_payload(head, view, tails, a0, a0 + n)]
-    cum = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(sizes, out=cum[1:])
     count = max(2, int(math.ceil(whole / float(max_payload_bytes))))
     while count <= min(255, max(n, 1)):
         size = int(math.ceil(n / float(count)))

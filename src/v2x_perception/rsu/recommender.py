@@ -23,7 +23,7 @@ arrival in 3.2 s".
 import dataclasses
 import enum
 import math
-from typing import Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -65,24 +65,33 @@ class Advice:
     stop_point: Tuple[float, float] = (0.0, 0.0)  #: stop line on the path, global frame [m]
 
 
+def ray_polygon_intervals(origins, headings, polygon: np.ndarray):
+    """(s_in, s_out) per ray: the least and greatest distance along ray ``k`` (from
+    ``origins[k]``, direction ``headings[k]``) where it crosses ``polygon``'s edges; NaN where
+    it crosses none. All rays at once."""
+    o = np.asarray(origins, dtype=float).reshape(-1, 2)
+    h = np.asarray(headings, dtype=float).reshape(-1).tolist()
+    d = np.array([[math.cos(a) for a in h], [math.sin(a) for a in h]]).reshape(2, -1, 1)
+    p1 = np.asarray(polygon, dtype=float)
+    e = np.concatenate((p1[1:], p1[:1])) - p1  # edge k: vertex k -> vertex k + 1
+    denom = d[0] * e[:, 1] - d[1] * e[:, 0]  # (rays, edges)
+    wx, wy = p1[:, 0] - o[:, :1], p1[:, 1] - o[:, 1:]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        s = (wx * e[:, 1] - wy * e[:, 0]) / denom  # along the ray
+        u = (wx * d[1] - wy * d[0]) / denom  # along the edge
+    hit = (np.abs(denom) > 1e-12) & (u >= 0) & (u <= 1)
+    s_in = np.where(hit, s, np.inf).min(axis=1)
+    s_out = np.where(hit, s, -np.inf).max(axis=1)
+    none = ~hit.any(axis=1)
+    s_in[none] = s_out[none] = np.nan
+    return s_in, s_out
+
+
 def ray_polygon_interval(origin, heading: float, polygon: np.ndarray
                          ) -> Optional[Tuple[float, float]]:
     """(s_in, s_out) distances along the ray where it crosses ``polygon``'s edges, or None."""
-    o = np.asarray(origin, dtype=float)
-    d = np.array([math.cos(heading), math.sin(heading)])
-    p1 = np.asarray(polygon, dtype=float)
-    p2 = np.concatenate((p1[1:], p1[:1]))  # the next vertex of each
-    e = p2 - p1
-    denom = d[0] * e[:, 1] - d[1] * e[:, 0]
-    w = p1 - o
-    with np.errstate(divide='ignore', invalid='ignore'):
-        s = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / denom  # along the ray
-        u = (w[:, 0] * d[1] - w[:, 1] * d[0]) / denom  # along the edge
-    hit = (np.abs(denom) > 1e-12) & (u >= 0) & (u <= 1)
-    if not hit.any():
-        return None
-    s = s[hit]
-    return float(s.min()), float(s.max())
+    s_in, s_out = ray_polygon_intervals([origin], [heading], polygon)
+    return None if np.isnan(s_in[0]) else (float(s_in[0]), float(s_out[0]))
 
 
 class Recommender:
@@ -124,8 +133,21 @@ class Recommender:
 
     def advise(self, ego_pos, ego_yaw: float, ego_speed: float, signal: Optional[SignalOutput],
                objects: ObjectBatch) -> Advice:
+        return self._advise(ego_pos, ego_yaw, ego_speed, signal, objects,
+                            ray_polygon_interval(ego_pos, ego_yaw, self.polygon))
+
+    def advise_many(self, ego_positions, ego_yaws, ego_speeds, signal: Optional[SignalOutput],
+                    objects: ObjectBatch) -> List[Advice]:
+        """:meth:`advise` for many vehicles (the rays to the crossing computed at once)."""
+        if not len(ego_yaws):
+            return []
+        s_in, s_out = ray_polygon_intervals(ego_positions, ego_yaws, self.polygon)
+        return [self._advise(p, y, v, signal, objects, None if math.isnan(a) else (a, b))
+                for p, y, v, a, b in zip(ego_positions, ego_yaws, ego_speeds, s_in.tolist(),
+                                         s_out.tolist())]
+
+    def _advise(self, ego_pos, ego_yaw, ego_speed, signal, objects, interval) -> Advice:
         cfg = self.config
-        interval = ray_polygon_interval(ego_pos, ego_yaw, self.polygon)
         if interval is None or interval[1] < 0.0:
             # (A vehicle on the crossing always has an edge ahead: interval is not None.)
             return Advice(Action.PROCEED, ego_speed, -1.0, -1.0, 'crossing not ahead')

@@ -163,14 +163,12 @@ class RsuNode:
         idx, offsets = select_flat(fused.batch.pos, vehicles)
         if self.exclude_self and self.include_ego and len(idx):
             # Drop the fused object that is the vehicle itself from the vehicle's own list.
-            own = fused.fused_with_source(EGO_OBJECT_ID)
+            own = fused.fused_with_source(EGO_OBJECT_ID)  # one fused object per station
+            own_k = np.array([own[e.station_id][0] if e.station_id in own else -1
+                              for e in entries], dtype=np.int64)
             owner = np.repeat(np.arange(len(entries)), np.diff(offsets))
-            drop = np.zeros(len(idx), dtype=bool)
-            for k, e in enumerate(entries):
-                if e.station_id in own:
-                    a, b = offsets[k], offsets[k + 1]
-                    drop[a:b] = np.isin(idx[a:b], own[e.station_id])
-            idx, owner = idx[~drop], owner[~drop]
+            keep = idx != own_k[owner]
+            idx, owner = idx[keep], owner[keep]
             offsets = np.r_[0, np.cumsum(np.bincount(owner, minlength=len(entries)))]
         local = localise_flat(fused.batch, idx, offsets, vehicles)
         local_tails = tails.take(idx)
@@ -180,6 +178,10 @@ class RsuNode:
         # At most one cycle's sends in flight: wait for the previous cycle's.
         self._finish_sending()
         addrs, sending = [], []
+        advice = self.recommender.advise_many([v[0] for v in vehicles],
+                                              [e.ego.yaw for e in entries],
+                                              [e.ego.speed_mps for e in entries], signal,
+                                              fused.batch)
         for k, e in enumerate(entries):
             addr = self.static_addresses.get(e.station_id, e.address)
             if addr is None:
@@ -195,9 +197,7 @@ class RsuNode:
                 sending.append((True, self._sender.submit(
                     self.link.send_payloads, MsgType.OBJECT_LIST_DOWN, payloads, addr,
                     e.station_id)))
-            advice = self.recommender.advise(vehicles[k][0], e.ego.yaw, e.ego.speed_mps, signal,
-                                             fused.batch)
-            adv = self._advisory_msg(now, e.station_id, advice, vehicles[k][0], e.ego.yaw)
+            adv = self._advisory_msg(now, e.station_id, advice[k], vehicles[k][0], e.ego.yaw)
             self.advisory_pub.publish(adv)
             sending.append((False, self._sender.submit(self.link.send, MsgType.ADVISORY, adv,
                                                        addr, e.station_id)))
