@@ -88,29 +88,10 @@ GridGeometry PointCloudGridRos::windowAround(double x_m, double y_m) const
 
 void PointCloudGridRos::cloudCallback(const sensor_msgs::PointCloud2::ConstPtr& msg)
 {
-  const std::string invalid = validateXyzCloud(*msg);
-  if (!invalid.empty())
-  {
-    ROS_ERROR_THROTTLE(2.0, "point_cloud_grid: rejecting cloud from '%s': %s", msg->header.frame_id.c_str(),
-                       invalid.c_str());
-    return;
-  }
   geometry_msgs::TransformStamped t;
-  std::string error;
-  if (!lookupTransformNear(tf_buffer_, grid_frame_, msg->header.frame_id, msg->header.stamp, tf_timeout_s_,
-                           tf_tolerance_s_, t, error))
-  {
-    ROS_WARN_THROTTLE(2.0, "point_cloud_grid: dropping cloud at %.3f: no transform %s -> %s (%s)",
-                      msg->header.stamp.toSec(), msg->header.frame_id.c_str(), grid_frame_.c_str(), error.c_str());
+  if (!cloudToTarget(*msg, tf_buffer_, grid_frame_, tf_timeout_s_, tf_tolerance_s_, "point_cloud_grid", t))
     return;
-  }
   const Eigen::Affine3f sensor_in_grid(tf2::transformToEigen(t.transform).matrix().cast<float>());
-  if (!sensor_in_grid.matrix().allFinite())
-  {
-    ROS_WARN_THROTTLE(2.0, "point_cloud_grid: dropping cloud: non-finite transform %s -> %s",
-                      msg->header.frame_id.c_str(), grid_frame_.c_str());
-    return;
-  }
   const Eigen::Vector3f origin = sensor_in_grid.translation();
   if (rolling_window_)
     builder_->setGeometry(windowAround(origin.x(), origin.y()));

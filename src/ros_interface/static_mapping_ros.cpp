@@ -71,28 +71,10 @@ StaticMappingRos::StaticMappingRos(ros::NodeHandle nh, ros::NodeHandle pnh)
 
 void StaticMappingRos::cloudCallback(const sensor_msgs::PointCloud2::ConstPtr& msg)
 {
-  const std::string invalid = validateXyzCloud(*msg);
-  if (!invalid.empty())
-  {
-    ROS_ERROR_THROTTLE(2.0, "static_mapping: rejecting cloud from '%s': %s", msg->header.frame_id.c_str(),
-                       invalid.c_str());
-    return;
-  }
   geometry_msgs::TransformStamped t;
-  std::string error;
-  if (!lookupTransformNear(tf_buffer_, map_frame_, msg->header.frame_id, msg->header.stamp, tf_timeout_s_,
-                           tf_tolerance_s_, t, error))
-  {
-    ROS_WARN_THROTTLE(2.0, "static_mapping: dropping cloud at %.3f: no transform %s -> %s (%s)",
-                      msg->header.stamp.toSec(), msg->header.frame_id.c_str(), map_frame_.c_str(), error.c_str());
+  if (!cloudToTarget(*msg, tf_buffer_, map_frame_, tf_timeout_s_, tf_tolerance_s_, "static_mapping", t))
     return;
-  }
   const auto& tr = t.transform.translation;
-  if (!std::isfinite(tr.x) || !std::isfinite(tr.y) || !std::isfinite(tr.z))
-  {
-    ROS_WARN_THROTTLE(2.0, "static_mapping: dropping cloud: non-finite transform");
-    return;
-  }
   toPclCloud(*msg, t.transform, cloud_in_map_);
   mapper_->insert(cloud_in_map_, Eigen::Vector3f(tr.x, tr.y, tr.z));
   last_stamp_ = msg->header.stamp;

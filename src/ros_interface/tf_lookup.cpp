@@ -7,6 +7,9 @@
 #include <ros/ros.h>
 #include <tf2/exceptions.h>
 
+// v2x_perception
+#include "v2x_perception/ros_interface/conversions.hpp"
+
 namespace v2x_perception
 {
 bool lookupTransformNear(const tf2_ros::Buffer& buffer, const std::string& target, const std::string& source,
@@ -39,6 +42,34 @@ bool lookupTransformNear(const tf2_ros::Buffer& buffer, const std::string& targe
       return false;
     ros::WallDuration(0.002).sleep();
   }
+}
+
+bool cloudToTarget(const sensor_msgs::PointCloud2& msg, const tf2_ros::Buffer& buffer, const std::string& target,
+                   double timeout_s, double tolerance_s, const char* who, geometry_msgs::TransformStamped& transform)
+{
+  const std::string& frame = msg.header.frame_id;
+  const std::string invalid = validateXyzCloud(msg);
+  if (!invalid.empty())
+  {
+    ROS_ERROR_THROTTLE(2.0, "%s: rejecting cloud from '%s': %s", who, frame.c_str(), invalid.c_str());
+    return false;
+  }
+  std::string error;
+  if (!lookupTransformNear(buffer, target, frame, msg.header.stamp, timeout_s, tolerance_s, transform, error))
+  {
+    ROS_WARN_THROTTLE(2.0, "%s: dropping cloud at %.3f: no transform %s -> %s (%s)", who, msg.header.stamp.toSec(),
+                      frame.c_str(), target.c_str(), error.c_str());
+    return false;
+  }
+  const auto& t = transform.transform.translation;
+  const auto& q = transform.transform.rotation;
+  if (!std::isfinite(t.x) || !std::isfinite(t.y) || !std::isfinite(t.z) || !std::isfinite(q.x) ||
+      !std::isfinite(q.y) || !std::isfinite(q.z) || !std::isfinite(q.w))
+  {
+    ROS_WARN_THROTTLE(2.0, "%s: dropping cloud: non-finite transform %s -> %s", who, frame.c_str(), target.c_str());
+    return false;
+  }
+  return true;
 }
 
 }  // namespace v2x_perception

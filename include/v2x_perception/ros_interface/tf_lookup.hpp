@@ -5,6 +5,7 @@
 
 // ROS
 #include <geometry_msgs/TransformStamped.h>
+#include <sensor_msgs/PointCloud2.h>
 #include <ros/time.h>
 #include <tf2_ros/buffer.h>
 
@@ -20,5 +21,13 @@ namespace v2x_perception
 bool lookupTransformNear(const tf2_ros::Buffer& buffer, const std::string& target, const std::string& source,
                          const ros::Time& stamp, double timeout_s, double tolerance_s,
                          geometry_msgs::TransformStamped& transform, std::string& error);
+
+/*!
+ * The checks every cloud consumer makes: the cloud has float32 x/y/z and consistent sizes, and a
+ * finite transform target <- its frame arrives in time. Says why a cloud is dropped (throttled
+ * error or warning, prefixed with `who`).
+ */
+bool cloudToTarget(const sensor_msgs::PointCloud2& msg, const tf2_ros::Buffer& buffer, const std::string& target,
+                   double timeout_s, double tolerance_s, const char* who, geometry_msgs::TransformStamped& transform);
 
 }  // namespace v2x_perception
