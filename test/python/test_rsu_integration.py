@@ -10,6 +10,7 @@ Needs the built workspace (``make build``); skipped with a message otherwise. Bo
 wait is a condition with a deadline; about 25 s in total.
 """
 
+import math
 import os
 import shutil
 import socket
@@ -149,3 +150,71 @@ def test_three_obus_one_rsu_lossy_link(tmp_path):
         h.close()
         for r in relays:
             r.close()
+
+
+def test_rsu_node_publishes_codec_lists_that_genpy_reads(tmp_path):
+    """rsu_node's pre-serialised rsu/fused_objects and its downlink lists (list_codec bytes)
+    are read by genpy subscribers and by genpy deserialize, with the expected content."""
+    from v2x_perception.msg import V2XObjectList
+    from v2x_perception.rsu import list_codec
+    from v2x_perception.rsu.batch import ObjectBatch
+    from v2x_perception.rsu.envelope import MsgType, SecurityPolicy
+    from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+    from v2x_perception.v2x.objects import EgoState
+
+    keys = str(tmp_path / 'keys')
+    for sid in (RSU_ID, 7):
+        security.generate_station_key(keys, sid)
+    h = Harness(str(tmp_path))
+    vehicle = UdpEndpoint('127.0.0.1', 0)
+    link = SecureLink(vehicle, 7, security.Signer.from_file(security.private_key_path(keys, 7)),
+                      SecurityPolicy(security.TrustStore.load(keys), own_station_id=7))
+    try:
+        rsu_port = free_port(socket.SOCK_DGRAM)
+        uri = h.master()
+        h.node('rsu_node', 'rsu', uri, {
+            'station_id': RSU_ID, 'bind_address': '127.0.0.1', 'port': rsu_port,
+            'private_key': security.private_key_path(keys, RSU_ID), 'trust_store': keys})
+        h.probe('fused_probe', uri, [('/rsu/fused_objects', 'V2XObjectList')])
+        n = 3
+        objects = ObjectBatch(
+            station=np.full(n, 7), object_id=np.arange(n) + 40, stamp=np.zeros(n),
+            cls=np.array([1, 2, 3]), cls_conf=np.full(n, 0.8),
+            pos=np.array([[5.0, 0.0], [0.0, 5.0], [-5.0, 0.0]]),
+            pos_cov=np.eye(2)[None].repeat(n, 0) * 0.1, vel=np.zeros((n, 2)),
+            vel_cov=np.eye(2)[None].repeat(n, 0) * 0.1, yaw=np.zeros(n), z=np.zeros(n),
+            dims=np.ones((n, 3)), sensors=np.full(n, 4), existence=np.full(n, 0.9))
+        ego = EgoState(position=(0.0, 0.0), yaw=math.pi / 2)
+        rec, down = None, []
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and (rec is None or not down):
+            now = time.time()
+            objects.stamp[:] = now
+            secs, nsecs = list_codec.time_from_sec([now])
+            head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', 7, 5, ego)
+            link.send(MsgType.OBJECT_LIST_UP, list_codec.encode_segments(
+                head, list_codec.object_records(objects), None, 60000), ('127.0.0.1', rsu_port),
+                RSU_ID, int(list_codec.MD5SUM[:8], 16))
+            for r in h.records(0.3):
+                if r['probe'] == 'fused_probe' and len(r['objects']) == n + 1:
+                    rec = r
+                break
+            for envelopes, _ in link.poll(0.05):
+                if envelopes[0].msg_type == MsgType.OBJECT_LIST_DOWN:
+                    down.append([V2XObjectList().deserialize(e.payload) for e in envelopes])
+        h.check_alive()
+        assert rec is not None, 'no rsu/fused_objects with the 3 objects and the ego state'
+        srcs = sorted(s for o in rec['objects'] for s in o['src'])
+        assert srcs == ['7:40', '7:41', '7:42', '7:ego'], srcs
+        assert down, 'no downlink list reached the vehicle'
+        msg = down[-1][0]
+        assert msg.header.frame_id == 'base_link' and msg.station_id == RSU_ID
+        # The vehicle faces +y: the object at (0, 5) is 5 m ahead; its own ego is excluded.
+        local = {tuple(o.source_ids): (o.pose.pose.position.x, o.pose.pose.position.y)
+                 for o in msg.objects}
+        assert set(local) == {('7:40',), ('7:41',), ('7:42',)}, local
+        assert np.allclose(local[('7:41',)], (5.0, 0.0), atol=0.1)
+        assert np.allclose(local[('7:40',)], (0.0, -5.0), atol=0.1)
+    finally:
+        h.close()
+        vehicle.close()
