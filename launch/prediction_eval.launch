@@ -11,7 +11,10 @@
 <launch>
   <arg name="manager" default="v2x_manager"/>
   <arg name="dynamic_grid" default="/dynamic_grid"/>
-  <!-- Bag to record the predictions, tracks, ground truth and dynamic grid to; "" = none. -->
+  <!-- Bag to record the predictions, tracks, ground truth and dynamic grid to; "" = none. The
+       predictions are 31 full layers (6 MB each at 640 x 320 cells, 10 per second at 2x real
+       time): a 2 GB record buffer (not the default 256 MB) keeps a loaded machine from dropping
+       messages; prediction_report counts any gaps. -->
   <arg name="record_bag" default=""/>
 
   <group ns="prediction_eval/tracked">
@@ -33,7 +36,7 @@
     </node>
   </group>
   <node if="$(eval arg('record_bag') != '')" pkg="rosbag" type="record" name="prediction_recorder"
-        args="--lz4 -O $(arg record_bag) /ground_truth $(arg dynamic_grid)
+        args="--lz4 -b 2048 -O $(arg record_bag) /ground_truth $(arg dynamic_grid)
               /prediction_eval/tracked/predicted_occupancy /prediction_eval/tracked/tracked_objects
               /prediction_eval/paper_exact/predicted_occupancy /prediction_eval/paper_exact/tracked_objects"/>
 </launch>

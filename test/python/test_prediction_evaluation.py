@@ -95,6 +95,7 @@ def test_samples_are_the_predictions_with_truth_at_t0_plus_h(result):
     assert result["results"]["1"]["tracked"]["samples"] == 11
     assert result["results"]["5"]["tracked"]["samples"] == 11       # t0 + 5 <= 8 s <= 9 s
     assert result["results"]["30"]["tracked"]["samples"] == 0       # no 30 s layer in the messages
+    assert result["missing_messages"] == {"ground_truth": 0, "tracked_predictions": 0, "paper_exact_predictions": 0}
 
 
 @pytest.mark.parametrize("h", ["1", "5"])

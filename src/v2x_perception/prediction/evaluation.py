@@ -331,8 +331,22 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
                 scores[h]["paper_exact"].ade.append(ade)
                 scores[h]["paper_exact"].fde.append(fde)
 
+    def gaps(stamps):
+        """Messages missing from a regular stream (more than 1.5 median spacings between two)."""
+        d = np.diff(np.sort(np.asarray(stamps, dtype=np.int64)))
+        if d.size == 0:
+            return 0
+        step = np.median(d)
+        return int(np.sum(np.maximum(np.round(d / step) - 1, 0)[d > 1.5 * step]))
+
+    missing = {"ground_truth": gaps([s for s, _ in truth]),
+               "tracked_predictions": gaps([s for s, _ in preds["tracked"]]),
+               "paper_exact_predictions": gaps([s for s, _ in preds["paper_exact"]])}
+    if any(missing.values()):
+        print("WARNING: messages missing from the recording (dropped under load?): %s" % missing)
     return {
         "bag": bag_path,
+        "missing_messages": missing,
         "scenario_duration_s": duration_s,
         "horizons_s": list(horizons_s),
         "models": {m: MODEL_TITLES[m] for m in MODELS},
