@@ -23,7 +23,8 @@ have to itself in the field, so the figures are conservative.
 
 Run:  cd /work/main && source build/ws/devel/setup.bash &&
       /usr/bin/python3 test/bench/bench_rsu_node.py
-      (options: --obus 100 --objects 200 --rate 10 --duration 20 --warmup 8 --seed 1)
+      (options: --loads 100x200,30x100 (OBUSxOBJECTS, each measured in turn) --rate 10
+       --duration 20 --warmup 8 --seed 1 --profile DIR)
 """
 
 import argparse
@@ -344,7 +345,7 @@ def report(args, r):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument('--loads', default='100x200,100x50',
+    ap.add_argument('--loads', default='100x200,30x100',
                     help='comma-separated OBUSxOBJECTS loads, each measured in turn')
     ap.add_argument('--obus', type=int, default=100, help=argparse.SUPPRESS)
     ap.add_argument('--objects', type=int, default=200, help=argparse.SUPPRESS)
