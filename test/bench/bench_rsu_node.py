@@ -51,7 +51,7 @@ try:  # the workspace's package (with the generated messages) if it is on the pa
 except ImportError:
     sys.path.insert(0, os.path.join(HERE, '..', '..', 'src'))
 
-from v2x_perception.rsu import list_codec, security  # noqa: E402
+from v2x_perception.rsu import envelope, list_codec, security  # noqa: E402
 from v2x_perception.rsu.envelope import HEADER, HEADER_BYTES, MsgType  # noqa: E402
 
 RSU_ID = 1000
@@ -200,6 +200,97 @@ def serialisation_reference(n_lists, n_objects, seed):
         list_codec.decode_list(data, s + 1)
     out['decode_codec'] = time.perf_counter() - t
     return {k: v * 1e3 for k, v in out.items()}
+
+
+def cpu_per_cycle(n_obus, n_objects, seed, cycles=5):
+    """CPU time [ms] of one cycle's work of rsu_node, stage by stage, in this process and one
+    thread (the node's own code, no ROS): what the RSU needs per cycle on an idle machine,
+    less sensitive to other load than wall time."""
+    from bench_rsu import make_world, obu_list
+    from v2x_perception.rsu.envelope import SecurityPolicy
+    from v2x_perception.rsu.fusion import Fuser, StationStore
+    from v2x_perception.rsu.polar_filter import RangeModel, localise_flat, select_flat
+    from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+    from v2x_perception.v2x.objects import EgoState
+
+    tmp = tempfile.mkdtemp(prefix='bench_rsu_cpu_')
+    try:
+        for sid in [RSU_ID] + list(range(1, n_obus + 1)):
+            security.generate_station_key(tmp, sid)
+        trust = security.TrustStore.load(tmp)
+        signers = {sid: security.Signer.from_file(security.private_key_path(tmp, sid))
+                   for sid in [RSU_ID] + list(range(1, n_obus + 1))}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    rng = np.random.default_rng(seed)
+    truth_pos, truth_vel, truth_cls, obus, yaws, radius = make_world(rng, n_obus, n_objects)
+    sink = UdpEndpoint('127.0.0.1', 0)  # never read: the kernel drops what overflows
+    rsu = SecureLink(UdpEndpoint('127.0.0.1', 0), RSU_ID, signers[RSU_ID],
+                     SecurityPolicy(trust, own_station_id=RSU_ID))
+    type_hash = int(list_codec.MD5SUM[:8], 16)
+    store, fuser, ids = StationStore(1.0), Fuser(), list_codec.SourceIdTails()
+    model = RangeModel(radius)
+    t = time.time()
+    stages = {k: [] for k in ('verify', 'parse', 'fuse + filter', 'serialise', 'sign',
+                              'send')}
+    for cycle in range(cycles + 1):
+        t += 0.1
+        datagrams = []  # what the OBUs send (not timed)
+        for s in range(n_obus):
+            b = obu_list(rng, s + 1, 1000.0, obus[s], (truth_pos, truth_vel, truth_cls),
+                         n_objects)
+            b.stamp[:] = t
+            secs, nsecs = list_codec.time_from_sec([t])
+            head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', s + 1, 5,
+                                          EgoState(position=obus[s], yaw=float(yaws[s])))
+            obu = SecureLink(sink, s + 1, signers[s + 1], SecurityPolicy(trust))
+            payloads = list_codec.encode_segments(head, list_codec.object_records(b), None,
+                                                  65000 - 105)
+            first = obu.next_sequences(len(payloads))
+            for k, p in enumerate(payloads):
+                datagrams.append(envelope.encode(envelope.Envelope(
+                    msg_type=MsgType.OBJECT_LIST_UP, station_id=s + 1, sequence=first + k,
+                    timestamp_ns=int(t * 1e9), payload=p, destination_id=RSU_ID, segment=k,
+                    segment_count=len(payloads), type_hash=type_hash), signers[s + 1]))
+        c0 = time.process_time()
+        accepted = [rsu.policy.receive(d, int(t * 1e9))[1] for d in datagrams]
+        c1 = time.process_time()
+        by_station = {}
+        for e in accepted:
+            if e is not None:
+                by_station.setdefault(e.station_id, []).append(e.payload)
+        assert len(by_station) == n_obus
+        for sid, payloads in by_station.items():
+            d = list_codec.decode_lists(payloads, sid)
+            store.update(sid, d.stamp_s, d.ego, d.objects, t)
+        c2 = time.process_time()
+        fused = fuser.fuse(store.all_objects(), t)
+        entries = [store.entries[k] for k in sorted(store.entries)]
+        vehicles = [(e.ego.position, e.ego.yaw, model) for e in entries]
+        idx, offsets = select_flat(fused.batch.pos, vehicles)
+        local = localise_flat(fused.batch, idx, offsets, vehicles)
+        c3 = time.process_time()
+        tails = ids.tails(fused.station, fused.object_id, fused.order, fused.starts).take(idx)
+        records = list_codec.object_records(local, tails.count)
+        head = list_codec.encode_head(int(t), 0, 'base_link', RSU_ID, 15)
+        lists = [list_codec.encode_segments(head, records, tails, rsu.max_payload_bytes,
+                                            range(offsets[k], offsets[k + 1]))
+                 for k in range(len(entries))]
+        c4 = time.process_time()
+        signed = [envelope.encode(envelope.Envelope(
+            msg_type=MsgType.OBJECT_LIST_DOWN, station_id=RSU_ID, sequence=1, timestamp_ns=0,
+            payload=p, destination_id=1), signers[RSU_ID]) for payloads in lists for p in payloads]
+        c5 = time.process_time()
+        for d in signed:
+            sink.send(d, sink.address)
+        c6 = time.process_time()
+        if cycle:  # the first cycle warms up
+            for k, (a, b) in zip(stages, [(c0, c1), (c1, c2), (c2, c3), (c3, c4), (c4, c5),
+                                          (c5, c6)]):
+                stages[k].append((b - a) * 1e3)
+    sink.close()
+    rsu.endpoint.close()
+    return {k: float(np.median(v)) for k, v in stages.items()}, len(signed), len(datagrams)
 
 
 def measure(args, n_obus, n_objects):
@@ -382,6 +473,13 @@ def main():
                                ref['encode_genpy'] / ref['encode_codec'], ref['decode_genpy'],
                                ref['decode_codec'], ref['decode_genpy'] / ref['decode_codec']))
     for n_obus, n_objects in loads:
+        cpu, n_down, n_up = cpu_per_cycle(n_obus, n_objects, args.seed)
+        total = sum(cpu.values())
+        print('--- %d OBUs x %d objects: CPU per cycle of the node\'s work, in-process, one '
+              'thread (median of 5 cycles; %d datagrams in, %d out) [ms]: %s; total %.0f ms = '
+              '%.1f cores at %.0f Hz' % (n_obus, n_objects, n_up, n_down, ', '.join(
+                  '%s %.1f' % kv for kv in cpu.items()), total, total * args.rate / 1e3,
+                  args.rate))
         report(args, measure(args, n_obus, n_objects))
 
 
