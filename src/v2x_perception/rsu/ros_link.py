@@ -158,7 +158,7 @@ class LinkNode:
             else:
                 payloads = [serialize(msg)]
         except Exception as e:  # a bad message must not kill the node
-            self._send_failed(msg_type, addr, e)
+            self.send_failed(msg_type, addr, e)
             return False
         return self.send_payloads(msg_type, payloads, addr, destination_id)
 
@@ -169,7 +169,7 @@ class LinkNode:
                 self.count('segmented_lists')
             return self.link.send(msg_type, payloads, addr, destination_id, self.hashes[msg_type])
         except Exception as e:  # a socket error must not kill the node
-            self._send_failed(msg_type, addr, e)
+            self.send_failed(msg_type, addr, e)
             return False
 
     def broadcast(self, msg_type: MsgType, msg, addrs) -> int:
@@ -178,10 +178,11 @@ class LinkNode:
         try:
             return self.link.broadcast(msg_type, serialize(msg), addrs, self.hashes[msg_type])
         except Exception as e:
-            self._send_failed(msg_type, addrs, e)
+            self.send_failed(msg_type, addrs, e)
             return 0
 
-    def _send_failed(self, msg_type, addr, e):
+    def send_failed(self, msg_type, addr, e):
+        """Count (``send_failures``) and log a message that could not be sent."""
         self.count('send_failures')
         rospy.logwarn_throttle(5.0, '%s: cannot send %s to %s: %s' % (
             self.name, MsgType(msg_type).name, addr, e))

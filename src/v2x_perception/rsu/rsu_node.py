@@ -191,7 +191,7 @@ class RsuNode:
                 payloads = list_codec.encode_segments(head, records, local_tails, max_payload,
                                                       range(offsets[k], offsets[k + 1]))
             except ValueError as exc:
-                self.link._send_failed(MsgType.OBJECT_LIST_DOWN, addr, exc)
+                self.link.send_failed(MsgType.OBJECT_LIST_DOWN, addr, exc)
                 payloads = None
             if payloads:
                 sending.append((True, self._sender.submit(
