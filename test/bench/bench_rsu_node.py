@@ -311,6 +311,7 @@ def measure(args, n_obus, n_objects):
     h = Harness(tmp)
     period = 1.0 / args.rate
     load0 = os.getloadavg()[0]
+    snd = None
     try:
         rsu_port = free_port(socket.SOCK_DGRAM)
         uri = h.master()
@@ -378,6 +379,9 @@ def measure(args, n_obus, n_objects):
                     node_ms.append(float(rec['status'][0]['values']['last_cycle_ms']))
         h.check_alive()
     finally:
+        if snd is not None and snd.poll() is None:  # only on errors: our own sender, by pid
+            snd.kill()
+            snd.wait()
         h.close()
         for s in socks:
             s.close()
