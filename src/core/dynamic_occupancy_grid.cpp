@@ -1,11 +1,14 @@
 #include "v2x_perception/core/dynamic_occupancy_grid.hpp"
 
 // STL
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
 // v2x_perception
 #include "v2x_perception/core/log_odds.hpp"
+#include "v2x_perception/core/ray_traversal.hpp"
 
 namespace v2x_perception
 {
@@ -63,7 +66,7 @@ DynamicOccupancyGrid::DynamicOccupancyGrid(const GridGeometry& geometry, const D
   const size_t n = geometry_.size();
   cells_.assign(n, CellState());
   dynamic_stamp_s_.assign(n, 0.0);
-  steady_free_.assign(n, 0);
+  free_state_.assign(n, kFreeUpdates);
   total_bands_.assign(n, ProbabilityBands::kUnknown);
   static_bands_.assign(n, ProbabilityBands::kUnknown);
   dynamic_bands_.assign(n, ProbabilityBands::kUnknown);
@@ -80,7 +83,56 @@ void DynamicOccupancyGrid::beginUpdate(double stamp_s)
       c.touched_in = 0;
     update_id_ = 1;
   }
+  // An update left without endUpdate(): its cells may be observed again (exports stay as they were).
+  if (in_update_)
+    for (const uint32_t cell : touched_)
+      free_state_[cell] = stateBetweenUpdates(cell);
+  in_update_ = true;
   touched_.clear();
+}
+
+uint8_t DynamicOccupancyGrid::stateBetweenUpdates(size_t cell) const
+{
+  const CellState& c = cells_[cell];
+  return c.observed && c.static_logodds <= l_min_ && c.dynamic_prob == 0.0f ? kSteadyFree : kFreeUpdates;
+}
+
+void DynamicOccupancyGrid::applyFree(size_t cell)
+{
+  if (!markTouched(cell))
+    return;
+  CellState& c = cells_[cell];
+  decayTo(c, cell);
+  c.static_logodds = std::max(c.static_logodds + l_miss_, l_min_);
+  c.dynamic_prob *= static_cast<float>(params_.dynamic_free_factor);
+  c.observed = 1;
+  markObserved(cell);
+}
+
+template <bool kStopAtStructure>
+void DynamicOccupancyGrid::freeAlongRay(double x0, double y0, double x1, double y1)
+{
+  uint8_t* const state = free_state_.data();
+  traverseRayLinear(x0, y0, x1, y1, geometry_.width, geometry_.height, [this, state](size_t cell) {
+    const uint8_t s = state[cell];
+    if (s == kFreeUpdates)
+    {
+      if (kStopAtStructure && staticOccupied(cell))
+        return false;
+      applyFree(cell);
+      return true;
+    }
+    return !kStopAtStructure || s != kObservedStructure;
+  });
+}
+
+void DynamicOccupancyGrid::observeFreeAlongRay(double x0, double y0, double x1, double y1,
+                                               bool stop_at_static_structure)
+{
+  if (stop_at_static_structure)
+    freeAlongRay<true>(x0, y0, x1, y1);
+  else
+    freeAlongRay<false>(x0, y0, x1, y1);
 }
 
 bool DynamicOccupancyGrid::nearStaticStructure(size_t cell) const
@@ -127,7 +179,8 @@ void DynamicOccupancyGrid::endUpdate()
     refreshExports(cell);
   }
   for (const uint32_t cell : touched_)
-    refreshExports(cell);
+    refreshExports(cell);  // also resets their free_state_ (touched cells are observed)
+  in_update_ = false;
 }
 
 float DynamicOccupancyGrid::staticProbability(size_t cell) const
@@ -161,7 +214,7 @@ void DynamicOccupancyGrid::refreshExports(size_t cell)
     return;  // stays -1 everywhere
   const int8_t static_band = c.ever_hit ? bandOfLogOdds(c.static_logodds) : bands_.quantize(0.0f);
   static_bands_[cell] = static_band;
-  steady_free_[cell] = c.static_logodds <= l_min_ && c.dynamic_prob == 0.0f;
+  free_state_[cell] = stateBetweenUpdates(cell);
   if (c.dynamic_prob == 0.0f)
   {
     // The common case (no moving object here): no exp() needed.
@@ -174,6 +227,46 @@ void DynamicOccupancyGrid::refreshExports(size_t cell)
   dynamic_bands_[cell] = bands_.quantize(c.dynamic_prob);
   total_bands_[cell] = bands_.quantize(total);
   binary_[cell] = total > params_.binary_occupied_threshold ? 100 : 0;
+}
+
+size_t DynamicOccupancyGrid::seedStatic(const GridGeometry& map, const int8_t* map_cells, int occupied_percent,
+                                        int free_percent)
+{
+  size_t seeded = 0;
+  if (prior_update_.empty())
+    prior_update_.assign(cells_.size(), 0);
+  const uint32_t stamp = update_id_ + 1;
+  for (int y = 0; y < geometry_.height; ++y)
+  {
+    const int my = static_cast<int>(std::floor(map.toGridY(geometry_.centreY(y))));
+    if (my < 0 || my >= map.height)
+      continue;
+    for (int x = 0; x < geometry_.width; ++x)
+    {
+      const int mx = static_cast<int>(std::floor(map.toGridX(geometry_.centreX(x))));
+      const size_t cell = geometry_.linear(x, y);
+      CellState& c = cells_[cell];
+      // Seedable: never observed, or seeded before and not observed by a scan since.
+      const bool from_prior_only = prior_update_[cell] != 0 && c.touched_in < prior_update_[cell];
+      if (mx < 0 || mx >= map.width || (c.observed && !from_prior_only))
+        continue;
+      const int v = map_cells[map.linear(mx, my)];
+      if (v >= occupied_percent)
+      {
+        c.static_logodds = l_max_;
+        c.ever_hit = 1;
+      }
+      else if (v >= 0 && v < free_percent)
+        c.static_logodds = l_min_;
+      else
+        continue;
+      c.observed = 1;
+      prior_update_[cell] = stamp;
+      refreshExports(cell);
+      ++seeded;
+    }
+  }
+  return seeded;
 }
 
 void DynamicOccupancyGrid::shiftOrigin(int dx_cells, int dy_cells)
@@ -200,16 +293,19 @@ void DynamicOccupancyGrid::shiftOrigin(int dx_cells, int dy_cells)
   };
   shifted(cells_, CellState());
   shifted(dynamic_stamp_s_, 0.0);
-  shifted(steady_free_, uint8_t{ 0 });
+  shifted(free_state_, uint8_t{ kFreeUpdates });
   shifted(total_bands_, ProbabilityBands::kUnknown);
   shifted(static_bands_, ProbabilityBands::kUnknown);
   shifted(dynamic_bands_, ProbabilityBands::kUnknown);
   shifted(binary_, ProbabilityBands::kUnknown);
+  std::fill(prior_update_.begin(), prior_update_.end(), 0u);  // touched_in restarts below
   touched_.clear();
   active_.clear();
+  in_update_ = false;
   for (size_t i = 0; i < cells_.size(); ++i)
   {
     cells_[i].touched_in = 0;
+    free_state_[i] = stateBetweenUpdates(i);
     if (cells_[i].active)
       active_.push_back(static_cast<uint32_t>(i));
   }

@@ -60,6 +60,10 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   dynamic_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("dynamic_grid", 1);
   binary_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("binary_grid", 1);
   scan_sub_ = nh.subscribe("scan", 10, &DynamicGridRos::scanCallback, this);
+  // A prior static map (e.g. static_mapping's static_map, latched) seeds the unobserved cells.
+  const std::string static_map_topic = pnh.param<std::string>("static_map_topic", "");
+  if (!static_map_topic.empty())
+    static_map_sub_ = nh.subscribe(static_map_topic, 1, &DynamicGridRos::staticMapCallback, this);
   ROS_INFO("dynamic_grid: %dx%d cells at %.3f m in '%s'%s, origin (%.2f, %.2f)", g.width, g.height, g.resolution_m,
            grid_frame_.c_str(), rolling_window_ ? " (rolling window)" : "", g.origin_x_m, g.origin_y_m);
 }
@@ -136,6 +140,26 @@ void DynamicGridRos::scanCallback(const sensor_msgs::LaserScan::ConstPtr& msg)
     publish(msg->header.stamp);
     last_publish_ = msg->header.stamp;
   }
+}
+
+void DynamicGridRos::staticMapCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg)
+{
+  if (msg->header.frame_id != grid_frame_)
+  {
+    ROS_ERROR_THROTTLE(5.0, "dynamic_grid: ignoring static map in '%s': the grid is in '%s'",
+                       msg->header.frame_id.c_str(), grid_frame_.c_str());
+    return;
+  }
+  GridGeometry map;
+  const std::string invalid = fromMapMetaData(*msg, map);
+  if (!invalid.empty())
+  {
+    ROS_ERROR_THROTTLE(5.0, "dynamic_grid: ignoring static map: %s", invalid.c_str());
+    return;
+  }
+  const size_t seeded = grid_->seedStatic(map, msg->data.data());
+  ROS_INFO("dynamic_grid: seeded %zu unobserved cells from the static map (%ux%u)", seeded, msg->info.width,
+           msg->info.height);
 }
 
 void DynamicGridRos::publishLayer(ros::Publisher& pub, const std::vector<int8_t>& data, const ros::Time& stamp)

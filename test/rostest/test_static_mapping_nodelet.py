@@ -19,7 +19,7 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import OccupancyGrid
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import LaserScan, PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
 from v2x_perception.sim import lidar3d
@@ -201,6 +201,37 @@ class TestStaticMappingNodelet(unittest.TestCase):
             after = self._grid(self.latest["static_map"])
         self.assertEqual(after.shape, grid.shape)
         self.assertGreater(np.mean(after == grid), 0.99, "bad clouds must not change the map")
+
+        # The 2D map seeds the dynamic grid's static layer: a scan of nothing but NaN beams (no
+        # evidence) already shows the walls and the table at 100 and the floor free.
+        prob = {}
+        sub = rospy.Subscriber("prob_grid", OccupancyGrid, lambda m: prob.update(last=m))
+        scan_pub = rospy.Publisher("scan", LaserScan, queue_size=5)
+        self.assertTrue(wait_for(lambda: scan_pub.get_num_connections() > 0 and sub.get_num_connections() > 0,
+                                 timeout_s=60))
+
+        def seeded():
+            TestStaticMappingNodelet.t += 0.1
+            stamp = rospy.Time.from_sec(self.t)
+            self.clock_pub.publish(Clock(clock=stamp))
+            tf = TransformStamped()
+            tf.header.stamp, tf.header.frame_id, tf.child_frame_id = stamp, "map", "laser"
+            tf.transform.translation.x, tf.transform.translation.y = 3.0, 1.0
+            tf.transform.rotation.w = 1.0
+            self.tf.sendTransform(tf)
+            scan = LaserScan()
+            scan.header.stamp, scan.header.frame_id = stamp, "laser"
+            scan.angle_min, scan.angle_increment, scan.angle_max = -1.0, 0.01, -1.0 + 0.01 * 199
+            scan.range_min, scan.range_max = 0.05, 20.0
+            scan.ranges = [float("nan")] * 200
+            scan_pub.publish(scan)
+            m = prob.get("last")
+            if m is None:
+                return False
+            g = self._grid(m)
+            return (self._value(m, g, 6.02, 2.0) == 100 and self._value(m, g, 2.52, 2.0) == 100 and
+                    self._value(m, g, 1.5, 2.8) == 0)
+        self.assertTrue(wait_for(seeded, timeout_s=60, poll_s=0.5), "static layer not seeded from static_map")
 
 
 if __name__ == "__main__":

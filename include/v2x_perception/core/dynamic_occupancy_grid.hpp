@@ -89,6 +89,14 @@ public:
   inline void observeHit(size_t cell);
   /*! Evidence that a beam passed through this cell (free). */
   inline void observeFree(size_t cell);
+  /*!
+   * Free evidence along a beam: observeFree() on every cell of the exact traversal from (x0, y0)
+   * to (x1, y1), in continuous grid coordinates (cells), in order; the same result as
+   * traverseRay() with observeFree(), faster. With stop_at_static_structure the beam ends before
+   * the first cell the static layer holds as occupied (staticOccupied(), as it stands at that
+   * moment of the update), as a no-return beam does.
+   */
+  void observeFreeAlongRay(double x0, double y0, double x1, double y1, bool stop_at_static_structure);
   /*! Applies decay to the dynamic cells not observed in this update and refreshes the exports. */
   void endUpdate();
 
@@ -97,6 +105,18 @@ public:
    * Newly exposed cells are unknown. O(cells).
    */
   void shiftOrigin(int dx_cells, int dy_cells);
+
+  /*!
+   * Seeds the static layer from a prior map (the StaticMappingNodelet's static_map, a Gmapping or
+   * map_server map; nav_msgs/OccupancyGrid values in percent, -1 unknown), matched by world position
+   * (the map cell under each grid cell's centre). Only cells no scan has observed are seeded (a
+   * newer map re-seeds the cells an older one seeded), so live evidence always wins; after a
+   * rolling-window shift the seeded cells count as observed. Values >= occupied_percent start as static structure
+   * (static_max_probability), 0 <= value < free_percent as seen free (static_min_probability; motion
+   * there is dynamic from the first scan), others stay unknown. Returns the cells seeded. O(cells).
+   */
+  size_t seedStatic(const GridGeometry& map, const int8_t* map_cells, int occupied_percent = 65,
+                    int free_percent = 20);
 
   /*! The static layer holds the cell as occupied structure (band 100). */
   bool staticOccupied(size_t cell) const { return cells_[cell].static_logodds >= l_band_edges_[3]; }
@@ -119,7 +139,7 @@ public:
   double lastStamp() const { return stamp_s_; }
 
 private:
-  //! The per-cell state a scan touches, kept together: one cache line access per cell.
+  //! The per-cell state an observation changes, kept together: one cache line access per cell.
   struct CellState
   {
     float static_logodds = 0.0f;
@@ -129,7 +149,21 @@ private:
     uint8_t active = 0;    //!< listed in active_ (dynamic_prob > 0)
     uint8_t ever_hit = 0;  //!< an echo has ever fallen in the cell
   };
+  //! What a beam passing through a cell does there (free_state_), one byte per cell: the test
+  //! that almost every beam step ends with.
+  enum FreeState : uint8_t
+  {
+    kFreeUpdates = 0,        //!< not yet observed in this update, a miss changes it
+    kSteadyFree = 1,         //!< clamped free, not dynamic: a miss changes nothing
+    kObservedFree = 2,       //!< already observed in this update (only the first counts)
+    kObservedStructure = 3,  //!< already observed in this update, and staticOccupied()
+  };
+  template <bool kStopAtStructure>
+  void freeAlongRay(double x0, double y0, double x1, double y1);
+  void applyFree(size_t cell);
   inline bool markTouched(size_t cell);
+  inline void markObserved(size_t cell);
+  uint8_t stateBetweenUpdates(size_t cell) const;
   bool nearStaticStructure(size_t cell) const;
   inline void decayTo(CellState& c, size_t cell);
   void refreshExports(size_t cell);
@@ -146,9 +180,11 @@ private:
 
   std::vector<CellState> cells_;
   std::vector<double> dynamic_stamp_s_;  //!< time dynamic_prob refers to (only kept while > 0)
-  std::vector<uint8_t> steady_free_;     //!< observed, clamped free, not dynamic (set by refreshExports)
+  std::vector<uint8_t> free_state_;      //!< FreeState per cell (kSteadyFree set by refreshExports)
   std::vector<uint32_t> active_;         //!< cells with dynamic_prob > 0
   std::vector<uint32_t> touched_;        //!< cells observed in the current update
+  bool in_update_ = false;               //!< between beginUpdate() and endUpdate()
+  std::vector<uint32_t> prior_update_;   //!< seedStatic: update id + 1 at seeding, 0 = not seeded (lazy)
   uint32_t update_id_ = 0;
   double stamp_s_ = 0.0;
 
@@ -163,6 +199,11 @@ inline bool DynamicOccupancyGrid::markTouched(size_t cell)
   c.touched_in = update_id_;
   touched_.push_back(static_cast<uint32_t>(cell));
   return true;
+}
+
+inline void DynamicOccupancyGrid::markObserved(size_t cell)
+{
+  free_state_[cell] = cells_[cell].static_logodds >= l_band_edges_[3] ? kObservedStructure : kObservedFree;
 }
 
 inline void DynamicOccupancyGrid::decayTo(CellState& c, size_t cell)
@@ -198,22 +239,15 @@ inline void DynamicOccupancyGrid::observeHit(size_t cell)
   }
   c.observed = 1;
   c.ever_hit = 1;
+  markObserved(cell);
 }
 
 inline void DynamicOccupancyGrid::observeFree(size_t cell)
 {
-  // Steady state of free space: clamped free, nothing dynamic. Another miss changes nothing, so
-  // the cell is neither marked nor re-exported. Most beam steps of a scan end here, so the test
-  // reads a byte array (a few hundred kB) rather than the cell states.
-  if (steady_free_[cell])
-    return;
-  if (!markTouched(cell))
-    return;
-  CellState& c = cells_[cell];
-  decayTo(c, cell);
-  c.static_logodds = std::max(c.static_logodds + l_miss_, l_min_);
-  c.dynamic_prob *= static_cast<float>(params_.dynamic_free_factor);
-  c.observed = 1;
+  // Steady free cells (another miss changes nothing) and cells observed already in this update
+  // are left alone; most beam steps of a scan end at this one-byte test.
+  if (free_state_[cell] == kFreeUpdates)
+    applyFree(cell);
 }
 
 }  // namespace v2x_perception

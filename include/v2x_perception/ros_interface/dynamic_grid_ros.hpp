@@ -28,6 +28,7 @@ public:
 
 private:
   void scanCallback(const sensor_msgs::LaserScan::ConstPtr& msg);
+  void staticMapCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg);
   bool lookupSensorPose(const sensor_msgs::LaserScan& msg, Pose2D& pose, bool& mirrored);
   void recentre(const Pose2D& pose);
   void publish(const ros::Time& stamp);
@@ -45,7 +46,7 @@ private:
 
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
-  ros::Subscriber scan_sub_;
+  ros::Subscriber scan_sub_, static_map_sub_;
   ros::Publisher prob_pub_, static_pub_, dynamic_pub_, binary_pub_;
 
   std::unique_ptr<DynamicOccupancyGrid> grid_;
