@@ -4,10 +4,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace v2x_perception
 {
@@ -15,49 +19,600 @@ namespace
 {
 bool finite(double v) { return std::isfinite(v); }
 
-//! Sampled Gaussian of standard deviation sigma [cells] about `centre` (fraction of a cell,
-//! 0 = on sample 0), cut at radius_sigmas and normalised to 1 over that support. Samples below
-//! cut_ratio times the peak are then dropped (not renormalised: values are never inflated).
-//! k[i] is the weight of offset i - radius.
-void gaussianKernel(double sigma, double radius_sigmas, double cut_ratio, std::vector<float>& k, int& radius,
-                    double centre = 0.0)
+//! floor / ceil of x as an int, for |x| < 2^31 (no libm call without SSE4.1).
+inline int floorInt(double x)
 {
-  if (!(sigma > 1e-3))
+  const int i = static_cast<int>(x);
+  return i - (x < i);
+}
+inline int ceilInt(double x)
+{
+  const int i = static_cast<int>(x);
+  return i + (x > i);
+}
+
+//! Nearest integer, halves away from zero (symmetric: a centred kernel stays symmetric); |x| < 2^62.
+inline double roundSym(double x)
+{
+  const double r = static_cast<double>(static_cast<int64_t>(std::fabs(x) + 0.5));
+  return x < 0.0 ? -r : r;
+}
+
+// --- four float lanes (GCC/Clang vector extensions: SSE2 on x86-64, NEON on ARM) ---------------
+using V4f = float __attribute__((vector_size(16)));
+using V4i = int32_t __attribute__((vector_size(16)));
+
+inline V4f load4(const float* p)
+{
+  V4f v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(float* p, V4f v) { std::memcpy(p, &v, sizeof v); }
+inline V4f all4(float x) { return V4f{ x, x, x, x }; }
+inline V4i all4i(int32_t x) { return V4i{ x, x, x, x }; }
+//! m ? a : b per lane (m: all bits set or none).
+inline V4f select4(V4i m, V4f a, V4f b) { return (V4f)((m & (V4i)a) | (~m & (V4i)b)); }
+inline V4i select4i(V4i m, V4i a, V4i b) { return (m & a) | (~m & b); }
+inline V4f min4(V4f a, V4f b) { return select4(a < b, a, b); }
+inline V4f abs4(V4f a) { return (V4f)((V4i)a & all4i(0x7fffffff)); }
+
+//! e^x per lane, relative error below 2e-7; x is clamped to [-87, 87] (Cephes' expf polynomial).
+inline V4f exp4(V4f x)
+{
+  x = select4(x < all4(-87.0f), all4(-87.0f), x);
+  x = select4(x > all4(87.0f), all4(87.0f), x);
+  const V4f magic = all4(12582912.0f);  // 1.5 * 2^23: adding it rounds to an integer, kept in the low bits
+  const V4f kt = x * 1.44269504088896341f + magic;
+  const V4f n = kt - magic;
+  const V4i ni = (V4i)kt - (V4i)magic;
+  V4f r = x - n * 0.693359375f;
+  r = r - n * -2.12194440e-4f;
+  V4f p = all4(1.9875691500e-4f);
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  return p * (V4f)((ni + 127) << 23);
+}
+
+//! Table 1 band per lane of a probability (never NaN); free_band below the first edge.
+inline V4i bands4(V4f p, V4i free_band)
+{
+  const V4i m1 = p >= ProbabilityBands::kLowerEdge, m2 = p >= ProbabilityBands::kMediumEdge;
+  const V4i m3 = p >= ProbabilityBands::kHighEdge, m4 = p >= ProbabilityBands::kCertainEdge;
+  return free_band + (m1 & (ProbabilityBands::kLow - free_band)) +
+         (m2 & (ProbabilityBands::kMedium - ProbabilityBands::kLow)) +
+         (m3 & (ProbabilityBands::kHigh - ProbabilityBands::kMedium)) +
+         (m4 & (ProbabilityBands::kCertain - ProbabilityBands::kHigh));
+}
+
+constexpr int kBlock = 16;  //!< cells per combine step; buffers read by it are padded by this much
+const V4i kLane = { 0, 1, 2, 3 };
+
+//! Band of the total occupancy 1 - |ns| nd (nd: product of 1 - p of the objects; ns: 1 - P_s, or -1
+//! where the static layer is unknown: there the objects alone decide, and below band 20 the cell
+//! stays unknown).
+inline V4i totalBands4(V4f ns, V4f nd, V4i free_value)
+{
+  return bands4(1.0f - abs4(ns) * nd, free_value + ((ns < 0.0f) & (ProbabilityBands::kUnknown - free_value)));
+}
+
+//! dst[i] = keep[i] ? band[i] : dst[i] for the 16 cells of one block. room: cells writable at dst.
+inline void storeBands16(int8_t* dst, std::ptrdiff_t room, const V4i (&band)[4], const V4i (&keep)[4])
+{
+#if defined(__SSE2__)
+  if (room >= kBlock)
   {
-    radius = 0;
-    k.assign(1, 1.0f);
+    const __m128i b = _mm_packs_epi16(_mm_packs_epi32((__m128i)band[0], (__m128i)band[1]),
+                                      _mm_packs_epi32((__m128i)band[2], (__m128i)band[3]));
+    const __m128i k = _mm_packs_epi16(_mm_packs_epi32((__m128i)keep[0], (__m128i)keep[1]),
+                                      _mm_packs_epi32((__m128i)keep[2], (__m128i)keep[3]));
+    const __m128i old = _mm_loadu_si128(reinterpret_cast<const __m128i*>(dst));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm_or_si128(_mm_and_si128(k, b), _mm_andnot_si128(k, old)));
     return;
   }
-  const int full = static_cast<int>(std::ceil(radius_sigmas * sigma + std::abs(centre)));
-  radius = full;
-  if (cut_ratio > 0.0 && cut_ratio < 1.0)
-    radius = std::min(full, static_cast<int>(std::ceil(sigma * std::sqrt(2.0 * std::log(1.0 / cut_ratio)) +
-                                                         std::abs(centre))));
-  double sum = 0.0;
-  for (int i = -full; i <= full; ++i)
-    sum += std::exp(-0.5 * (i - centre) * (i - centre) / (sigma * sigma));
-  k.resize(2 * radius + 1);
-  for (int i = -radius; i <= radius; ++i)
-    k[i + radius] = static_cast<float>(std::exp(-0.5 * (i - centre) * (i - centre) / (sigma * sigma)) / sum);
+#endif
+  for (int i = 0; i < kBlock && i < room; ++i)
+    if (keep[i / 4][i % 4])
+      dst[i] = static_cast<int8_t>(band[i / 4][i % 4]);
 }
 
-struct Clip
+#if defined(__SSE2__)
+inline __m128i pack16(V4i a, V4i b, V4i c, V4i d)
 {
-  int x0, y0, x1, y1;  // window cells (half-open) that lie in the grid
+  return _mm_packs_epi16(_mm_packs_epi32((__m128i)a, (__m128i)b), _mm_packs_epi32((__m128i)c, (__m128i)d));
+}
+#endif
+
+/*!
+ * 16 cells: dst[i] = keep[i] ? band(1 - |ns[i]| nd[i]) : dst[i] (see totalBands4). With SSE2 the
+ * band is put together on the 16 packed bytes, from one comparison per band edge and lane.
+ */
+inline void storeTotalBands16(int8_t* dst, std::ptrdiff_t room, const V4f (&ns)[4], const V4f (&nd)[4],
+                              const V4i (&keep)[4], int8_t free_value)
+{
+#if defined(__SSE2__)
+  if (room >= kBlock)
+  {
+    V4f t[4];
+    for (int q = 0; q < 4; ++q)
+      t[q] = 1.0f - abs4(ns[q]) * nd[q];
+    auto edge = [&](float e) { return pack16(t[0] >= e, t[1] >= e, t[2] >= e, t[3] >= e); };
+    const __m128i unknown = pack16(ns[0] < 0.0f, ns[1] < 0.0f, ns[2] < 0.0f, ns[3] < 0.0f);
+    const __m128i fb = _mm_or_si128(unknown, _mm_andnot_si128(unknown, _mm_set1_epi8(free_value)));  // -1 or free
+    __m128i b = _mm_add_epi8(fb, _mm_and_si128(edge(ProbabilityBands::kLowerEdge),
+                                               _mm_sub_epi8(_mm_set1_epi8(ProbabilityBands::kLow), fb)));
+    b = _mm_add_epi8(b, _mm_and_si128(edge(ProbabilityBands::kMediumEdge),
+                                      _mm_set1_epi8(ProbabilityBands::kMedium - ProbabilityBands::kLow)));
+    b = _mm_add_epi8(b, _mm_and_si128(edge(ProbabilityBands::kHighEdge),
+                                      _mm_set1_epi8(ProbabilityBands::kHigh - ProbabilityBands::kMedium)));
+    b = _mm_add_epi8(b, _mm_and_si128(edge(ProbabilityBands::kCertainEdge),
+                                      _mm_set1_epi8(ProbabilityBands::kCertain - ProbabilityBands::kHigh)));
+    const __m128i k = pack16(keep[0], keep[1], keep[2], keep[3]);
+    const __m128i old = _mm_loadu_si128(reinterpret_cast<const __m128i*>(dst));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm_or_si128(_mm_and_si128(k, b), _mm_andnot_si128(k, old)));
+    return;
+  }
+#endif
+  V4i band[4];
+  for (int q = 0; q < 4; ++q)
+    band[q] = totalBands4(ns[q], nd[q], all4i(free_value));
+  storeBands16(dst, room, band, keep);
+}
+
+/*!
+ * One object alone on cells [0, n) of a grid row: out = band of 1 - |ns| (1 - p) where
+ * p >= min_keep, else unchanged. p and ns are read up to n rounded up to kBlock.
+ */
+void combineAlone(const float* p, int n, const float* ns, int8_t* out, std::ptrdiff_t room, float min_keep,
+                  int8_t free_value)
+{
+  for (int i = 0; i < n; i += kBlock)
+  {
+    V4f s[4], nd[4];
+    V4i keep[4];
+    for (int q = 0; q < 4; ++q)
+    {
+      const V4f v = load4(p + i + 4 * q);  // <= 1 up to rounding (a total above 1 is band 100 anyway)
+      s[q] = load4(ns + i + 4 * q);
+      nd[q] = 1.0f - v;
+      keep[q] = v >= min_keep;
+    }
+    if (i + kBlock > n)
+      for (int q = 0; q < 4; ++q)
+        keep[q] &= (kLane + (i + 4 * q)) < n;
+    storeTotalBands16(out + i, room - i, s, nd, keep, free_value);
+  }
+}
+
+//! Overlapping objects, first pass: nd *= 1 - p on cells [0, n) where p >= min_keep.
+void multiplyNotDynamic(const float* p, int n, float* nd, float min_keep)
+{
+  for (int i = 0; i < n; i += 4)
+  {
+    const V4f v = min4(load4(p + i), all4(1.0f));
+    const V4i keep = (v >= min_keep) & ((kLane + i) < n);
+    store4(nd + i, load4(nd + i) * select4(keep, 1.0f - v, all4(1.0f)));
+  }
+}
+
+//! Overlapping objects, second pass: band of every touched cell (nd != 1) of [0, n), nd reset to 1.
+void finishNotDynamic(int n, float* nd, const float* ns, int8_t* out, std::ptrdiff_t room, int8_t free_value)
+{
+  for (int i = 0; i < n; i += kBlock)
+  {
+    V4f s[4], d[4];
+    V4i touched[4];
+    for (int q = 0; q < 4; ++q)
+    {
+      const int at = i + 4 * q;
+      d[q] = load4(nd + at);
+      s[q] = load4(ns + at);
+      const V4i inside = (kLane + at) < n;
+      touched[q] = inside & (d[q] != 1.0f);
+      store4(nd + at, select4(inside, all4(1.0f), d[q]));
+    }
+    storeTotalBands16(out + i, room - i, s, d, touched, free_value);
+  }
+}
+
+/*!
+ * The static layer: ns = 1 - P_s (clamped to [0, 1]; -1 where unknown, NaN) and its Table 1
+ * bands, for the blocks of 16 cells whose input differs from `last` (every block when `all`);
+ * `last` is updated. ns is padded with 1 up to n + kBlock.
+ */
+void prepareStatic(const float* ps, size_t n, bool all, float* last, float* ns, int8_t* static_bands,
+                   const ProbabilityBands& bands)
+{
+  const V4i free_value = all4i(bands.quantize(0.0f));
+  const V4i every[4] = { all4i(-1), all4i(-1), all4i(-1), all4i(-1) };
+  size_t i = 0;
+  for (; i + kBlock <= n; i += kBlock)
+  {
+    if (!all && std::memcmp(ps + i, last + i, kBlock * sizeof(float)) == 0)
+      continue;
+    std::memcpy(last + i, ps + i, kBlock * sizeof(float));
+    V4i band[4];
+    for (int q = 0; q < 4; ++q)
+    {
+      const V4f p = load4(ps + i + 4 * q);
+      const V4i unknown = p != p;
+      const V4f c = min4(select4(p < 0.0f, all4(0.0f), p), all4(1.0f));
+      store4(ns + i + 4 * q, select4(unknown, all4(-1.0f), 1.0f - c));
+      band[q] = select4i(unknown, all4i(ProbabilityBands::kUnknown), bands4(c, free_value));
+    }
+    storeBands16(static_bands + i, kBlock, band, every);
+  }
+  for (; i < n; ++i)
+  {
+    const float p = ps[i];
+    last[i] = p;
+    ns[i] = std::isnan(p) ? -1.0f : 1.0f - std::min(std::max(p, 0.0f), 1.0f);
+    static_bands[i] = bands.quantize(p);
+  }
+  std::fill(ns + n, ns + n + kBlock, 1.0f);
+}
+
+/*!
+ * vals[k] = exp(a0 + k (a1 - beta k)) for k in [0, n) (written up to n rounded up to 4): two
+ * multiplications per four cells (the ratio of cells k + 4 and k is itself geometric), re-seeded
+ * from exact values every 64 cells so rounding cannot accumulate. q32 = exp(-32 beta).
+ */
+void gaussianRow(float a0, float a1, float beta, float q32, int n, float* vals)
+{
+  const V4f lane = { 0.0f, 1.0f, 2.0f, 3.0f };
+  for (int i = 0; i < n; i += 64)
+  {
+    const V4f k = lane + static_cast<float>(i);
+    V4f p = exp4(a0 + k * (a1 - beta * k));
+    V4f d = exp4(4.0f * a1 - beta * (8.0f * k + 16.0f));
+    const int end = std::min(n, i + 64);
+    for (int j = i; j < end; j += 4)
+    {
+      store4(vals + j, p);
+      p *= d;
+      d *= q32;
+    }
+  }
+}
+
+/*!
+ * A sampled 1D Gaussian of standard deviation sigma [cells] about a centre at offset phi in
+ * [-1/2, 1/2] from cell 0: weights on the window u = -U..U (every cell within radius_sigmas
+ * standard deviations of the centre), renormalised there, log w(u) = -beta u^2 + lambda u - log_norm.
+ * The tilt lambda is chosen so that the discrete mean is exactly phi (a plain sampled Gaussian
+ * cut asymmetrically about its centre has its mean pulled towards the window's centre, by
+ * about 3 % of phi at 3 sigma): from the cumulants of the window's centred weights, lambda(phi)
+ * and log_norm(phi) are odd and even polynomials (error below 1e-5 cells for sigma >= 0.8;
+ * narrower windows are summed directly, untilted).
+ */
+struct Window1D
+{
+  int radius = 0;
+  double beta = 0.0;
+  bool series = false;
+  double a1 = 0, a3 = 0, a5 = 0;          //!< lambda(phi) = a1 phi + a3 phi^3 + a5 phi^5
+  double b0 = 0, b2 = 0, b4 = 0, b6 = 0;  //!< log_norm(phi) = b0 + b2 phi^2 + b4 phi^4 + b6 phi^6
+
+  void init(double sigma, double radius_sigmas)
+  {
+    if (!(sigma >= 1e-3))
+    {
+      radius = 0;
+      beta = 1e12;
+      series = false;
+      return;
+    }
+    radius = static_cast<int>(std::ceil(radius_sigmas * sigma + 0.5));
+    beta = 0.5 / (sigma * sigma);
+    series = sigma >= 0.8;
+    if (!series)
+      return;
+    // Moments of exp(-beta u^2) on the window, by recurrence (two exp calls).
+    double g = 1.0, ratio = std::exp(-beta), q = std::exp(-2.0 * beta);
+    double m0 = 1.0, m2 = 0.0, m4 = 0.0, m6 = 0.0;
+    for (int u = 1; u <= radius; ++u)
+    {
+      g *= ratio;
+      ratio *= q;
+      const double u2 = static_cast<double>(u) * u;
+      m0 += 2.0 * g;
+      m2 += 2.0 * g * u2;
+      m4 += 2.0 * g * u2 * u2;
+      m6 += 2.0 * g * u2 * u2 * u2;
+    }
+    const double e2 = m2 / m0, e4 = m4 / m0, e6 = m6 / m0;
+    const double k2 = e2, k4 = e4 - 3.0 * e2 * e2, k6 = e6 - 15.0 * e4 * e2 + 30.0 * e2 * e2 * e2;
+    // Invert K'(lambda) = k2 lambda + k4 lambda^3 / 6 + k6 lambda^5 / 120 = phi, then K(lambda(phi)).
+    a1 = 1.0 / k2;
+    const double a1_2 = a1 * a1, a1_3 = a1_2 * a1;
+    a3 = -k4 * a1_3 / (6.0 * k2);
+    a5 = -(0.5 * k4 * a1_2 * a3 + k6 * a1_3 * a1_2 / 120.0) / k2;
+    b0 = std::log(m0);
+    b2 = 0.5 / k2;
+    b4 = k2 * a1 * a3 + k4 * a1_2 * a1_2 / 24.0;
+    b6 = 0.5 * k2 * (a3 * a3 + 2.0 * a1 * a5) + k4 * a1_3 * a3 / 6.0 + k6 * a1_3 * a1_3 / 720.0;
+  }
+
+  void tilt(double phi, double& lambda, double& log_norm) const
+  {
+    if (radius == 0)
+    {
+      lambda = 0.0;
+      log_norm = 0.0;
+      return;
+    }
+    if (series)
+    {
+      const double p2 = phi * phi;
+      lambda = phi * (a1 + p2 * (a3 + p2 * a5));
+      log_norm = b0 + p2 * (b2 + p2 * (b4 + p2 * b6));
+      return;
+    }
+    lambda = 2.0 * beta * phi;  // untilted: exp(-beta (u - phi)^2) up to a constant
+    double top = -std::numeric_limits<double>::infinity();
+    for (int u = -radius; u <= radius; ++u)
+      top = std::max(top, -beta * u * u + lambda * u);
+    double sum = 0.0;
+    for (int u = -radius; u <= radius; ++u)
+      sum += std::exp(-beta * u * u + lambda * u - top);
+    log_norm = top + std::log(sum);
+  }
 };
 
-Clip clipLayer(const ObjectLayer& l, const GridGeometry& g)
+//! The window's weights at phi = 0 (centred on a cell): out[k] = w(k - U), k in [0, 2U] (+ 3 written).
+void windowValues(const Window1D& w, float* out)
 {
-  return { std::max(0, -l.x0), std::max(0, -l.y0), std::min(l.width, g.width - l.x0),
-           std::min(l.height, g.height - l.y0) };
+  double lambda, log_norm;
+  w.tilt(0.0, lambda, log_norm);
+  const double u = w.radius, b = w.beta;
+  gaussianRow(static_cast<float>(-b * u * u - log_norm), static_cast<float>(2.0 * b * u), static_cast<float>(b),
+              static_cast<float>(std::exp(-32.0 * b)), 2 * w.radius + 1, out);
 }
 
-//! Grid index of window cell (0, y), signed: the window may start left of the grid.
-std::ptrdiff_t rowStart(const ObjectLayer& l, int y, const GridGeometry& g)
+//! One row of a Gaussian, clipped: cells [x0, x0 + n) of row y, log p(x0 + k) = a0 + k (a1 - beta k).
+struct RowSpan
 {
-  return static_cast<std::ptrdiff_t>(l.y0 + y) * g.width + l.x0;
+  int y = 0, x0 = 0, n = 0;
+  float a0 = 0.0f, a1 = 0.0f;
+};
+
+/*!
+ * A Gaussian of mass `mass` centred at (cx, cy) [cell indices; cell i spans [i, i + 1) around
+ * i + 1/2, so the centre of cell i is at index i] with covariance cov [cells^2], factorised
+ * along a sheared axis: the marginal over rows (variance cov_yy) times, per row, the conditional
+ * over columns (variance cov_xx - cov_xy^2 / cov_yy) centred at cx + shear (y - cy).
+ */
+struct ShearedGaussian
+{
+  double log_mass = 0.0, cx = 0.0, cy = 0.0, shear = 0.0;
+  int row0 = 0;  //!< cell nearest cy
+  Window1D rows, cols;
+  double row_lambda = 0.0, row_log_norm = 0.0;
+  float beta = 0.0f, q32 = 0.0f;  //!< of cols, for gaussianRow
+  double log_peak_bound = 0.0;    //!< >= max over a row of log p - log(row weight)
+
+  void init(double mass, double centre_x, double centre_y, const Eigen::Matrix2d& cov, double radius_sigmas)
+  {
+    log_mass = std::log(mass);
+    cx = centre_x;
+    cy = centre_y;
+    const double sxx = cov(0, 0) + 1e-9, syy = cov(1, 1) + 1e-9, sxy = 0.5 * (cov(0, 1) + cov(1, 0));
+    rows.init(std::sqrt(syy), radius_sigmas);
+    row0 = static_cast<int>(roundSym(cy));
+    rows.tilt(cy - row0, row_lambda, row_log_norm);
+    shear = sxy / syy;
+    cols.init(std::sqrt(std::max(sxx - sxy * shear, 1e-9)), radius_sigmas);
+    beta = static_cast<float>(cols.beta);
+    q32 = static_cast<float>(std::exp(-32.0 * cols.beta));
+    // Peak of a row relative to its weight: lambda^2 / (4 beta) - log_norm, even in phi; the
+    // largest of phi = 0 and 1/2 plus slack (only used to skip rows that cannot reach the cut).
+    log_peak_bound = -std::numeric_limits<double>::infinity();
+    for (double phi : { 0.0, 0.25, 0.5 })
+    {
+      double lambda, log_norm;
+      cols.tilt(phi, lambda, log_norm);
+      log_peak_bound = std::max(log_peak_bound, lambda * lambda / (4.0 * cols.beta) - log_norm);
+    }
+    log_peak_bound += 1e-3;
+  }
+
+  //! Rows [y0, y1] that can reach log_keep (the whole window when none can be excluded).
+  void rowRange(double log_keep, int& y0, int& y1) const
+  {
+    y0 = row0 - rows.radius;
+    y1 = row0 + rows.radius;
+    // log w(v) = -beta v^2 + lambda v - log_norm >= log_keep - log_mass - log_peak_bound
+    const double c = row_log_norm + log_keep - log_mass - log_peak_bound;
+    const double disc = row_lambda * row_lambda - 4.0 * rows.beta * c;
+    if (rows.radius == 0)
+    {
+      if (c > 0.0)
+        y1 = y0 - 1;
+      return;
+    }
+    if (disc < 0.0)
+    {
+      y1 = y0 - 1;
+      return;
+    }
+    const double sq = std::sqrt(disc);
+    y0 = std::max(y0, row0 + static_cast<int>(std::floor((row_lambda - sq) / (2.0 * rows.beta))));
+    y1 = std::min(y1, row0 + static_cast<int>(std::ceil((row_lambda + sq) / (2.0 * rows.beta))));
+  }
+
+  //! Row y's cells with log p >= log_keep within [xmin, xmax]; false if there are none.
+  bool row(int y, double log_keep, int xmin, int xmax, RowSpan& span) const
+  {
+    const int v = y - row0;
+    if (v < -rows.radius || v > rows.radius)
+      return false;
+    const double log_w = -rows.beta * v * v + row_lambda * v - row_log_norm;
+    const double xc = cx + shear * (y - cy);
+    const double n0 = roundSym(xc);
+    double lambda, log_norm;
+    cols.tilt(xc - n0, lambda, log_norm);
+    const double b = cols.beta;
+    const double p0 = log_mass + log_w - log_norm;  // log p(u) = p0 + lambda u - b u^2, u = x - n0
+    const double u_top = lambda / (2.0 * b), top = p0 + 0.5 * lambda * u_top;
+    if (!(top >= log_keep))
+      return false;
+    const double h = std::sqrt((top - log_keep) / b);
+    const int c0 = static_cast<int>(n0);
+    // (u_top -+ h) is within the window radius + 1 of 0, so the int conversions cannot overflow
+    const int ua = std::max(std::max(-cols.radius, ceilInt(std::max(u_top - h, -1e9))), xmin - c0);
+    const int ub = std::min(std::min(cols.radius, floorInt(std::min(u_top + h, 1e9))), xmax - c0);
+    if (ua > ub)
+      return false;
+    span.y = y;
+    span.x0 = c0 + ua;
+    span.n = ub - ua + 1;
+    span.a0 = static_cast<float>(p0 + ua * (lambda - b * ua));
+    span.a1 = static_cast<float>(lambda - 2.0 * b * ua);
+    return true;
+  }
+};
+
+//! Exact (unbanded) layers drop cells below e^-80: far below anything a float sum would notice.
+constexpr double kLogFloor = -80.0;
+
+/*!
+ * The whole Gaussian as a dense layer (every row of its window, cells down to e^-80). pad extra
+ * floats are allocated after the layer (read, never used, by the block-wise combine).
+ */
+void denseLayer(const ShearedGaussian& g, ObjectLayer& out, std::vector<RowSpan>& spans, size_t pad)
+{
+  spans.clear();
+  const int big = std::numeric_limits<int>::max() / 4;
+  int x0 = big, x1 = -big;
+  RowSpan s;
+  for (int y = g.row0 - g.rows.radius; y <= g.row0 + g.rows.radius; ++y)
+    if (g.row(y, kLogFloor, -big, big, s))
+    {
+      spans.push_back(s);
+      x0 = std::min(x0, s.x0);
+      x1 = std::max(x1, s.x0 + s.n - 1);
+    }
+  out.probabilities.clear();
+  if (spans.empty())
+  {
+    out.width = out.height = 0;
+    return;
+  }
+  out.x0 = x0;
+  out.y0 = spans.front().y;
+  out.width = x1 - x0 + 1;
+  out.height = spans.back().y - out.y0 + 1;
+  // + 4: gaussianRow writes whole lanes past a row's end (into the next row, overwritten next)
+  out.probabilities.assign(static_cast<size_t>(out.width) * out.height + 4 + pad, 0.0f);
+  for (const RowSpan& r : spans)
+    gaussianRow(r.a0, r.a1, g.beta, g.q32, r.n,
+                out.probabilities.data() + static_cast<size_t>(r.y - out.y0) * out.width + (r.x0 - x0));
+  // gaussianRow's lanes past a row's end landed in the next row's left margin: clear margins.
+  for (const RowSpan& r : spans)
+  {
+    float* row = out.probabilities.data() + static_cast<size_t>(r.y - out.y0) * out.width;
+    std::fill(row, row + (r.x0 - x0), 0.0f);
+    std::fill(row + (r.x0 - x0) + r.n, row + out.width, 0.0f);
+  }
+  std::fill(out.probabilities.end() - static_cast<std::ptrdiff_t>(4 + pad), out.probabilities.end(), 0.0f);
 }
+
+//! Eigenvalues of a symmetric 2x2 clamped at 0 (covariances from outside may be slightly indefinite).
+Eigen::Matrix2d clampPsd(const Eigen::Matrix2d& m)
+{
+  const double a = m(0, 0), d = m(1, 1), b = 0.5 * (m(0, 1) + m(1, 0));
+  const double mean = 0.5 * (a + d), dev = std::sqrt(0.25 * (a - d) * (a - d) + b * b);
+  if (mean - dev >= 0.0)
+    return (Eigen::Matrix2d() << a, b, b, d).finished();
+  const double l1 = std::max(0.0, mean + dev);
+  Eigen::Vector2d v = std::abs(b) > 1e-300 ? Eigen::Vector2d(l1 - d, b) : (a >= d ? Eigen::Vector2d(1, 0) :
+                                                                                   Eigen::Vector2d(0, 1));
+  v.normalize();
+  return l1 * v * v.transpose();
+}
+
+bool psd(const Eigen::Matrix2d& m)
+{
+  return m(0, 0) >= 0.0 && m(1, 1) >= 0.0 && m(0, 0) * m(1, 1) - m(0, 1) * m(1, 0) >= 0.0;
+}
+
+//! Footprint moments [cells]: mass, mean (cell centres at +0.5), covariance (+ 1/12 per cell).
+struct Footprint
+{
+  double mass = 0.0;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  float max_p = 0.0f;
+
+  bool init(const std::vector<FootprintCell>& cells)
+  {
+    if (cells.empty())
+      return false;
+    x0 = y0 = std::numeric_limits<int>::max();
+    x1 = y1 = std::numeric_limits<int>::min();
+    mass = 0.0;
+    mean.setZero();
+    max_p = 0.0f;
+    for (const FootprintCell& c : cells)
+    {
+      x0 = std::min(x0, c.x);
+      x1 = std::max(x1, c.x);
+      y0 = std::min(y0, c.y);
+      y1 = std::max(y1, c.y);
+      mass += c.probability;
+      mean += c.probability * Eigen::Vector2d(c.x + 0.5, c.y + 0.5);
+      max_p = std::max(max_p, c.probability);
+    }
+    if (!(mass > 0.0))
+      return false;
+    mean /= mass;
+    cov.setZero();
+    for (const FootprintCell& c : cells)
+    {
+      const Eigen::Vector2d d = Eigen::Vector2d(c.x + 0.5, c.y + 0.5) - mean;
+      cov += c.probability * d * d.transpose();
+    }
+    cov = cov / mass + Eigen::Matrix2d::Identity() / 12.0;
+    return true;
+  }
+};
+//! Scratch of planObject().
+struct PlanScratch
+{
+  std::vector<float> splat;
+  ObjectLayer kernel;
+  std::vector<RowSpan> kernel_spans;
+  std::vector<int> offsets;
+};
+
 }  // namespace
+
+/*! Per-object plans and scratch, reused across horizons and calls (no allocation in steady state). */
+struct OccupancyPredictor::Workspace
+{
+  struct Item
+  {
+    bool active = false;       //!< something of it lies in the grid at this horizon
+    bool overlaps = false;     //!< its box meets another active item's
+    bool dense = false;        //!< narrow regime: `layer`; else the Gaussian `g` on `spans`
+    int bx0 = 0, by0 = 0, bx1 = -1, by1 = -1;  //!< box in the grid (inclusive)
+    ObjectLayer layer;
+    ShearedGaussian g;
+    std::vector<RowSpan> spans;
+  };
+  std::vector<Item> items;
+  std::vector<float> ns;   //!< 1 - P_s per cell, -1 where unknown (+ kBlock padding)
+  std::vector<float> nd;   //!< product of (1 - p) of overlapping objects, 1 elsewhere (+ padding)
+  std::vector<float> row;  //!< one generated row (+ padding)
+  std::vector<int8_t> static_bands;
+  std::vector<float> last_static;  //!< the static input the above were computed from
+  std::unique_ptr<PlanScratch> plan = std::make_unique<PlanScratch>();
+};
 
 std::string OccupancyPredictorParams::validate() const
 {
@@ -99,8 +654,8 @@ std::vector<double> OccupancyPredictorParams::horizons() const
 double ObjectLayer::mass() const
 {
   double m = 0.0;
-  for (float p : probabilities)
-    m += p;
+  for (size_t i = 0; i < static_cast<size_t>(width) * height; ++i)
+    m += probabilities[i];
   return m;
 }
 
@@ -135,7 +690,7 @@ Eigen::Matrix2d ObjectLayer::covarianceCells() const
 }
 
 OccupancyPredictor::OccupancyPredictor(const GridGeometry& geometry, const OccupancyPredictorParams& params)
-  : geometry_(geometry), params_(params), bands_(params.free_as_unknown)
+  : geometry_(geometry), params_(params), bands_(params.free_as_unknown), ws_(std::make_unique<Workspace>())
 {
   const std::string err = params_.validate();
   if (!err.empty())
@@ -144,6 +699,8 @@ OccupancyPredictor::OccupancyPredictor(const GridGeometry& geometry, const Occup
     throw std::invalid_argument("OccupancyPredictor: invalid grid geometry");
   horizons_ = params_.horizons();
 }
+
+OccupancyPredictor::~OccupancyPredictor() = default;
 
 Eigen::Vector2d OccupancyPredictor::effectiveVelocity(const PredictionObject& o) const
 {
@@ -168,150 +725,173 @@ Eigen::Matrix2d OccupancyPredictor::spreadCovarianceCells(const PredictionObject
     const double s = params_.paper_spread_growth_mps * t;
     return (s * s / r2) * Eigen::Matrix2d::Identity();
   }
-  return (o.velocity_covariance_m2ps2 * t * t +
-          params_.prediction_acceleration_psd_m2ps3 * t * t * t / 3.0 * Eigen::Matrix2d::Identity()) /
-         r2;
+  const Eigen::Matrix2d& pv = o.position_velocity_covariance_m2ps;
+  const Eigen::Matrix2d c = o.position_covariance_m2 + t * (pv + pv.transpose()) + t * t * o.velocity_covariance_m2ps2 +
+                            params_.prediction_acceleration_psd_m2ps3 * t * t * t / 3.0 * Eigen::Matrix2d::Identity();
+  return clampPsd(c / r2);
 }
 
-ObjectLayer OccupancyPredictor::predictObject(const PredictionObject& object, double t_s) const
+namespace
 {
-  ObjectLayer out;
-  std::vector<float> scratch;
-  predictInto(object, t_s, 0.0f, out, scratch);
-  return out;
-}
-
-void OccupancyPredictor::predictInto(const PredictionObject& o, double t, float min_keep, ObjectLayer& out,
-                                     std::vector<float>& scratch) const
+/*!
+ * Plan of one object at one horizon. Wide spread: the moment-matched Gaussian (returns true, g
+ * set). Narrow spread: the footprint splatted at its shifted position, convolved with the
+ * cell-centred kernel (returns false, `layer` set, pad floats allocated after it).
+ */
+bool planObject(const PredictionObject& o, const Footprint& f, const Eigen::Vector2d& shift, const Eigen::Matrix2d& cov,
+                double radius_sigmas, ShearedGaussian& g, ObjectLayer& layer, PlanScratch& scratch, size_t pad)
 {
-  out.probabilities.clear();
-  out.width = out.height = 0;
-  if (o.cells.empty())
-    return;
-  int fx0 = std::numeric_limits<int>::max(), fy0 = fx0, fx1 = std::numeric_limits<int>::min(), fy1 = fx1;
-  for (const FootprintCell& c : o.cells)
+  std::vector<float>& splat = scratch.splat;
+  ObjectLayer& kernel = scratch.kernel;
+  std::vector<RowSpan>& kernel_spans = scratch.kernel_spans;
+  std::vector<int>& offsets = scratch.offsets;
+  const Eigen::Matrix2d total = cov + f.cov;
+  const double syy = total(1, 1), sxx_cond = total(0, 0) - total(0, 1) * total(0, 1) / std::max(syy, 1e-300);
+  if (psd(cov - 4.0 * f.cov) && syy >= 0.64 && sxx_cond >= 0.64)
   {
-    fx0 = std::min(fx0, c.x);
-    fx1 = std::max(fx1, c.x);
-    fy0 = std::min(fy0, c.y);
-    fy1 = std::max(fy1, c.y);
+    g.init(f.mass, f.mean.x() + shift.x() - 0.5, f.mean.y() + shift.y() - 0.5, total, radius_sigmas);
+    return true;
   }
-  const Eigen::Vector2d shift = (o.offset_m + effectiveVelocity(o) * t) / geometry_.resolution_m;
+  // The kernel: mass 1, centred on a cell (symmetric, so the footprint's mean is kept exactly);
+  // the sub-cell part of the shift is a bilinear splat (mass and mean exact).
+  ShearedGaussian k;
+  k.init(1.0, 0.0, 0.0, cov, radius_sigmas);
   const double ix = std::floor(shift.x()), iy = std::floor(shift.y());
   const float ax = static_cast<float>(shift.x() - ix), ay = static_cast<float>(shift.y() - iy);
-
-  const Eigen::Matrix2d cov = spreadCovarianceCells(o, t);
-  const double sx = std::sqrt(std::max(0.0, cov(0, 0))), sy = std::sqrt(std::max(0.0, cov(1, 1)));
-  // Moments of the footprint [cells] (cell centres at +0.5).
-  double mass = 0.0, mx = 0.0, my = 0.0, vx = 0.0, vy = 0.0;
-  float max_p = 0.0f;
-  for (const FootprintCell& c : o.cells)
+  const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
+  if (k.shear == 0.0)
   {
-    mass += c.probability;
-    mx += c.probability * (c.x + 0.5);
-    my += c.probability * (c.y + 0.5);
-    max_p = std::max(max_p, c.probability);
-  }
-  if (!(mass > 0.0))
-    return;
-  mx /= mass;
-  my /= mass;
-  for (const FootprintCell& c : o.cells)
-  {
-    vx += c.probability * (c.x + 0.5 - mx) * (c.x + 0.5 - mx);
-    vy += c.probability * (c.y + 0.5 - my) * (c.y + 0.5 - my);
-  }
-  vx = vx / mass + 1.0 / 12.0;
-  vy = vy / mass + 1.0 / 12.0;
-  std::vector<float> kx, ky;
-  int rx = 0, ry = 0;
-
-  // Wide spread (kernel at least twice the footprint's extent): the footprint is replaced by its
-  // mass at its mean with its covariance added (moment matching): the result is an outer product
-  // of two 1D Gaussians, one multiplication per cell instead of a full 2D pass.
-  if (sx >= 2.0 * std::sqrt(vx) && sy >= 2.0 * std::sqrt(vy))
-  {
-    const double gx = std::sqrt(sx * sx + vx), gy = std::sqrt(sy * sy + vy);
-    const double peak = mass / (2.0 * M_PI * gx * gy);
-    if (min_keep > 0.0f && peak < min_keep)
-      return;  // nothing of it would reach the banded layers
-    const double cut = min_keep > 0.0f ? min_keep / peak : 0.0;
-    const double cx = mx + shift.x() - 0.5, cy = my + shift.y() - 0.5;  // continuous cell index of the mean
-    const double fx = std::floor(cx), fy = std::floor(cy);
-    gaussianKernel(gx, params_.kernel_radius_sigmas, cut, kx, rx, cx - fx);
-    gaussianKernel(gy, params_.kernel_radius_sigmas, cut, ky, ry, cy - fy);
-    out.x0 = static_cast<int>(fx) - rx;
-    out.y0 = static_cast<int>(fy) - ry;
-    out.width = 2 * rx + 1;
-    out.height = 2 * ry + 1;
-    out.probabilities.resize(static_cast<size_t>(out.width) * out.height);
-    for (int y = 0; y < out.height; ++y)
+    // Separable (no cross-covariance): splat, then a row pass scattered from the non-zero splat
+    // cells and a column pass over whole rows. Loops run over whole lanes: kernels and rows are
+    // padded with zeros to a multiple of 4 (adding 0 past a row's end changes nothing).
+    const int ws = f.x1 - f.x0 + 2, hs = f.y1 - f.y0 + 2;  // splat window: one more column and row
+    const int rx = k.cols.radius, ry = k.rows.radius, lx = 2 * rx + 1, ly = 2 * ry + 1;
+    const int lx4 = (lx + 3) & ~3;
+    std::vector<float>& kx = kernel.probabilities;  // scratch: both 1D kernels
+    kx.assign(static_cast<size_t>(lx4 + ly) + 8, 0.0f);
+    windowValues(k.cols, kx.data());
+    std::fill(kx.begin() + lx, kx.begin() + lx4, 0.0f);
+    float* ky = kx.data() + lx4;
+    windowValues(k.rows, ky);
+    const int w = ws + 2 * rx, h = hs + 2 * ry, w4 = (w + 3) & ~3;
+    splat.assign(static_cast<size_t>(ws) * hs + static_cast<size_t>(w4) * hs + 8, 0.0f);
+    float* rows = splat.data() + static_cast<size_t>(ws) * hs;
+    for (const FootprintCell& c : o.cells)
     {
-      const float wy = static_cast<float>(mass) * ky[y];
-      float* dst = out.probabilities.data() + static_cast<size_t>(y) * out.width;
-      for (int x = 0; x < out.width; ++x)
-        dst[x] = wy * kx[x];
+      float* s = splat.data() + static_cast<size_t>(c.y - f.y0) * ws + (c.x - f.x0);
+      s[0] += c.probability * w00;
+      s[1] += c.probability * w10;
+      s[ws] += c.probability * w01;
+      s[ws + 1] += c.probability * w11;
     }
-    return;
-  }
-
-  // 1. Bilinear splat of the shifted footprint: mass and mean exact, one extra row and column.
-  const int ws = fx1 - fx0 + 2, hs = fy1 - fy0 + 2;
-  {
-    const double k0x = sx > 1e-3 ? 1.0 / (std::sqrt(2.0 * M_PI) * sx) : 1.0;
-    const double k0y = sy > 1e-3 ? 1.0 / (std::sqrt(2.0 * M_PI) * sy) : 1.0;
-    const double peak = std::min<double>(max_p, mass * std::min(1.0, k0x) * std::min(1.0, k0y));
-    const double cut = min_keep > 0.0f && peak > 0.0 ? min_keep / peak : 0.0;
-    gaussianKernel(sx, params_.kernel_radius_sigmas, cut, kx, rx);
-    gaussianKernel(sy, params_.kernel_radius_sigmas, cut, ky, ry);
-  }
-  const int w = ws + 2 * rx, h = hs + 2 * ry;
-  scratch.assign(static_cast<size_t>(ws) * hs + static_cast<size_t>(w) * hs, 0.0f);
-  float* splat = scratch.data();
-  float* rows = splat + static_cast<size_t>(ws) * hs;
-  for (const FootprintCell& c : o.cells)
-  {
-    float* s = splat + static_cast<size_t>(c.y - fy0) * ws + (c.x - fx0);
-    s[0] += c.probability * (1.0f - ax) * (1.0f - ay);
-    s[1] += c.probability * ax * (1.0f - ay);
-    s[ws] += c.probability * (1.0f - ax) * ay;
-    s[ws + 1] += c.probability * ax * ay;
-  }
-  // 2. Row pass, scattered from the non-zero splat cells only.
-  for (int y = 0; y < hs; ++y)
-    for (int x = 0; x < ws; ++x)
+    for (int y = 0; y < hs; ++y)
+      for (int x = 0; x < ws; ++x)
+      {
+        const float v = splat[static_cast<size_t>(y) * ws + x];
+        if (v == 0.0f)
+          continue;
+        float* dst = rows + static_cast<size_t>(y) * w4 + x;
+        for (int i = 0; i < lx4; i += 4)
+          store4(dst + i, load4(dst + i) + v * load4(kx.data() + i));
+      }
+    layer.x0 = f.x0 + static_cast<int>(ix) - rx;
+    layer.y0 = f.y0 + static_cast<int>(iy) - ry;
+    layer.width = w;
+    layer.height = h;
+    layer.probabilities.assign(static_cast<size_t>(w) * h + pad + 4, 0.0f);
+    for (int y = 0; y < hs; ++y)
     {
-      const float v = splat[static_cast<size_t>(y) * ws + x];
-      if (v == 0.0f)
-        continue;
-      float* dst = rows + static_cast<size_t>(y) * w + x;
-      for (int k = 0; k <= 2 * rx; ++k)
-        dst[k] += v * kx[k];
+      const float* src = rows + static_cast<size_t>(y) * w4;
+      for (int j = 0; j < ly; ++j)
+      {
+        float* dst = layer.probabilities.data() + static_cast<size_t>(y + j) * w;
+        const float g = ky[j];
+        for (int x = 0; x < w; x += 4)  // past w: src is 0 there (row padding), dst gains 0
+          store4(dst + x, load4(dst + x) + g * load4(src + x));
+      }
     }
-  // 3. Column pass: whole rows at a time (contiguous, vectorised).
-  out.x0 = fx0 + static_cast<int>(ix) - rx;
-  out.y0 = fy0 + static_cast<int>(iy) - ry;
-  out.width = w;
-  out.height = h;
-  out.probabilities.assign(static_cast<size_t>(w) * h, 0.0f);
-  for (int y = 0; y < hs; ++y)
+    layer.probabilities.resize(static_cast<size_t>(w) * h + pad);
+    return false;
+  }
+  // General: the unshifted footprint scattered with the kernel's rows, then the bilinear sub-cell
+  // shift as a 2 x 2 pass. Kernel rows are copied zero-padded to whole lanes.
+  denseLayer(k, kernel, kernel_spans, 0);
+  size_t kernel_floats = 0;
+  for (const RowSpan& r : kernel_spans)
+    kernel_floats += static_cast<size_t>((r.n + 3) & ~3);
+  const int tw = f.x1 - f.x0 + kernel.width, th = f.y1 - f.y0 + kernel.height;  // footprint (x) kernel
+  const int pw = tw + 2;                                                        // + a zero border
+  const size_t t_floats = static_cast<size_t>(pw) * (th + 2) + 8;
+  splat.assign(t_floats + kernel_floats, 0.0f);
+  float* packed = splat.data() + t_floats;
   {
-    const float* src = rows + static_cast<size_t>(y) * w;
-    for (int k = 0; k <= 2 * ry; ++k)
+    float* at = packed;
+    for (const RowSpan& r : kernel_spans)
     {
-      float* dst = out.probabilities.data() + static_cast<size_t>(y + k) * w;
-      const float g = ky[k];
-      for (int x = 0; x < w; ++x)
-        dst[x] += g * src[x];
+      std::copy_n(kernel.probabilities.data() + static_cast<size_t>(r.y - kernel.y0) * kernel.width +
+                      (r.x0 - kernel.x0),
+                  r.n, at);
+      at += (r.n + 3) & ~3;
     }
   }
+  // Kernel rows outer, footprint cells inner: per pair only a pointer add and the lanes.
+  offsets.clear();
+  for (const FootprintCell& c : o.cells)
+    offsets.push_back(static_cast<int>((c.y - f.y0) * pw + (c.x - f.x0)));
+  const float* src = packed;
+  for (const RowSpan& r : kernel_spans)
+  {
+    float* base = splat.data() + static_cast<size_t>(r.y - kernel.y0 + 1) * pw + (1 + r.x0 - kernel.x0);
+    const int n4 = (r.n + 3) & ~3;
+    for (size_t i = 0; i < o.cells.size(); ++i)
+    {
+      const V4f v = all4(o.cells[i].probability);
+      float* dst = base + offsets[i];
+      for (int j = 0; j < n4; j += 4)
+        store4(dst + j, load4(dst + j) + v * load4(src + j));
+    }
+    src += n4;
+  }
+  layer.x0 = f.x0 + kernel.x0 + static_cast<int>(ix);
+  layer.y0 = f.y0 + kernel.y0 + static_cast<int>(iy);
+  layer.width = tw + 1;
+  layer.height = th + 1;
+  layer.probabilities.resize(static_cast<size_t>(layer.width) * layer.height + pad + 4);
+  for (int y = 0; y < layer.height; ++y)
+  {
+    const float* lo = splat.data() + static_cast<size_t>(y) * pw;  // padded row y - 1 of the result
+    const float* hi = lo + pw;
+    float* dst = layer.probabilities.data() + static_cast<size_t>(y) * layer.width;
+    for (int x = 0; x < layer.width; x += 4)  // the lanes past the width are rewritten by the next row
+      store4(dst + x, w00 * load4(hi + x + 1) + w10 * load4(hi + x) + w01 * load4(lo + x + 1) + w11 * load4(lo + x));
+  }
+  layer.probabilities.resize(static_cast<size_t>(layer.width) * layer.height + pad);
+  std::fill(layer.probabilities.end() - static_cast<std::ptrdiff_t>(pad), layer.probabilities.end(), 0.0f);
+  return false;
+}
+}  // namespace
+
+ObjectLayer OccupancyPredictor::predictObject(const PredictionObject& o, double t) const
+{
+  ObjectLayer out;
+  Footprint f;
+  if (!f.init(o.cells))
+    return out;
+  const Eigen::Vector2d shift = (o.offset_m + effectiveVelocity(o) * t) / geometry_.resolution_m;
+  ShearedGaussian g;
+  PlanScratch scratch;
+  if (planObject(o, f, shift, spreadCovarianceCells(o, t), params_.kernel_radius_sigmas, g, out, scratch, 0))
+    denseLayer(g, out, scratch.kernel_spans, 0);
+  out.probabilities.resize(static_cast<size_t>(out.width) * out.height);
+  return out;
 }
 
 std::string OccupancyPredictor::predict(const std::vector<float>& static_probabilities,
                                         const std::vector<PredictionObject>& objects,
                                         std::vector<std::vector<int8_t>>& bands)
 {
-  const size_t n = geometry_.size();
+  const GridGeometry& grid = geometry_;
+  const size_t n = grid.size();
   if (static_probabilities.size() != n)
   {
     bands.clear();
@@ -319,61 +899,127 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
     err << "static layer has " << static_probabilities.size() << " cells, the grid " << n;
     return err.str();
   }
-  static_bands_.resize(n);
-  for (size_t i = 0; i < n; ++i)
-    static_bands_[i] = bands_.quantize(static_probabilities[i]);
-  if (not_dynamic_.size() != n)
-    not_dynamic_.assign(n, 1.0f);
+  Workspace& w = *ws_;
+  const int8_t free_value = bands_.quantize(0.0f);
+  // Static layer: 1 - P_s (-1 = unknown) and its bands, recomputed where the input changed.
+  const bool all = w.last_static.size() != n;
+  w.last_static.resize(n);
+  w.ns.resize(n + kBlock);
+  w.static_bands.resize(n);
+  prepareStatic(static_probabilities.data(), n, all, w.last_static.data(), w.ns.data(), w.static_bands.data(),
+                bands_);
+  if (w.nd.size() != n + kBlock)
+    w.nd.assign(n + kBlock, 1.0f);
+  w.row.resize(static_cast<size_t>(grid.width) + 2 * kBlock);
+  w.items.resize(objects.size());
+  std::vector<Footprint> footprints(objects.size());
+  std::vector<bool> valid(objects.size());
+  for (size_t o = 0; o < objects.size(); ++o)
+    valid[o] = footprints[o].init(objects[o].cells);
+
+  const float min_keep = static_cast<float>(params_.min_cell_probability);
+  const double log_keep = min_keep > 0.0f ? std::log(static_cast<double>(min_keep)) : kLogFloor;
   bands.resize(horizons_.size());
-  layers_.resize(objects.size());
-  const float min_p = static_cast<float>(params_.min_cell_probability);
-  const GridGeometry& g = geometry_;
   for (size_t k = 0; k < horizons_.size(); ++k)
   {
+    const double t = horizons_[k];
     std::vector<int8_t>& out = bands[k];
-    out = static_bands_;
+    out = w.static_bands;
+    // 1. Plans and boxes.
     for (size_t o = 0; o < objects.size(); ++o)
-      predictInto(objects[o], horizons_[k], min_p, layers_[o], scratch_);
-    // Probabilistic OR of the objects, then with the static layer, only where objects are.
-    for (const ObjectLayer& l : layers_)
     {
-      const Clip c = clipLayer(l, g);
-      for (int y = c.y0; y < c.y1; ++y)
+      Workspace::Item& it = w.items[o];
+      it.active = false;
+      if (!valid[o])
+        continue;
+      const PredictionObject& obj = objects[o];
+      const Eigen::Vector2d shift = (obj.offset_m + effectiveVelocity(obj) * t) / grid.resolution_m;
+      it.dense = !planObject(obj, footprints[o], shift, spreadCovarianceCells(obj, t), params_.kernel_radius_sigmas,
+                             it.g, it.layer, *w.plan, kBlock);
+      if (it.dense)
       {
-        const float* src = l.probabilities.data() + static_cast<size_t>(y) * l.width;
-        const std::ptrdiff_t row = rowStart(l, y, g);
-        for (int x = c.x0; x < c.x1; ++x)
-          if (src[x] >= min_p)
-            not_dynamic_[row + x] *= 1.0f - std::min(src[x], 1.0f);
+        const ObjectLayer& l = it.layer;
+        it.bx0 = std::max(0, l.x0);
+        it.by0 = std::max(0, l.y0);
+        it.bx1 = std::min(grid.width, l.x0 + l.width) - 1;
+        it.by1 = std::min(grid.height, l.y0 + l.height) - 1;
+        it.active = it.bx0 <= it.bx1 && it.by0 <= it.by1;
+        continue;
       }
-    }
-    for (const ObjectLayer& l : layers_)
-    {
-      const Clip c = clipLayer(l, g);
-      for (int y = c.y0; y < c.y1; ++y)
-      {
-        const std::ptrdiff_t row = rowStart(l, y, g);
-        for (int x = c.x0; x < c.x1; ++x)
+      int y0, y1;
+      it.g.rowRange(log_keep, y0, y1);
+      y0 = std::max(y0, 0);
+      y1 = std::min(y1, grid.height - 1);
+      it.spans.clear();
+      it.bx0 = grid.width;
+      it.bx1 = -1;
+      RowSpan s;
+      for (int y = y0; y <= y1; ++y)
+        if (it.g.row(y, log_keep, 0, grid.width - 1, s))
         {
-          const float nd = not_dynamic_[row + x];
-          if (nd == 1.0f)
-            continue;
-          const float ps = static_probabilities[row + x];
-          const float pd = 1.0f - nd;
-          // Unknown static: the cell is known occupied only if the objects make it so.
-          const float total = std::isnan(ps) ? (pd >= ProbabilityBands::kLowerEdge ?
-                                                    pd :
-                                                    std::numeric_limits<float>::quiet_NaN()) :
-                                               1.0f - (1.0f - ps) * nd;
-          out[row + x] = bands_.quantize(total);
+          it.spans.push_back(s);
+          it.bx0 = std::min(it.bx0, s.x0);
+          it.bx1 = std::max(it.bx1, s.x0 + s.n - 1);
         }
+      it.active = !it.spans.empty();
+      if (it.active)
+      {
+        it.by0 = it.spans.front().y;
+        it.by1 = it.spans.back().y;
       }
     }
-    for (const ObjectLayer& l : layers_)
+    // 2. Which objects share cells (probabilistic OR needed there only).
+    for (Workspace::Item& it : w.items)
+      it.overlaps = false;
+    for (size_t a = 0; a < w.items.size(); ++a)
+      for (size_t b = a + 1; b < w.items.size(); ++b)
+      {
+        Workspace::Item &ia = w.items[a], &ib = w.items[b];
+        if (ia.active && ib.active && ia.bx0 <= ib.bx1 && ib.bx0 <= ia.bx1 && ia.by0 <= ib.by1 && ib.by0 <= ia.by1)
+          ia.overlaps = ib.overlaps = true;
+      }
+    // 3. Alone: bands written directly. Overlapping: 1 - p multiplied into nd.
+    const std::ptrdiff_t total_cells = static_cast<std::ptrdiff_t>(n);
+    for (Workspace::Item& it : w.items)
     {
-      const Clip c = clipLayer(l, g);
-      for (int y = c.y0; y < c.y1; ++y)
-        std::fill_n(not_dynamic_.begin() + (rowStart(l, y, g) + c.x0), c.x1 - c.x0, 1.0f);
+      if (!it.active)
+        continue;
+      auto apply = [&](int y, int x0, int len, const float* p) {
+        const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(y) * grid.width + x0;
+        if (it.overlaps)
+          multiplyNotDynamic(p, len, w.nd.data() + at, min_keep);
+        else
+          combineAlone(p, len, w.ns.data() + at, out.data() + at, total_cells - at, min_keep, free_value);
+      };
+      if (it.dense)
+      {
+        const ObjectLayer& l = it.layer;
+        for (int y = it.by0; y <= it.by1; ++y)
+          apply(y, it.bx0, it.bx1 - it.bx0 + 1,
+                l.probabilities.data() + static_cast<size_t>(y - l.y0) * l.width + (it.bx0 - l.x0));
+      }
+      else
+        for (const RowSpan& s : it.spans)
+        {
+          gaussianRow(s.a0, s.a1, it.g.beta, it.g.q32, s.n, w.row.data());
+          apply(s.y, s.x0, s.n, w.row.data());
+        }
+    }
+    // 4. Overlapping objects: bands of the touched cells, nd reset.
+    for (const Workspace::Item& it : w.items)
+    {
+      if (!it.active || !it.overlaps)
+        continue;
+      auto finish = [&](int y, int x0, int len) {
+        const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(y) * grid.width + x0;
+        finishNotDynamic(len, w.nd.data() + at, w.ns.data() + at, out.data() + at, total_cells - at, free_value);
+      };
+      if (it.dense)
+        for (int y = it.by0; y <= it.by1; ++y)
+          finish(y, it.bx0, it.bx1 - it.bx0 + 1);
+      else
+        for (const RowSpan& s : it.spans)
+          finish(s.y, s.x0, s.n);
     }
   }
   return "";

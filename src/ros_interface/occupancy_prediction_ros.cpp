@@ -178,6 +178,8 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     PredictionObject o;
     o.velocity_mps = t.filter.velocity();
     o.velocity_covariance_m2ps2 = t.filter.velocityCovariance();
+    o.position_covariance_m2 = t.filter.positionCovariance();
+    o.position_velocity_covariance_m2ps = t.filter.covariance().topRightCorner<2, 2>();
     moving.push_back(predictor_->effectiveVelocity(o).squaredNorm() > 0.0);
     if (t.state == TrackState::kTentative)
       continue;

@@ -1,6 +1,9 @@
 // make bench: occupancy prediction (issue 6), 31 horizons (0..30 s) on a 400 x 400 window at
 // 0.05 m with 10 pedestrian-like objects (discs of radius 4 cells, 0.3-1.2 m/s in all
-// directions, velocity standard deviation 0.03 m/s), static layer combined and quantized.
+// directions), static layer combined and quantized. Covariance: isotropic velocity standard
+// deviation 0.03 m/s (the issue's figure), or a full track covariance (speed 0.04 m/s along the
+// heading, 0.02 m/s across, position 0.03 m, position-velocity correlation 0.3): rotated,
+// elongated spreads. Reference in the same run: 0 objects (static layer and the 31 copies only).
 // Goal: median under 2 ms.
 #include <benchmark/benchmark.h>
 
@@ -34,8 +37,15 @@ static void BM_Prediction(benchmark::State& state)
         if (x * x + y * y <= 16)
           o.cells.push_back({ cx + x, cy + y, 0.9f });
     const double th = heading(rng), v = speed(rng);
-    o.velocity_mps = v * Eigen::Vector2d(std::cos(th), std::sin(th));
+    const Eigen::Vector2d along(std::cos(th), std::sin(th)), across(-along.y(), along.x());
+    o.velocity_mps = v * along;
     o.velocity_covariance_m2ps2 = 0.03 * 0.03 * Eigen::Matrix2d::Identity();
+    if (state.range(2))
+    {
+      o.velocity_covariance_m2ps2 = 0.04 * 0.04 * along * along.transpose() + 0.02 * 0.02 * across * across.transpose();
+      o.position_covariance_m2 = 0.03 * 0.03 * Eigen::Matrix2d::Identity();
+      o.position_velocity_covariance_m2ps = 0.3 * 0.03 * 0.03 * Eigen::Matrix2d::Identity();
+    }
   }
   std::vector<std::vector<int8_t>> bands;
   for (auto _ : state)
@@ -45,8 +55,14 @@ static void BM_Prediction(benchmark::State& state)
   }
   state.counters["horizons"] = static_cast<double>(bands.size());
 }
-// args: objects, paper-exact mode
-BENCHMARK(BM_Prediction)->Args({ 10, 0 })->Args({ 10, 1 })->Args({ 0, 0 })->Unit(benchmark::kMicrosecond)
-    ->Repetitions(5)->ReportAggregatesOnly(true);
+// args: objects, paper-exact mode, full track covariance
+BENCHMARK(BM_Prediction)
+    ->Args({ 10, 0, 0 })
+    ->Args({ 10, 0, 1 })
+    ->Args({ 10, 1, 0 })
+    ->Args({ 0, 0, 0 })
+    ->Unit(benchmark::kMicrosecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
 
 BENCHMARK_MAIN();

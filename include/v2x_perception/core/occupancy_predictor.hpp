@@ -2,6 +2,7 @@
 
 // STL
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -61,7 +62,11 @@ struct PredictionObject
   std::vector<FootprintCell> cells;                         //!< footprint at t = 0 (cells of the window)
   Eigen::Vector2d offset_m = Eigen::Vector2d::Zero();       //!< translation of the footprint at t = 0 [m]
   Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();   //!< estimated velocity [m/s]
-  Eigen::Matrix2d velocity_covariance_m2ps2 = Eigen::Matrix2d::Zero();  //!< its covariance [m^2/s^2]
+  //! The track's position/velocity covariance (tracked mode; zero for a footprint known exactly):
+  //! the predicted position covariance at t is P_pp + t (P_pv + P_pv^T) + t^2 P_vv.
+  Eigen::Matrix2d position_covariance_m2 = Eigen::Matrix2d::Zero();             //!< P_pp [m^2]
+  Eigen::Matrix2d position_velocity_covariance_m2ps = Eigen::Matrix2d::Zero();  //!< P_pv = cov(p, v) [m^2/s]
+  Eigen::Matrix2d velocity_covariance_m2ps2 = Eigen::Matrix2d::Zero();          //!< P_vv [m^2/s^2]
 };
 
 /*! The predicted probabilities of one object at one horizon, on a window of the grid. */
@@ -78,15 +83,28 @@ struct ObjectLayer
 
 /*!
  * Occupancy prediction (project issue 6). Each object's footprint is shifted by v t / resolution
- * cells (any direction; bilinear splatting, sub-cell exact in the mean) and spread with a
- * Gaussian of covariance Sigma_v t^2 + psd t^3 / 3 I (tracked) or (growth t)^2 I (paper mode).
- * The Gaussian is applied as two separable 1D passes scattered from the small footprint window,
- * so the cost is per object, never per grid; once the Gaussian is more than twice as wide as the
- * footprint, the footprint is moment-matched (mass at its mean, its covariance added) and the
- * layer is an outer product of two 1D Gaussians. Only the diagonal of the covariance is used
- * (axis-aligned spread): the cross-covariance is dropped. Per object the probability mass is
- * preserved exactly (normalised kernels); objects combine by probabilistic OR and then with the
- * static layer, 1 - (1 - Ps)(1 - Pd), quantized with ProbabilityBands.
+ * cells (any direction, sub-cell exact in the mean) and spread with a Gaussian of full 2x2
+ * covariance Sigma(t) = P_pp + t (P_pv + P_vp) + t^2 P_vv + psd t^3 / 3 I (tracked; white
+ * acceleration) or (growth t)^2 I (paper mode), so an object moving diagonally gets an elongated,
+ * rotated footprint.
+ *
+ * The Gaussian is factorised along a sheared axis: a 1D Gaussian over the rows (the marginal,
+ * variance Sigma_yy) times, in each row, a 1D Gaussian over the columns (the conditional, variance
+ * Sigma_xx - Sigma_xy^2 / Sigma_yy) centred at a point that moves Sigma_xy / Sigma_yy cells per row.
+ * Each 1D factor is cut at kernel_radius_sigmas (every cell within that many standard deviations
+ * of its centre, on a window symmetric about the nearest cell) and renormalised, so the kernel's
+ * mass is exactly the footprint's; its discrete mean is corrected to the continuous centre
+ * (exponential tilt of the window from its cumulants), so the shift is sub-cell exact.
+ *
+ * While the Gaussian is narrow, the footprint is bilinearly splatted at its shifted position and
+ * convolved with the kernel centred on a cell (symmetric: the mean stays exact). Once the
+ * Gaussian is at least twice as wide as the footprint in every direction (Sigma - 4 C_f positive
+ * semi-definite), the footprint is moment-matched (its mass at its mean, its covariance C_f added)
+ * and the Gaussian is evaluated directly, row by row, only on the cells where it reaches
+ * min_cell_probability (exp of a quadratic along a row is a geometric-like sequence: two
+ * multiplications per four cells). Objects combine by probabilistic OR (a buffer only where
+ * their windows overlap) and then with the static layer, 1 - (1 - Ps)(1 - Pd), quantized to
+ * Table 1 bands in the same pass.
  */
 class OccupancyPredictor
 {
@@ -100,7 +118,7 @@ public:
 
   /*! Velocity used for the prediction: paper mode's, zero for standing objects, else the estimate. */
   Eigen::Vector2d effectiveVelocity(const PredictionObject& object) const;
-  /*! Spread covariance at horizon t_s [cells^2] (diagonal used). */
+  /*! Spread covariance at horizon t_s [cells^2], full 2x2 (symmetric, positive semi-definite). */
   Eigen::Matrix2d spreadCovarianceCells(const PredictionObject& object, double t_s) const;
 
   /*! The object's predicted probabilities at t_s, unclipped (may extend past the grid). */
@@ -114,20 +132,18 @@ public:
   std::string predict(const std::vector<float>& static_probabilities, const std::vector<PredictionObject>& objects,
                       std::vector<std::vector<int8_t>>& bands);
 
+  ~OccupancyPredictor();
+  OccupancyPredictor(const OccupancyPredictor&) = delete;
+  OccupancyPredictor& operator=(const OccupancyPredictor&) = delete;
+
 private:
-  //! min_keep > 0: contributions below it are cut (banded output); 0: complete, mass-exact layer.
-  void predictInto(const PredictionObject& object, double t_s, float min_keep, ObjectLayer& out,
-                   std::vector<float>& scratch) const;
+  struct Workspace;  //!< per-object plans and scratch buffers, reused across calls
 
   GridGeometry geometry_;
   OccupancyPredictorParams params_;
   ProbabilityBands bands_;
   std::vector<double> horizons_;
-  // scratch, reused across calls
-  std::vector<float> not_dynamic_;  //!< per cell, product of (1 - p) of the objects (1 = untouched)
-  std::vector<int8_t> static_bands_;
-  std::vector<ObjectLayer> layers_;
-  std::vector<float> scratch_;
+  std::unique_ptr<Workspace> ws_;
 };
 
 }  // namespace v2x_perception
