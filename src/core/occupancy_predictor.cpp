@@ -257,24 +257,40 @@ void prepareStatic(const float* ps, size_t n, bool all, float* last, float* ns, 
 }
 
 /*!
- * vals[k] = exp(a0 + k (a1 - beta k)) for k in [0, n) (written up to n rounded up to 4): two
- * multiplications per four cells (the ratio of cells k + 4 and k is itself geometric), re-seeded
- * from exact values every 64 cells so rounding cannot accumulate. q32 = exp(-32 beta).
+ * vals[k] = exp(a0 + k (a1 - beta k)) for k in [0, n) (written up to n rounded up to 8): the ratio
+ * of cells k + 8 and k is itself geometric, so two interleaved chains of two multiplications give
+ * eight cells; re-seeded from exact values every 64 cells so rounding cannot accumulate.
+ * q128 = exp(-128 beta).
  */
-void gaussianRow(float a0, float a1, float beta, float q32, int n, float* vals)
+void gaussianRow(float a0, float a1, float beta, float q128, int n, float* vals)
 {
   const V4f lane = { 0.0f, 1.0f, 2.0f, 3.0f };
   for (int i = 0; i < n; i += 64)
   {
-    const V4f k = lane + static_cast<float>(i);
-    V4f p = exp4(a0 + k * (a1 - beta * k));
-    V4f d = exp4(4.0f * a1 - beta * (8.0f * k + 16.0f));
-    const int end = std::min(n, i + 64);
-    for (int j = i; j < end; j += 4)
+    const V4f k0 = lane + static_cast<float>(i), k1 = k0 + 4.0f;
+    V4f p0 = exp4(a0 + k0 * (a1 - beta * k0));
+    if (n - i <= 4)  // short rows (narrow kernels): seeds only
     {
-      store4(vals + j, p);
-      p *= d;
-      d *= q32;
+      store4(vals + i, p0);
+      return;
+    }
+    V4f p1 = exp4(a0 + k1 * (a1 - beta * k1));
+    if (n - i <= 8)
+    {
+      store4(vals + i, p0);
+      store4(vals + i + 4, p1);
+      return;
+    }
+    V4f d0 = exp4(8.0f * a1 - beta * (16.0f * k0 + 64.0f)), d1 = exp4(8.0f * a1 - beta * (16.0f * k1 + 64.0f));
+    const int end = std::min(n, i + 64);
+    for (int j = i; j < end; j += 8)
+    {
+      store4(vals + j, p0);
+      store4(vals + j + 4, p1);
+      p0 *= d0;
+      p1 *= d1;
+      d0 *= q128;
+      d1 *= q128;
     }
   }
 }
@@ -363,14 +379,14 @@ struct Window1D
   }
 };
 
-//! The window's weights at phi = 0 (centred on a cell): out[k] = w(k - U), k in [0, 2U] (+ 3 written).
+//! The window's weights at phi = 0 (centred on a cell): out[k] = w(k - U), k in [0, 2U] (+ 7 written).
 void windowValues(const Window1D& w, float* out)
 {
   double lambda, log_norm;
   w.tilt(0.0, lambda, log_norm);
   const double u = w.radius, b = w.beta;
   gaussianRow(static_cast<float>(-b * u * u - log_norm), static_cast<float>(2.0 * b * u), static_cast<float>(b),
-              static_cast<float>(std::exp(-32.0 * b)), 2 * w.radius + 1, out);
+              static_cast<float>(std::exp(-128.0 * b)), 2 * w.radius + 1, out);
 }
 
 //! One row of a Gaussian, clipped: cells [x0, x0 + n) of row y, log p(x0 + k) = a0 + k (a1 - beta k).
@@ -392,7 +408,8 @@ struct ShearedGaussian
   int row0 = 0;  //!< cell nearest cy
   Window1D rows, cols;
   double row_lambda = 0.0, row_log_norm = 0.0;
-  float beta = 0.0f, q32 = 0.0f;  //!< of cols, for gaussianRow
+  float beta = 0.0f, q128 = 0.0f;  //!< of cols, for gaussianRow
+  double half_inv_beta = 0.0;     //!< 1 / (2 beta) of cols
   double log_peak_bound = 0.0;    //!< >= max over a row of log p - log(row weight)
 
   void init(double mass, double centre_x, double centre_y, const Eigen::Matrix2d& cov, double radius_sigmas)
@@ -407,7 +424,8 @@ struct ShearedGaussian
     shear = sxy / syy;
     cols.init(std::sqrt(std::max(sxx - sxy * shear, 1e-9)), radius_sigmas);
     beta = static_cast<float>(cols.beta);
-    q32 = static_cast<float>(std::exp(-32.0 * cols.beta));
+    half_inv_beta = 0.5 / cols.beta;
+    q128 = static_cast<float>(std::exp(-128.0 * cols.beta));
     // Peak of a row relative to its weight: lambda^2 / (4 beta) - log_norm, even in phi; the
     // largest of phi = 0 and 1/2 plus slack (only used to skip rows that cannot reach the cut).
     log_peak_bound = -std::numeric_limits<double>::infinity();
@@ -457,10 +475,10 @@ struct ShearedGaussian
     cols.tilt(xc - n0, lambda, log_norm);
     const double b = cols.beta;
     const double p0 = log_mass + log_w - log_norm;  // log p(u) = p0 + lambda u - b u^2, u = x - n0
-    const double u_top = lambda / (2.0 * b), top = p0 + 0.5 * lambda * u_top;
+    const double u_top = lambda * half_inv_beta, top = p0 + 0.5 * lambda * u_top;
     if (!(top >= log_keep))
       return false;
-    const double h = std::sqrt((top - log_keep) / b);
+    const double h = std::sqrt((top - log_keep) * 2.0 * half_inv_beta);
     const int c0 = static_cast<int>(n0);
     // (u_top -+ h) is within the window radius + 1 of 0, so the int conversions cannot overflow
     const int ua = std::max(std::max(-cols.radius, ceilInt(std::max(u_top - h, -1e9))), xmin - c0);
@@ -506,19 +524,26 @@ void denseLayer(const ShearedGaussian& g, ObjectLayer& out, std::vector<RowSpan>
   out.y0 = spans.front().y;
   out.width = x1 - x0 + 1;
   out.height = spans.back().y - out.y0 + 1;
-  // + 4: gaussianRow writes whole lanes past a row's end (into the next row, overwritten next)
-  out.probabilities.assign(static_cast<size_t>(out.width) * out.height + 4 + pad, 0.0f);
+  // + 8: gaussianRow writes whole lanes past a row's end (into the next rows, cleared below)
+  out.probabilities.assign(static_cast<size_t>(out.width) * out.height + 8 + pad, 0.0f);
   for (const RowSpan& r : spans)
-    gaussianRow(r.a0, r.a1, g.beta, g.q32, r.n,
+    gaussianRow(r.a0, r.a1, g.beta, g.q128, r.n,
                 out.probabilities.data() + static_cast<size_t>(r.y - out.y0) * out.width + (r.x0 - x0));
-  // gaussianRow's lanes past a row's end landed in the next row's left margin: clear margins.
-  for (const RowSpan& r : spans)
+  // Clear what lies outside the spans (lanes past a row's end landed there).
+  size_t next = 0;
+  for (int y = 0; y < out.height; ++y)
   {
-    float* row = out.probabilities.data() + static_cast<size_t>(r.y - out.y0) * out.width;
-    std::fill(row, row + (r.x0 - x0), 0.0f);
-    std::fill(row + (r.x0 - x0) + r.n, row + out.width, 0.0f);
+    float* row = out.probabilities.data() + static_cast<size_t>(y) * out.width;
+    if (next < spans.size() && spans[next].y == out.y0 + y)
+    {
+      const RowSpan& r = spans[next++];
+      std::fill(row, row + (r.x0 - x0), 0.0f);
+      std::fill(row + (r.x0 - x0) + r.n, row + out.width, 0.0f);
+    }
+    else
+      std::fill(row, row + out.width, 0.0f);
   }
-  std::fill(out.probabilities.end() - static_cast<std::ptrdiff_t>(4 + pad), out.probabilities.end(), 0.0f);
+  std::fill(out.probabilities.end() - static_cast<std::ptrdiff_t>(8 + pad), out.probabilities.end(), 0.0f);
 }
 
 //! Eigenvalues of a symmetric 2x2 clamped at 0 (covariances from outside may be slightly indefinite).
@@ -581,13 +606,20 @@ struct Footprint
     return true;
   }
 };
+//! A run of equal footprint values: cells [x, x + n) of footprint row y.
+struct Run
+{
+  int x, y, n;
+  float v;
+};
+
 //! Scratch of planObject().
 struct PlanScratch
 {
-  std::vector<float> splat;
+  std::vector<float> splat, footprint, prefix;
   ObjectLayer kernel;
   std::vector<RowSpan> kernel_spans;
-  std::vector<int> offsets;
+  std::vector<Run> runs;
 };
 
 }  // namespace
@@ -744,7 +776,6 @@ bool planObject(const PredictionObject& o, const Footprint& f, const Eigen::Vect
   std::vector<float>& splat = scratch.splat;
   ObjectLayer& kernel = scratch.kernel;
   std::vector<RowSpan>& kernel_spans = scratch.kernel_spans;
-  std::vector<int>& offsets = scratch.offsets;
   const Eigen::Matrix2d total = cov + f.cov;
   const double syy = total(1, 1), sxx_cond = total(0, 0) - total(0, 1) * total(0, 1) / std::max(syy, 1e-300);
   if (psd(cov - 4.0 * f.cov) && syy >= 0.64 && sxx_cond >= 0.64)
@@ -813,44 +844,57 @@ bool planObject(const PredictionObject& o, const Footprint& f, const Eigen::Vect
     layer.probabilities.resize(static_cast<size_t>(w) * h + pad);
     return false;
   }
-  // General: the unshifted footprint scattered with the kernel's rows, then the bilinear sub-cell
-  // shift as a 2 x 2 pass. Kernel rows are copied zero-padded to whole lanes.
+  // General: the unshifted footprint convolved with the kernel row by row, then the bilinear
+  // sub-cell shift as a 2 x 2 pass. The footprint's rows are runs of equal values (band values):
+  // a run of length L convolved with a kernel row is v (C(d) - C(d - L)), C the row's prefix sum.
   denseLayer(k, kernel, kernel_spans, 0);
-  size_t kernel_floats = 0;
-  for (const RowSpan& r : kernel_spans)
-    kernel_floats += static_cast<size_t>((r.n + 3) & ~3);
-  const int tw = f.x1 - f.x0 + kernel.width, th = f.y1 - f.y0 + kernel.height;  // footprint (x) kernel
-  const int pw = tw + 2;                                                        // + a zero border
-  const size_t t_floats = static_cast<size_t>(pw) * (th + 2) + 8;
-  splat.assign(t_floats + kernel_floats, 0.0f);
-  float* packed = splat.data() + t_floats;
-  {
-    float* at = packed;
-    for (const RowSpan& r : kernel_spans)
-    {
-      std::copy_n(kernel.probabilities.data() + static_cast<size_t>(r.y - kernel.y0) * kernel.width +
-                      (r.x0 - kernel.x0),
-                  r.n, at);
-      at += (r.n + 3) & ~3;
-    }
-  }
-  // Kernel rows outer, footprint cells inner: per pair only a pointer add and the lanes.
-  offsets.clear();
+  const int fw = f.x1 - f.x0 + 1, fh = f.y1 - f.y0 + 1;
+  std::vector<float>& dense = scratch.footprint;
+  dense.assign(static_cast<size_t>(fw) * fh + 1, 0.0f);
   for (const FootprintCell& c : o.cells)
-    offsets.push_back(static_cast<int>((c.y - f.y0) * pw + (c.x - f.x0)));
-  const float* src = packed;
+    dense[static_cast<size_t>(c.y - f.y0) * fw + (c.x - f.x0)] += c.probability;
+  std::vector<Run>& runs = scratch.runs;
+  runs.clear();
+  int longest = 1;
+  for (int y = 0; y < fh; ++y)
+    for (int x = 0; x < fw;)
+    {
+      const float v = dense[static_cast<size_t>(y) * fw + x];
+      int e = x + 1;
+      while (e < fw && dense[static_cast<size_t>(y) * fw + e] == v)
+        ++e;
+      if (v != 0.0f)
+      {
+        runs.push_back({ x, y, e - x, v });
+        longest = std::max(longest, e - x);
+      }
+      x = e;
+    }
+  const int tw = fw - 1 + kernel.width, th = fh - 1 + kernel.height;  // footprint (x) kernel
+  const int pw = tw + 2 + 4;                                          // + a zero border, + lanes
+  splat.assign(static_cast<size_t>(pw) * (th + 2) + 8, 0.0f);
+  std::vector<float>& cum = scratch.prefix;
   for (const RowSpan& r : kernel_spans)
   {
+    // cum[longest + d] = C(d) = sum of the row's values up to d: 0 before, the row sum after.
+    const float* kv = kernel.probabilities.data() + static_cast<size_t>(r.y - kernel.y0) * kernel.width +
+                      (r.x0 - kernel.x0);
+    cum.assign(static_cast<size_t>(2 * longest + r.n + 8), 0.0f);
+    double sum = 0.0;
+    for (int d = 0; d < r.n; ++d)
+      cum[static_cast<size_t>(longest + d)] = static_cast<float>(sum += kv[d]);
+    std::fill(cum.begin() + longest + r.n, cum.end(), static_cast<float>(sum));
     float* base = splat.data() + static_cast<size_t>(r.y - kernel.y0 + 1) * pw + (1 + r.x0 - kernel.x0);
-    const int n4 = (r.n + 3) & ~3;
-    for (size_t i = 0; i < o.cells.size(); ++i)
+    const float* c0 = cum.data() + longest;
+    for (const Run& run : runs)
     {
-      const V4f v = all4(o.cells[i].probability);
-      float* dst = base + offsets[i];
-      for (int j = 0; j < n4; j += 4)
-        store4(dst + j, load4(dst + j) + v * load4(src + j));
+      const V4f v = all4(run.v);
+      float* dst = base + static_cast<size_t>(run.y) * pw + run.x;
+      const float* lo = c0 - run.n;
+      const int m = r.n + run.n - 1;  // lanes past m add v (sum - sum) = 0
+      for (int d = 0; d < m; d += 4)
+        store4(dst + d, load4(dst + d) + v * (load4(c0 + d) - load4(lo + d)));
     }
-    src += n4;
   }
   layer.x0 = f.x0 + kernel.x0 + static_cast<int>(ix);
   layer.y0 = f.y0 + kernel.y0 + static_cast<int>(iy);
@@ -863,7 +907,11 @@ bool planObject(const PredictionObject& o, const Footprint& f, const Eigen::Vect
     const float* hi = lo + pw;
     float* dst = layer.probabilities.data() + static_cast<size_t>(y) * layer.width;
     for (int x = 0; x < layer.width; x += 4)  // the lanes past the width are rewritten by the next row
-      store4(dst + x, w00 * load4(hi + x + 1) + w10 * load4(hi + x) + w01 * load4(lo + x + 1) + w11 * load4(lo + x));
+    {
+      // (prefix differences leave rounding of +-1e-8 of a row's sum in its tails: kept >= 0)
+      const V4f v = w00 * load4(hi + x + 1) + w10 * load4(hi + x) + w01 * load4(lo + x + 1) + w11 * load4(lo + x);
+      store4(dst + x, select4(v > 0.0f, v, all4(0.0f)));
+    }
   }
   layer.probabilities.resize(static_cast<size_t>(layer.width) * layer.height + pad);
   std::fill(layer.probabilities.end() - static_cast<std::ptrdiff_t>(pad), layer.probabilities.end(), 0.0f);
@@ -903,11 +951,13 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
   const int8_t free_value = bands_.quantize(0.0f);
   // Static layer: 1 - P_s (-1 = unknown) and its bands, recomputed where the input changed.
   const bool all = w.last_static.size() != n;
+  const bool same = !all && std::memcmp(static_probabilities.data(), w.last_static.data(), n * sizeof(float)) == 0;
   w.last_static.resize(n);
   w.ns.resize(n + kBlock);
   w.static_bands.resize(n);
-  prepareStatic(static_probabilities.data(), n, all, w.last_static.data(), w.ns.data(), w.static_bands.data(),
-                bands_);
+  if (!same)
+    prepareStatic(static_probabilities.data(), n, all, w.last_static.data(), w.ns.data(), w.static_bands.data(),
+                  bands_);
   if (w.nd.size() != n + kBlock)
     w.nd.assign(n + kBlock, 1.0f);
   w.row.resize(static_cast<size_t>(grid.width) + 2 * kBlock);
@@ -1001,7 +1051,7 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
       else
         for (const RowSpan& s : it.spans)
         {
-          gaussianRow(s.a0, s.a1, it.g.beta, it.g.q32, s.n, w.row.data());
+          gaussianRow(s.a0, s.a1, it.g.beta, it.g.q128, s.n, w.row.data());
           apply(s.y, s.x0, s.n, w.row.data());
         }
     }
