@@ -6,7 +6,6 @@
 #include <stdexcept>
 
 // v2x_perception
-#include "v2x_perception/core/ray_traversal.hpp"
 
 namespace v2x_perception
 {
@@ -99,23 +98,8 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
     }
   }
   // Pass 2: free space along every beam (the hit cells are already taken for this update).
-  const int w = g.width, h = g.height;
   for (const Beam& b : beams_)
-  {
-    if (b.no_return)
-      traverseRay(sx, sy, b.end_x, b.end_y, w, h, [&grid, w](int cx, int cy, bool) {
-        const size_t cell = static_cast<size_t>(cy) * w + cx;
-        if (grid.staticOccupied(cell))
-          return false;
-        grid.observeFree(cell);
-        return true;
-      });
-    else
-      traverseRay(sx, sy, b.end_x, b.end_y, w, h, [&grid, w](int cx, int cy, bool) {
-        grid.observeFree(static_cast<size_t>(cy) * w + cx);
-        return true;
-      });
-  }
+    grid.observeFreeAlongRay(sx, sy, b.end_x, b.end_y, b.no_return);
   grid.endUpdate();
   return stats;
 }

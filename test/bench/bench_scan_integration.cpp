@@ -1,8 +1,11 @@
 // make bench: one scan integration (both layers, no-return clearing, lazy decay) on an 800 x 800
 // grid at 0.05 m, 541 and 1081 beams over 270 deg, a room with door gaps, walking pedestrians and
-// a moving sensor. `--dump=PATH` also writes the scans for the numpy reference.
+// a moving sensor. `--dump=PATH` also writes the scans for the numpy reference. `--iterations=N`
+// runs exactly N timed scans per beam count, once (for instruction counts under callgrind:
+// the difference of two runs with different N is N2 - N1 scans of the steady state).
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <cstring>
 #include <string>
 
@@ -38,20 +41,29 @@ static void BM_ScanIntegration(benchmark::State& state)
   state.counters["active_dynamic_cells"] = static_cast<double>(grid.activeDynamicCells());
   state.counters["cells_changed_per_scan"] = static_cast<double>(grid.touchedLastUpdate());
 }
-BENCHMARK(BM_ScanIntegration)->Arg(541)->Arg(1081)->Unit(benchmark::kMicrosecond)->Repetitions(5)
-    ->ReportAggregatesOnly(true);
 
 int main(int argc, char** argv)
 {
   int kept = 1;
+  long iterations = 0;
   for (int i = 1; i < argc; ++i)
   {
     if (std::strncmp(argv[i], "--dump=", 7) == 0)
       bench::dump(argv[i] + 7, bench::makeScans(541, 250));
+    else if (std::strncmp(argv[i], "--iterations=", 13) == 0)
+      iterations = std::strtol(argv[i] + 13, nullptr, 10);
     else
       argv[kept++] = argv[i];
   }
   argc = kept;
+  auto* b = benchmark::RegisterBenchmark("BM_ScanIntegration", BM_ScanIntegration)
+                ->Arg(541)
+                ->Arg(1081)
+                ->Unit(benchmark::kMicrosecond);
+  if (iterations > 0)
+    b->Iterations(iterations);
+  else
+    b->Repetitions(5)->ReportAggregatesOnly(true);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

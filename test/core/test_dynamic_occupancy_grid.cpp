@@ -4,6 +4,7 @@
 
 #include "v2x_perception/core/dynamic_occupancy_grid.hpp"
 #include "v2x_perception/core/log_odds.hpp"
+#include "v2x_perception/core/ray_traversal.hpp"
 
 using namespace v2x_perception;
 
@@ -243,4 +244,58 @@ TEST(DynamicOccupancyGrid, cellsWithOnlyFreeEvidenceExportAsFree)
   EXPECT_EQ(grid.binary()[3], 0);
   hit(grid, 3, 0.04);  // with an echo the bands follow the probability again
   EXPECT_EQ(grid.staticBands()[3], ProbabilityBands().quantize(grid.staticProbability(3)));
+}
+
+TEST(DynamicOccupancyGrid, anUpdateLeftWithoutEndUpdateDoesNotBlockTheNext)
+{
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  grid.beginUpdate(1.0);
+  grid.observeFree(2);
+  grid.observeHit(5);
+  grid.beginUpdate(2.0);  // the first update never ended: its cells count again
+  grid.observeFree(2);
+  grid.observeHit(5);
+  grid.observeFree(5);  // the hit of this update wins
+  grid.endUpdate();
+  EXPECT_NEAR(grid.staticProbability(2), probability(2.0 * logOdds(0.4)), 1e-6);
+  EXPECT_NEAR(grid.staticProbability(5), probability(2.0 * logOdds(0.7)), 1e-6);
+}
+
+TEST(DynamicOccupancyGrid, observeFreeAlongRayEqualsObserveFreePerCell)
+{
+  // Free cells, static structure and a dynamic cell along one row; with and without stopping at
+  // structure, the ray gives what observeFree() per cell of traverseRay() gives.
+  for (const bool stop : { false, true })
+  {
+    DynamicOccupancyGrid a(smallGeometry(), DynamicGridParams()), b(smallGeometry(), DynamicGridParams());
+    const GridGeometry& g = a.geometry();
+    for (int k = 0; k < 12; ++k)
+    {
+      for (DynamicOccupancyGrid* grid : { &a, &b })
+      {
+        grid->beginUpdate(0.04 * k);
+        if (k < 10)
+          grid->observeHit(g.linear(5, 1));  // structure
+        if (k == 11)
+          grid->observeHit(g.linear(2, 1));  // on free ground: dynamic
+      }
+      a.observeFreeAlongRay(0.5, 1.5, 7.5, 1.5, stop);
+      traverseRay(0.5, 1.5, 7.5, 1.5, g.width, g.height, [&](int x, int y, bool) {
+        if (stop && b.staticOccupied(g.linear(x, y)))
+          return false;
+        b.observeFree(g.linear(x, y));
+        return true;
+      });
+      a.endUpdate();
+      b.endUpdate();
+      ASSERT_EQ(a.totalBands(), b.totalBands()) << k;
+      for (size_t i = 0; i < g.size(); ++i)
+      {
+        ASSERT_EQ(a.staticProbability(i), b.staticProbability(i)) << k << " " << i;
+        ASSERT_EQ(a.dynamicProbability(i), b.dynamicProbability(i)) << k << " " << i;
+      }
+    }
+    EXPECT_TRUE(a.staticOccupied(g.linear(5, 1)));
+    EXPECT_GT(a.dynamicProbability(g.linear(2, 1)), 0.5f);
+  }
 }

@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <random>
 #include <utility>
 #include <vector>
 
@@ -107,4 +110,180 @@ TEST(RayTraversal, visitorCanStopEarly)
   int n = 0;
   traverseRay(0.5, 0.5, 9.5, 0.5, 10, 10, [&n](int, int, bool) { return ++n < 3; });
   EXPECT_EQ(n, 3);
+}
+
+// --- traverseRayLinear: the fast traversal must visit exactly traverseRay()'s cells -------------
+
+namespace
+{
+using v2x_perception::clipSegmentToGrid;
+using v2x_perception::traverseRayLinear;
+using Linear = std::vector<size_t>;
+
+Linear reference(double x0, double y0, double x1, double y1, int w, int h, bool* reached)
+{
+  Linear cells;
+  *reached = traverseRay(x0, y0, x1, y1, w, h, [&cells, w](int x, int y, bool) {
+    cells.push_back(static_cast<size_t>(y) * w + x);
+    return true;
+  });
+  return cells;
+}
+
+Linear linear(double x0, double y0, double x1, double y1, int w, int h, bool* reached)
+{
+  Linear cells;
+  *reached = traverseRayLinear(x0, y0, x1, y1, w, h, [&cells](size_t c) {
+    cells.push_back(c);
+    return true;
+  });
+  return cells;
+}
+
+// Rays of the kinds where rounding matters: through cell corners (integer and half-integer
+// coordinates, 45 deg), along borders, axis-aligned, from outside the grid, and generic ones.
+struct RandomRays
+{
+  std::mt19937_64 rng{ 12345 };
+  double uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+  int integer(int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
+  void next(double& x0, double& y0, double& x1, double& y1, int& w, int& h)
+  {
+    w = h = 800;
+    if (integer(0, 9) == 0)
+    {
+      w = integer(1, 40);
+      h = integer(1, 40);
+    }
+    const int kind = integer(0, 7);
+    auto coord = [&](int size) {
+      switch (kind)
+      {
+        case 0:
+          return static_cast<double>(integer(-5, size + 5));  // borders and corners
+        case 1:
+          return std::floor(uniform(-0.2, 1.2) * size) + 0.5;  // cell centres
+        case 2:
+          return std::floor(uniform(-0.2, 1.2) * size * 4) / 4;  // quarter cells
+        default:
+          return uniform(-0.2, 1.2) * size;
+      }
+    };
+    x0 = coord(w);
+    y0 = coord(h);
+    x1 = coord(w);
+    y1 = coord(h);
+    if (kind == 3)  // 45 deg: a corner at every step
+    {
+      const double d = uniform(-200.0, 200.0);
+      x1 = x0 + d;
+      y1 = y0 + (integer(0, 1) ? d : -d);
+    }
+    else if (kind == 4)
+      x1 = x0;
+    else if (kind == 5)
+      y1 = y0;
+  }
+};
+}  // namespace
+
+TEST(RayTraversalLinear, sameCellsAsTheReferenceOnRandomRays)
+{
+  RandomRays rays;
+  size_t cells = 0;
+  for (int i = 0; i < 200000; ++i)
+  {
+    double x0, y0, x1, y1;
+    int w, h;
+    rays.next(x0, y0, x1, y1, w, h);
+    bool ref_reached = false, lin_reached = false;
+    const Linear ref = reference(x0, y0, x1, y1, w, h, &ref_reached);
+    ASSERT_EQ(linear(x0, y0, x1, y1, w, h, &lin_reached), ref) << x0 << " " << y0 << " -> " << x1 << " " << y1;
+    ASSERT_EQ(lin_reached, ref_reached);
+    cells += ref.size();
+  }
+  EXPECT_GT(cells, 10000000u);
+}
+
+TEST(RayTraversalLinear, stopsWhereTheVisitorSays)
+{
+  RandomRays rays;
+  for (int i = 0; i < 20000; ++i)
+  {
+    double x0, y0, x1, y1;
+    int w, h;
+    rays.next(x0, y0, x1, y1, w, h);
+    bool reached;
+    const Linear ref = reference(x0, y0, x1, y1, w, h, &reached);
+    if (ref.empty())
+      continue;
+    const size_t stop = static_cast<size_t>(rays.integer(0, static_cast<int>(ref.size()) - 1));
+    Linear cells;
+    const bool lin = traverseRayLinear(x0, y0, x1, y1, w, h, [&](size_t c) {
+      cells.push_back(c);
+      return cells.size() <= stop;
+    });
+    size_t n = 0;
+    const bool r = traverseRay(x0, y0, x1, y1, w, h, [&](int, int, bool) { return ++n <= stop; });
+    ASSERT_EQ(cells, Linear(ref.begin(), ref.begin() + stop + 1));
+    ASSERT_EQ(lin, r);
+  }
+}
+
+TEST(RayTraversalLinear, degenerateRaysFallBackToTheReference)
+{
+  bool a, b;
+  // A slope too small to bound (crossing a border), far-away points, exact corners, a point.
+  const double cases[][4] = { { 0.5, 2.0 - 1e-12, 9.5, 2.0 + 1e-12 }, { 3.0, 0.5, 3.0 + 1e-13, 9.5 },
+                              { -1e12, -1e12 + 0.3, 1e12, 1e12 },       { 0.5, 0.5, 3.5, 3.5 },
+                              { 3.0, 3.0, 7.0, 1.0 },                   { 4.2, 4.7, 4.2, 4.7 } };
+  for (const auto& c : cases)
+  {
+    const Linear ref = reference(c[0], c[1], c[2], c[3], 10, 10, &a);
+    EXPECT_EQ(linear(c[0], c[1], c[2], c[3], 10, 10, &b), ref) << c[0] << " " << c[1] << " " << c[2] << " " << c[3];
+    EXPECT_EQ(a, b);
+  }
+}
+
+TEST(RayTraversal, clippingSkipsOnlyDivisionsThatCannotMatter)
+{
+  // Liang-Barsky with every division, as before the shortcut.
+  auto clipAll = [](double x0, double y0, double x1, double y1, int w, int h, double& t0, double& t1) {
+    t0 = 0.0;
+    t1 = 1.0;
+    const double dx = x1 - x0, dy = y1 - y0;
+    const double p[4] = { -dx, dx, -dy, dy };
+    const double q[4] = { x0, w - x0, y0, h - y0 };
+    for (int i = 0; i < 4; ++i)
+    {
+      if (p[i] == 0.0)
+      {
+        if (q[i] < 0.0)
+          return false;
+        continue;
+      }
+      const double r = q[i] / p[i];
+      if (p[i] < 0.0)
+        t0 = std::max(t0, r);
+      else
+        t1 = std::min(t1, r);
+      if (t0 > t1)
+        return false;
+    }
+    return true;
+  };
+  RandomRays rays;
+  for (int i = 0; i < 200000; ++i)
+  {
+    double x0, y0, x1, y1, a0, a1, b0, b1;
+    int w, h;
+    rays.next(x0, y0, x1, y1, w, h);
+    const bool a = clipAll(x0, y0, x1, y1, w, h, a0, a1);
+    ASSERT_EQ(clipSegmentToGrid(x0, y0, x1, y1, w, h, b0, b1), a);
+    if (a)
+    {
+      ASSERT_EQ(a0, b0);
+      ASSERT_EQ(a1, b1);
+    }
+  }
 }

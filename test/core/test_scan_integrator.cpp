@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <vector>
 
+#include "v2x_perception/core/ray_traversal.hpp"
 #include "v2x_perception/core/scan_integrator.hpp"
 
 using namespace v2x_perception;
@@ -191,4 +194,136 @@ TEST(ScanIntegrator, noReturnBeamsStopAtStaticStructure)
   EXPECT_TRUE(grid.staticOccupied(wall_cell));
   EXPECT_FALSE(grid.observed(cellAt(grid, 2.5, 0.01)));
   EXPECT_LT(grid.staticProbability(cellAt(grid, 1.5, 0.01)), 0.1f);
+}
+
+namespace
+{
+// The integration as it was written before the fast path: traverseRay() and one observeFree() per
+// cell. ScanIntegrator must give bit-identical grids.
+void referenceIntegrate(const LaserScanView& scan, const Pose2D& pose, DynamicOccupancyGrid& grid,
+                        const ScanIntegratorParams& params)
+{
+  const GridGeometry& g = grid.geometry();
+  const double inv_res = 1.0 / g.resolution_m;
+  const double sx = g.toGridX(pose.x), sy = g.toGridY(pose.y);
+  const double hit_limit =
+      params.max_hit_range_m > 0.0 ? std::min(params.max_hit_range_m, scan.range_max) : scan.range_max;
+  const double clear_range = std::min(params.no_return_clear_range_m, scan.range_max);
+  grid.beginUpdate(scan.stamp_s);
+  struct Beam
+  {
+    double end_x, end_y;
+    bool no_return;
+  };
+  std::vector<Beam> beams;
+  const double a0 = pose.yaw + scan.angle_min;
+  double c = std::cos(a0), s = std::sin(a0);
+  const double dc = std::cos(scan.angle_increment), ds = std::sin(scan.angle_increment);
+  for (size_t i = 0; i < scan.count; ++i)
+  {
+    const double r = scan.ranges[i];
+    if (i > 0)
+    {
+      const double c2 = c * dc - s * ds;
+      s = s * dc + c * ds;
+      c = c2;
+    }
+    if (std::isnan(r) || r < scan.range_min)
+      continue;
+    if (r < hit_limit)
+    {
+      const double ex = sx + r * c * inv_res, ey = sy + r * s * inv_res;
+      const int cx = static_cast<int>(std::floor(ex)), cy = static_cast<int>(std::floor(ey));
+      if (g.contains({ cx, cy }))
+        grid.observeHit(g.linear(cx, cy));
+      beams.push_back({ ex, ey, false });
+    }
+    else if (clear_range > 0.0)
+    {
+      beams.push_back({ sx + clear_range * c * inv_res, sy + clear_range * s * inv_res, true });
+    }
+  }
+  const int w = g.width, h = g.height;
+  for (const Beam& b : beams)
+    traverseRay(sx, sy, b.end_x, b.end_y, w, h, [&grid, &b, w](int cx, int cy, bool) {
+      const size_t cell = static_cast<size_t>(cy) * w + cx;
+      if (b.no_return && grid.staticOccupied(cell))
+        return false;
+      grid.observeFree(cell);
+      return true;
+    });
+  grid.endUpdate();
+}
+
+::testing::AssertionResult sameGrids(const DynamicOccupancyGrid& a, const DynamicOccupancyGrid& b)
+{
+  if (a.totalBands() != b.totalBands() || a.staticBands() != b.staticBands() ||
+      a.dynamicBands() != b.dynamicBands() || a.binary() != b.binary())
+    return ::testing::AssertionFailure() << "exports differ";
+  for (size_t i = 0; i < a.geometry().size(); ++i)
+    if (a.observed(i) != b.observed(i) || a.staticOccupied(i) != b.staticOccupied(i) ||
+        a.staticProbability(i) != b.staticProbability(i) || a.dynamicProbability(i) != b.dynamicProbability(i))
+      return ::testing::AssertionFailure() << "cell " << i << " differs";
+  if (a.activeDynamicCells() != b.activeDynamicCells() || a.touchedLastUpdate() != b.touchedLastUpdate())
+    return ::testing::AssertionFailure() << "active / touched cells differ";
+  return ::testing::AssertionSuccess();
+}
+}  // namespace
+
+TEST(ScanIntegrator, fastPathGivesTheReferenceGridBitForBit)
+{
+  // A 6 m x 4 m room with a door gap, two walking objects, a moving and turning sensor (at times
+  // outside the grid), range noise, dropouts, NaN and too-short beams, clearing range 6 m.
+  std::mt19937 rng(2024);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  ScanIntegratorParams params;
+  params.no_return_clear_range_m = 6.0;
+  DynamicOccupancyGrid fast(geometry(), DynamicGridParams()), ref(geometry(), DynamicGridParams());
+  ScanIntegrator integrator(params);
+  const int n = 361;
+  const double inc = 1.5 * M_PI / (n - 1);
+  std::vector<float> ranges(n);
+  for (int k = 0; k < 300; ++k)
+  {
+    const double t = 0.04 * k;
+    Pose2D pose{ -1.5 + 0.2 * t + 0.01 * u(rng), 0.3 * std::sin(t) + 0.01 * u(rng), 0.5 * t };
+    if (k % 50 == 49)
+      pose = Pose2D{ -5.5 - u(rng), -1.0 + 2.0 * u(rng), u(rng) * 0.5 };  // outside the grid
+    const double ox[2] = { -1.0 + std::fmod(0.8 * t, 3.0), 1.5 }, oy[2] = { 0.5, -1.5 + std::fmod(0.6 * t, 3.0) };
+    for (int i = 0; i < n; ++i)
+    {
+      const double a = pose.yaw - 0.75 * M_PI + i * inc, dx = std::cos(a), dy = std::sin(a);
+      double r = kInf;
+      // walls x = +-3 (door gap y in [-0.5, 0.5] at x = +3), y = +-2
+      if (dx > 1e-9 && std::abs(pose.y + (3.0 - pose.x) / dx * dy) > 0.5)
+        r = std::min(r, (3.0 - pose.x) / dx);
+      if (dx < -1e-9)
+        r = std::min(r, (-3.0 - pose.x) / dx);
+      if (dy > 1e-9)
+        r = std::min(r, (2.0 - pose.y) / dy);
+      if (dy < -1e-9)
+        r = std::min(r, (-2.0 - pose.y) / dy);
+      for (int o = 0; o < 2; ++o)
+      {
+        const double px = ox[o] - pose.x, py = oy[o] - pose.y, b = px * dx + py * dy;
+        const double disc = b * b - (px * px + py * py - 0.04);
+        if (disc >= 0.0 && b - std::sqrt(disc) > 0.0)
+          r = std::min(r, b - std::sqrt(disc));
+      }
+      if (r < 0.0)
+        r = kInf;
+      const double p = u(rng);
+      ranges[i] = p < 0.02 ? kInf : p < 0.03 ? kNan : p < 0.04 ? 0.01f : static_cast<float>(r + 0.01 * (u(rng) - 0.5));
+    }
+    const LaserScanView scan = scanOf(ranges, -0.75 * M_PI, inc, 1.0 + t);
+    integrator.integrate(scan, pose, fast);
+    referenceIntegrate(scan, pose, ref, params);
+    ASSERT_TRUE(sameGrids(fast, ref)) << "scan " << k;
+  }
+  // The scene exercised what it should: structure, motion, no-return beams stopped at walls.
+  size_t structure = 0;
+  for (size_t i = 0; i < fast.geometry().size(); ++i)
+    structure += fast.staticOccupied(i);
+  EXPECT_GT(structure, 100u);
+  EXPECT_GT(fast.activeDynamicCells(), 0u);
 }
