@@ -295,6 +295,30 @@ void gaussianRow(float a0, float a1, float beta, float q128, int n, float* vals)
   }
 }
 
+//! out[d] = v[0] + ... + v[d] for d in [0, n); returns the total (SSE2: a log-step scan of four
+//! lanes plus the carry, instead of a chain of n dependent additions).
+float prefixSum(const float* v, int n, float* out)
+{
+  int d = 0;
+  float s = 0.0f;
+#if defined(__SSE2__)
+  __m128 carry = _mm_setzero_ps();
+  for (; d + 4 <= n; d += 4)
+  {
+    __m128 x = _mm_loadu_ps(v + d);
+    x = _mm_add_ps(x, _mm_castsi128_ps(_mm_slli_si128(_mm_castps_si128(x), 4)));
+    x = _mm_add_ps(x, _mm_castsi128_ps(_mm_slli_si128(_mm_castps_si128(x), 8)));
+    x = _mm_add_ps(x, carry);
+    _mm_storeu_ps(out + d, x);
+    carry = _mm_shuffle_ps(x, x, _MM_SHUFFLE(3, 3, 3, 3));
+  }
+  s = _mm_cvtss_f32(carry);
+#endif
+  for (; d < n; ++d)
+    out[d] = (s += v[d]);
+  return s;
+}
+
 /*!
  * A sampled 1D Gaussian of standard deviation sigma [cells] about a centre at offset phi in
  * [-1/2, 1/2] from cell 0: weights on the window u = -U..U (every cell within radius_sigmas
@@ -880,10 +904,8 @@ bool planObject(const PredictionObject& o, const Footprint& f, const Eigen::Vect
     const float* kv = kernel.probabilities.data() + static_cast<size_t>(r.y - kernel.y0) * kernel.width +
                       (r.x0 - kernel.x0);
     cum.assign(static_cast<size_t>(2 * longest + r.n + 8), 0.0f);
-    double sum = 0.0;
-    for (int d = 0; d < r.n; ++d)
-      cum[static_cast<size_t>(longest + d)] = static_cast<float>(sum += kv[d]);
-    std::fill(cum.begin() + longest + r.n, cum.end(), static_cast<float>(sum));
+    const float sum = prefixSum(kv, r.n, cum.data() + longest);
+    std::fill(cum.begin() + longest + r.n, cum.end(), sum);
     float* base = splat.data() + static_cast<size_t>(r.y - kernel.y0 + 1) * pw + (1 + r.x0 - kernel.x0);
     const float* c0 = cum.data() + longest;
     for (const Run& run : runs)
