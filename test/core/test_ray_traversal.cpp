@@ -141,7 +141,8 @@ Linear linear(double x0, double y0, double x1, double y1, int w, int h, bool* re
 }
 
 // Rays of the kinds where rounding matters: through cell corners (integer and half-integer
-// coordinates, 45 deg), along borders, axis-aligned, from outside the grid, and generic ones.
+// coordinates, 45 deg), along borders, axis-aligned, from outside the grid, and generic ones, on
+// small, 800 x 800 and 4000 x 4000 grids (each of traverseRayLinear()'s loops).
 struct RandomRays
 {
   std::mt19937_64 rng{ 12345 };
@@ -150,11 +151,14 @@ struct RandomRays
   void next(double& x0, double& y0, double& x1, double& y1, int& w, int& h)
   {
     w = h = 800;
-    if (integer(0, 9) == 0)
+    const int grid = integer(0, 9);
+    if (grid == 0)
     {
       w = integer(1, 40);
       h = integer(1, 40);
     }
+    else if (grid == 1)
+      w = h = 4000;  // too many cells to pack e beside the cell index
     const int kind = integer(0, 7);
     auto coord = [&](int size) {
       switch (kind)

@@ -52,6 +52,19 @@ inline bool clipSegmentToGrid(double x0, double y0, double x1, double y1, int wi
 
 namespace detail
 {
+/*! Number of bits of v (0 for 0): v < 2^bitWidth(v). */
+inline int bitWidth(uint64_t v)
+{
+  int bits = 0;
+  for (int shift = 32; shift > 0; shift /= 2)
+    if (v >> shift)
+    {
+      v >>= shift;
+      bits += shift;
+    }
+  return bits + static_cast<int>(v);
+}
+
 /*! Start and end cells of a clipped segment: what both traversals below walk between. */
 struct RayCells
 {
@@ -181,13 +194,14 @@ bool traverseRay(double x0, double y0, double x1, double y1, int width, int heig
  *
  * Faster because the choice between an x and a y step, which depends on the data and so defeats
  * branch prediction, is taken without a branch from an integer: e = (distance to the next x
- * border) * |dy| - (distance to the next y border) * |dx|, in fixed point (2^-32 cell^2), whose
- * sign is that of t_max_x - t_max_y and which changes by a constant per step. Its rounding is
- * bounded, and so is that of traverseRay()'s crossing times; where |e| lies within the sum of both
- * bounds (an exact or almost exact corner; about once in 10^9 steps on real scans), the step is
- * decided from traverseRay()'s own crossing times, recomputed with the same floating-point
- * operations. Rays this cannot bound (non-finite, far outside, or with a tiny non-zero slope) are
- * walked by traverseRay() itself.
+ * border) * |dy| - (distance to the next y border) * |dx|, in fixed point (2^-16 to 2^-32
+ * cell^2), whose sign is that of t_max_x - t_max_y and which changes by a constant per step. Where
+ * it fits beside the cell index in one 64-bit integer (as for an 800 x 800 grid), one addition
+ * per step moves both. Its rounding is bounded, and so is that of traverseRay()'s crossing times;
+ * where |e| lies within the sum of both bounds (an exact or almost exact corner; once in some
+ * 60,000 steps of the benchmark's scans), the step is decided from traverseRay()'s own crossing
+ * times, recomputed with the same floating-point operations. Rays this cannot bound (non-finite,
+ * far outside, or with a tiny non-zero slope) are walked by traverseRay() itself.
  */
 template <typename Visitor>
 bool traverseRayLinear(double x0, double y0, double x1, double y1, int width, int height, Visitor&& visit)
@@ -210,16 +224,24 @@ bool traverseRayLinear(double x0, double y0, double x1, double y1, int width, in
     if (!(mag < 0x1p29) || !(adx >= 0x1p-20) || !(ady >= 0x1p-20))
       return traverseRay(x0, y0, x1, y1, width, height,
                          [&visit, w](int cx, int cy, bool) { return visit(static_cast<size_t>(cy) * w + cx); });
-    constexpr double kScale = 0x1p32;
-    int64_t e = static_cast<int64_t>((dist_x * ady - dist_y * adx) * kScale);
-    const int64_t de_x = static_cast<int64_t>(ady * kScale);  // added by an x step
-    const int64_t de_y = static_cast<int64_t>(adx * kScale);  // subtracted by a y step
+    // Fixed point of 2^-scale_bits cell^2. Where e fits beside the cell index in one integer
+    // (v = e 2^cell_bits + cell, at least 2^-16 cell^2), the common loop below updates both at once.
+    const int cell_bits = std::max(detail::bitWidth(w * static_cast<size_t>(height) - 1), 1);
+    const int mag_bits = detail::bitWidth(static_cast<uint64_t>(mag));  // mag < 2^mag_bits
+    const int packed_bits = 60 - cell_bits - mag_bits;
+    const bool packed = packed_bits >= 16;
+    const int scale_bits = packed ? std::min(packed_bits, 32) : 32;
+    const double scale = static_cast<double>(int64_t{ 1 } << scale_bits);
+    int64_t e = static_cast<int64_t>((dist_x * ady - dist_y * adx) * scale);
+    const int64_t de_x = static_cast<int64_t>(ady * scale);  // added by an x step
+    const int64_t de_y = static_cast<int64_t>(adx * scale);  // subtracted by a y step
     // Below this |e| its sign may disagree with traverseRay()'s t_max_x - t_max_y. Those crossing
     // times are off by at most (2 steps + 4) roundings of 2^-53 of their size, (2 n + 4) mag 2^-53
     // in e; e is off by 3 mag 2^-53 from its start value, plus under one unit from its start and
-    // per step. Four times that plus 1024 units: a wide margin, and still a tie in 10^8 steps.
+    // per step. Four times that plus 1024 units: a wide margin, and a tie in 10^4 - 10^8 steps.
     const double n = static_cast<double>(nx + ny);
-    const int64_t tie_e = static_cast<int64_t>(4.0 * (2.0 + n + (n + 4.0) * mag * 0x1p-21)) + 1024;
+    const int64_t tie_e =
+        static_cast<int64_t>(4.0 * (2.0 + n + (n + 4.0) * mag * (scale * 0x1p-53))) + 1024;
     const size_t diff_inc = inc_x - inc_y;
     const int64_t diff_de = de_x + de_y;
     // traverseRay()'s own choice at a (near) tie after i x and j y steps, from its crossing times
@@ -249,20 +271,54 @@ bool traverseRayLinear(double x0, double y0, double x1, double y1, int width, in
     // The common case: the nx-th x border comes before the (ny + 1)-th y border, and the ny-th y
     // border before the (nx + 1)-th x border (both clear of a tie). Then the nx + ny steps are the
     // nx + ny earliest crossings, no axis runs out before the end, and the walk needs no counters.
+    const int64_t tie_e_y = tie_e + de_y;  // |e| <= tie_e  <=>  |e_y + de_y| <= tie_e
     const int64_t e_end_x = e + (nx - 1) * de_x - ny * de_y;
     const int64_t e_end_y = e + nx * de_x - (ny - 1) * de_y;
+    if (e_end_x < -tie_e && e_end_y > tie_e && packed)
+    {
+      const int64_t one = int64_t{ 1 } << cell_bits;
+      const size_t cell_mask = static_cast<size_t>(one - 1);
+      int64_t v = e * one + static_cast<int64_t>(cell);
+      const int64_t dv_x = de_x * one + r.step_x;  // an x step changes e and the cell
+      const int64_t dv_y = -de_y * one + static_cast<int64_t>(r.step_y) * width;
+      const int64_t dv_diff = dv_x - dv_y;
+      const int64_t tie_v = tie_e * one;                                     // |e| <= tie_e  <=>
+      const uint64_t tie_width = static_cast<uint64_t>(2 * tie_e + 1) * one;  // v + tie_v < tie_width
+      for (int left = nx + ny; left > 0;)
+      {
+        if (!visit(static_cast<size_t>(v) & cell_mask))
+          return false;
+        if (static_cast<uint64_t>(v + tie_v) >= tie_width)
+        {
+          const int64_t x_step = v >> 63;  // all ones for an x step (e < 0), else 0
+          v = (v + dv_y) + (dv_diff & x_step);
+          --left;
+          continue;
+        }
+        e = v >> cell_bits;
+        cell = static_cast<size_t>(v) & cell_mask;
+        bool sx, sy;
+        exactStep(std::abs(static_cast<int>(cell % w) - r.cx), std::abs(static_cast<int>(cell / w) - r.cy), sx, sy);
+        v = e * one + static_cast<int64_t>(cell);
+        left -= static_cast<int>(sx) + static_cast<int>(sy);
+      }
+      visit(static_cast<size_t>(v) & cell_mask);
+      return r.end_inside;
+    }
     if (e_end_x < -tie_e && e_end_y > tie_e)
     {
       for (int left = nx + ny; left > 0;)
       {
         if (!visit(cell))
           return false;
-        if (static_cast<uint64_t>(e + tie_e) > static_cast<uint64_t>(2 * tie_e))
+        // Masks rather than conditionals (compilers turn those into the very branch avoided
+        // here); e_y and cell_y (the y step) are computed off the dependency chain.
+        const int64_t e_y = e - de_y;
+        if (static_cast<uint64_t>(e_y + tie_e_y) > static_cast<uint64_t>(2 * tie_e))
         {
-          // Masks rather than conditionals: compilers turn those into the very branch avoided here.
           const int64_t x_step = e >> 63;  // all ones for an x step (e < 0), else 0
-          cell += inc_y + (diff_inc & static_cast<size_t>(x_step));
-          e += (diff_de & x_step) - de_y;
+          cell = (cell + inc_y) + (diff_inc & static_cast<size_t>(x_step));
+          e = e_y + (diff_de & x_step);
           --left;
           continue;
         }
