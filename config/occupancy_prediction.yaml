@@ -1,6 +1,7 @@
 # OccupancyPredictionNodelet parameters (private namespace). Defaults as in the code; units in the names.
 # Band values of the input grids are read as the centre of their band (20 -> 0.15, 40 -> 0.3,
 # 70 -> 0.575, 100 -> 0.875; 0 -> 0; -1 -> unknown).
+use_static_layer: true        # combine with static_grid; false = the dynamic occupancy alone
 update_period_s: 0.2          # s of grid time between updates (extraction, tracking, prediction); 0 = every grid
 display_horizon_s: 5.0        # s; predicted_grid shows the horizon nearest to this
 # Object extraction (connected components of the dynamic layer)

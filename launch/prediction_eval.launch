@@ -1,6 +1,6 @@
 <!-- Validation of the occupancy prediction (issue 6): two more OccupancyPredictionNodelets in the
      demo's manager, on the same dynamic_grid, predicting the dynamic (pedestrian) occupancy alone:
-     their static_grid is remapped to a topic nobody publishes, so the static layer is unknown and
+     use_static_layer is false, so the static layer is unknown and
      a layer holds only what the objects contribute (band of P_d >= 0.1, else -1).
        /prediction_eval/tracked/prediction      mode tracked (this model)
        /prediction_eval/paper_exact/prediction  mode paper_exact (the paper's known V and direction)
@@ -23,7 +23,7 @@
       <rosparam command="load" file="$(find v2x_perception)/config/occupancy_prediction.yaml"/>
       <param name="mode" value="tracked"/>
       <remap from="dynamic_grid" to="$(arg dynamic_grid)"/>
-      <remap from="static_grid" to="/prediction_eval/no_static_grid"/>
+      <param name="use_static_layer" value="false"/>
     </node>
   </group>
   <group ns="prediction_eval/paper_exact">
@@ -32,7 +32,7 @@
       <rosparam command="load" file="$(find v2x_perception)/config/occupancy_prediction.yaml"/>
       <param name="mode" value="paper_exact"/>
       <remap from="dynamic_grid" to="$(arg dynamic_grid)"/>
-      <remap from="static_grid" to="/prediction_eval/no_static_grid"/>
+      <param name="use_static_layer" value="false"/>
     </node>
   </group>
   <node if="$(eval arg('record_bag') != '')" pkg="rosbag" type="record" name="prediction_recorder"

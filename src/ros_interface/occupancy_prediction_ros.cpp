@@ -114,7 +114,9 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   markers_pub_ = nh.advertise<visualization_msgs::MarkerArray>("tracked_objects_markers", 5);
   prediction_pub_ = nh.advertise<PredictedOccupancy>("predicted_occupancy", 2);
   grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("predicted_grid", 2);
-  static_sub_ = nh.subscribe("static_grid", 2, &OccupancyPredictionRos::staticCallback, this);
+  // Without the static layer the layers hold the predicted dynamic occupancy alone (evaluation).
+  if (pnh.param("use_static_layer", true))
+    static_sub_ = nh.subscribe("static_grid", 2, &OccupancyPredictionRos::staticCallback, this);
   dynamic_sub_ = nh.subscribe("dynamic_grid", 10, &OccupancyPredictionRos::dynamicCallback, this);
   ROS_INFO("occupancy_prediction: %zu horizons up to %.1f s (%s), update every %.2f s, display %.1f s", h.size(),
            predictor_params_.horizon_max_s,
