@@ -65,6 +65,8 @@ PointCloudGridRos::PointCloudGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (!scan_invalid.empty())
     throw std::invalid_argument("point_cloud_grid: " + scan_invalid);
 
+  plane_fit_ = p.ground_removal == GroundRemoval::kPlaneFit;
+  ground_height_m_ = p.ground_height_m;
   builder_ = std::make_unique<PointCloudGridBuilder>(geometry_, p);
 
   grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("cloud_binary_grid", 1);
@@ -100,8 +102,9 @@ void PointCloudGridRos::cloudCallback(const sensor_msgs::PointCloud2::ConstPtr& 
   if (stats.input_points > 0 && stats.invalid_points == stats.input_points)
     ROS_WARN_THROTTLE(5.0, "point_cloud_grid: every point of the cloud from '%s' is NaN/inf or out of range",
                       msg->header.frame_id.c_str());
-  if (!stats.plane_found && builder_->stats().filtered_points > 0)
-    ROS_DEBUG_THROTTLE(5.0, "point_cloud_grid: no ground plane found; using the height band");
+  if (plane_fit_ && !stats.plane_found && stats.input_points > stats.invalid_points)
+    ROS_WARN_THROTTLE(10.0, "point_cloud_grid: no ground plane near ground_height_m %.2f m; using the height band",
+                      ground_height_m_);
 
   if (grid_pub_.getNumSubscribers() > 0)
   {

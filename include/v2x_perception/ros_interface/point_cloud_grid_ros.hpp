@@ -34,6 +34,8 @@ private:
   double tf_timeout_s_ = 0.1;
   double tf_tolerance_s_ = 0.01;
   bool publish_scan_ = true;
+  bool plane_fit_ = true;
+  double ground_height_m_ = 0.0;
   GridGeometry geometry_;
   SyntheticScanParams scan_params_;
 
