@@ -7,6 +7,7 @@
 
 // v2x_perception
 #include "v2x_perception/ros_interface/conversions.hpp"
+#include "v2x_perception/ros_interface/grid_params.hpp"
 #include "v2x_perception/ros_interface/tf_lookup.hpp"
 
 namespace v2x_perception
@@ -21,15 +22,7 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   tf_tolerance_s_ = pnh.param("tf_tolerance_s", 0.01);
   publish_period_ = ros::Duration(std::max(0.0, pnh.param("publish_period_s", 0.0)));
 
-  GridGeometry g;
-  g.resolution_m = pnh.param("resolution_m", 0.05);
-  const double width_m = pnh.param("width_m", 40.0), height_m = pnh.param("height_m", 40.0);
-  if (!(g.resolution_m > 0.0) || !(width_m > 0.0) || !(height_m > 0.0))
-    throw std::invalid_argument("dynamic_grid: resolution_m, width_m and height_m must be > 0");
-  g.width = static_cast<int>(std::lround(width_m / g.resolution_m));
-  g.height = static_cast<int>(std::lround(height_m / g.resolution_m));
-  g.origin_x_m = pnh.param("origin_x_m", -0.5 * width_m);
-  g.origin_y_m = pnh.param("origin_y_m", -0.5 * height_m);
+  const GridGeometry g = readGridGeometry(pnh, "dynamic_grid");
 
   DynamicGridParams p;
   p.static_hit_probability = pnh.param("static_hit_probability", p.static_hit_probability);

@@ -12,6 +12,7 @@
 
 // v2x_perception
 #include "v2x_perception/ros_interface/conversions.hpp"
+#include "v2x_perception/ros_interface/grid_params.hpp"
 #include "v2x_perception/ros_interface/tf_lookup.hpp"
 
 namespace v2x_perception
@@ -25,14 +26,7 @@ PointCloudGridRos::PointCloudGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   tf_tolerance_s_ = pnh.param("tf_tolerance_s", 0.01);
   publish_scan_ = pnh.param("publish_scan", true);
 
-  geometry_.resolution_m = pnh.param("resolution_m", 0.05);
-  const double width_m = pnh.param("width_m", 40.0), height_m = pnh.param("height_m", 40.0);
-  if (!(geometry_.resolution_m > 0.0) || !(width_m > 0.0) || !(height_m > 0.0))
-    throw std::invalid_argument("point_cloud_grid: resolution_m, width_m and height_m must be > 0");
-  geometry_.width = static_cast<int>(std::lround(width_m / geometry_.resolution_m));
-  geometry_.height = static_cast<int>(std::lround(height_m / geometry_.resolution_m));
-  geometry_.origin_x_m = pnh.param("origin_x_m", -0.5 * width_m);
-  geometry_.origin_y_m = pnh.param("origin_y_m", -0.5 * height_m);
+  geometry_ = readGridGeometry(pnh, "point_cloud_grid");
 
   PointCloudGridParams p;
   const std::string ground = pnh.param<std::string>("ground_removal", "plane_fit");

@@ -13,15 +13,10 @@ from v2x_perception.msg import V2XObjectList
 from v2x_perception.obu import camera_model as cm
 from v2x_perception.obu.detectors import make_detector
 from v2x_perception.obu.geodesy import rotate_covariance
-from v2x_perception.obu.ros_conversions import (mount_transform, rigid_from_transform,
-                                                transform_stamped)
+from v2x_perception.obu.ros_conversions import lookup_rigid, mount_transform, transform_stamped
 from v2x_perception.v2x.conversions import object_list_to_msg
 from v2x_perception.v2x.objects import ObjectList, Sensor, StationType, V2XObject
 from v2x_perception.node_runner import run_node
-
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
-             tf2_ros.ExtrapolationException)
-
 
 class CameraDetectorNode:
     """Subscribes ``image_raw``, ``depth`` (aligned to the colour image, e.g. RealSense
@@ -133,17 +128,10 @@ class CameraDetectorNode:
         if cam.width and (cam.width, cam.height) != (msg.width, msg.height):
             cam = cam.scaled(msg.width, msg.height)
         sx, sy = depth.shape[1] / float(msg.width), depth.shape[0] / float(msg.height)
-        try:
-            tf = self.tf_buffer.lookup_transform(self.target_frame, msg.header.frame_id,
-                                                 msg.header.stamp,
-                                                 rospy.Duration(self.tf_timeout))
-        except rospy.ROSInterruptException:
+        t_target_cam = lookup_rigid(self.tf_buffer, self.target_frame, msg.header.frame_id,
+                                    msg.header.stamp, self.tf_timeout, "camera_detector", "frame")
+        if t_target_cam is None:
             return
-        except TF_ERRORS as exc:
-            rospy.logwarn_throttle(5.0, "camera_detector: no tf %s -> %s at %.3f: %s"
-                                   % (msg.header.frame_id, self.target_frame, stamp, exc))
-            return
-        t_target_cam = rigid_from_transform(tf.transform)
         objects = []
         for det in self.detector.detect(bgr):
             z = cm.median_depth_in_box(depth, (det.x * sx, det.y * sy, det.w * sx, det.h * sy),

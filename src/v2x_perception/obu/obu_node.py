@@ -12,15 +12,11 @@ from v2x_perception.msg import RadarObjectArray, V2XObjectList
 from v2x_perception.obu.object_list_builder import (ObjectListBuilder, pedestrian_ids,
                                                     radar_to_v2x)
 from v2x_perception.obu.rate_policy import RatePolicyConfig, SendRatePolicy
-from v2x_perception.obu.ros_conversions import (radar_msg_to_detections, rigid_from_pose,
-                                                rigid_from_transform)
+from v2x_perception.obu.ros_conversions import (lookup_rigid, radar_msg_to_detections,
+                                                rigid_from_pose)
 from v2x_perception.v2x.conversions import object_list_from_msg, object_list_to_msg
 from v2x_perception.v2x.objects import EgoState, StationType
 from v2x_perception.node_runner import run_node
-
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
-             tf2_ros.ExtrapolationException)
-
 
 class ObuNode:
     """Subscribes ``global_odom``, ``radar/objects``, ``camera/objects``; publishes
@@ -78,18 +74,10 @@ class ObuNode:
                          v_global, cov)
 
     def _on_radar(self, msg):
-        try:
-            tf = self.tf_buffer.lookup_transform(self.global_frame, msg.header.frame_id,
-                                                 msg.header.stamp,
-                                                 rospy.Duration(self.tf_timeout))
-        except rospy.ROSInterruptException:
+        t = lookup_rigid(self.tf_buffer, self.global_frame, msg.header.frame_id, msg.header.stamp,
+                         self.tf_timeout, "obu", "radar cycle")
+        if t is None:
             return
-        except TF_ERRORS as exc:
-            rospy.logwarn_throttle(5.0, "obu: no tf %s -> %s at %.3f: radar cycle dropped (%s)"
-                                   % (msg.header.frame_id, self.global_frame,
-                                      msg.header.stamp.to_sec(), exc))
-            return
-        t = rigid_from_transform(tf.transform)
         objs = [radar_to_v2x(d, t) for d in radar_msg_to_detections(msg)]
         objs = [o for o in objs if o.existence_confidence >= self.min_existence]
         self.builder.update_radar(msg.header.stamp.to_sec(), objs)

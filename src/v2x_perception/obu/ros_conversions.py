@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import rospy
+import tf2_ros
 from geometry_msgs.msg import Transform, TransformStamped
 
 from v2x_perception.msg import RadarObject, RadarObjectArray
@@ -11,6 +12,27 @@ from v2x_perception.obu.ars408 import (EgoMotion, MountPose, ObjClass, RadarCycl
                                        ground_velocity)
 from v2x_perception.obu.geodesy import RigidTransform
 from v2x_perception.obu.object_list_builder import RadarDetection
+
+
+TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+             tf2_ros.ExtrapolationException)
+
+
+def lookup_rigid(tf_buffer, target, source, stamp, timeout_s, who, dropped):
+    """``target <- source`` at ``stamp`` as a :class:`RigidTransform`, waiting up to ``timeout_s``.
+
+    Returns None (and warns, throttled, that ``dropped`` is dropped) if no transform arrives;
+    None without a warning at shutdown.
+    """
+    try:
+        tf = tf_buffer.lookup_transform(target, source, stamp, rospy.Duration(timeout_s))
+    except rospy.ROSInterruptException:
+        return None
+    except TF_ERRORS as exc:
+        rospy.logwarn_throttle(5.0, "%s: no tf %s -> %s at %.3f: %s dropped (%s)"
+                               % (who, source, target, stamp.to_sec(), dropped, exc))
+        return None
+    return rigid_from_transform(tf.transform)
 
 
 def rigid_from_transform(t: Transform) -> RigidTransform:
