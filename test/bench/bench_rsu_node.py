@@ -9,7 +9,7 @@ process receives what the RSU sends each vehicle (every OBU has a receive socket
 RSU as ``obu_addresses``). Every OBU list carries, besides its M - 1 detections (the
 ``bench_rsu.py`` world: the nearest true objects, with noise), one marker object whose id
 encodes the list's number; the marker comes back to the vehicle inside its RSU list (as a
-source id "station:marker").
+source id: station, marker id).
 
 Figures (over ``--duration`` s after ``--warmup`` s):
 - cycle time: RSU cycle stamp -> the last vehicle's list of that cycle received (fusion,
@@ -31,7 +31,6 @@ import argparse
 import itertools
 import json
 import os
-import re
 import select
 import shutil
 import socket
@@ -51,7 +50,8 @@ try:  # the workspace's package (with the generated messages) if it is on the pa
 except ImportError:
     sys.path.insert(0, os.path.join(HERE, '..', '..', 'src'))
 
-from v2x_perception.rsu import envelope, list_codec, security  # noqa: E402
+from v2x_perception.rsu import compact_codec, envelope, list_codec, security  # noqa: E402
+from v2x_perception.rsu.batch import ObjectBatch  # noqa: E402
 from v2x_perception.rsu.envelope import HEADER, HEADER_BYTES, MsgType  # noqa: E402
 
 RSU_ID = 1000
@@ -70,7 +70,7 @@ def sender(args):
     rng = np.random.default_rng(args.seed)
     truth_pos, truth_vel, truth_cls, obus, yaws, _ = make_world(rng, args.obus, args.objects)
     rsu = ('127.0.0.1', args.rsu_port)
-    type_hash = int(list_codec.MD5SUM[:8], 16)
+    type_hash = int(compact_codec.MD5SUM[:8], 16)
     period = 1.0 / args.rate
     m = args.objects - 1
     obu = []
@@ -86,7 +86,7 @@ def sender(args):
             vel=np.r_[truth_vel[near], [[0.0, 0.0]]], vel_cov=np.eye(2)[None].repeat(m + 1, 0) *
             0.04, yaw=np.zeros(m + 1), z=np.zeros(m + 1), dims=np.ones((m + 1, 3)),
             sensors=np.full(m + 1, 4, dtype=np.int64), existence=np.full(m + 1, 0.9))
-        records = list_codec.object_records(template)
+        records = compact_codec.object_records(template)
         link = SecureLink(UdpEndpoint('127.0.0.1', 0), sid, security.Signer.from_file(
             security.private_key_path(args.keys, sid)), SecurityPolicy(security.TrustStore()))
         ego = EgoState(position=obus[s], yaw=float(yaws[s]))
@@ -105,15 +105,16 @@ def sender(args):
             time.sleep(wait)
         now = time.time()
         late.append(now - due)
-        records['position'][:-1, :2] = truth_pos[near] + truth_vel[near] * (now - start) + \
+        pos = truth_pos[near] + truth_vel[near] * (now - start) + \
             rng.normal(0, 1, (len(near), 2)) * std[:, None]
-        records['position'][-1, :2] = ego.position + (1.0, 0.0)
+        records['x'][:-1], records['y'][:-1] = pos[:, 0], pos[:, 1]
+        records['x'][-1], records['y'][-1] = ego.position + (1.0, 0.0)
         records['object_id'][-1] = MARKER_BASE + n
         secs, nsecs = list_codec.time_from_sec([now])
         records['secs'], records['nsecs'] = secs[0], nsecs[0]
-        head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', sid,
-                                      int(StationType.PASSENGER_CAR), ego)
-        payloads = list_codec.encode_segments(head, records, None, link.max_payload_bytes)
+        head = compact_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', sid,
+                                         int(StationType.PASSENGER_CAR), ego)
+        payloads = compact_codec.encode_segments(head, records, None, link.max_payload_bytes)
         link.send(MsgType.OBJECT_LIST_UP, payloads, rsu, RSU_ID, type_hash)
         sent[sid].append(now)
     with open(args.out, 'w') as f:
@@ -121,7 +122,7 @@ def sender(args):
 
 
 PROFILED_NODE = '''import atexit, cProfile, os
-from v2x_perception.rsu import ros_link, rsu_node
+from v2x_perception.rsu import rsu_node
 out = %r
 os.makedirs(out, exist_ok=True)
 profiles = {}
@@ -136,7 +137,6 @@ def wrap(cls, name, key):
             prof.disable()
     setattr(cls, name, run)
 wrap(rsu_node.RsuNode, '_run_cycle', 'cycle')
-wrap(ros_link.LinkNode, '_dispatch', 'receive')
 atexit.register(lambda: [p.dump_stats(os.path.join(out, 'rsu_%%s.prof' %% k))
                          for k, p in profiles.items()])
 rsu_node.main()
@@ -149,63 +149,80 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def serialisation_reference(n_lists, n_objects, seed):
-    """One cycle's worth of lists (``n_lists`` x ``n_objects``; sent lists with one source id
-    per object, received ones without) through the former genpy path (a genpy message and a
-    ``V2XObject`` per object) and through list_codec, same data, same run: [ms]."""
-    from bench_rsu import make_world, obu_list
-    from v2x_perception.msg import V2XObjectList
-    from v2x_perception.rsu.batch import ObjectBatch
-    from v2x_perception.rsu.ros_link import serialize, split_object_list
-    from v2x_perception.v2x import conversions
-    from v2x_perception.v2x.objects import ObjectList
-
-    rng = np.random.default_rng(seed)
-    truth_pos, truth_vel, truth_cls, obus, _, _ = make_world(rng, n_lists, n_objects)
-    batches = []
-    for s in range(n_lists):
-        b = obu_list(rng, s + 1, 1000.0, obus[s], (truth_pos, truth_vel, truth_cls), n_objects)
-        b.source_ids = [['%d:%d' % (s + 1, o)] for o in b.object_id]
-        batches.append(b)
-    limit = 65000 - 105
-    out = {}
-    t = time.perf_counter()
-    genpy_down = [split_object_list(conversions.object_list_to_msg(ObjectList(
-        RSU_ID, 1.7e9, 'base_link', objects=b.to_objects())), limit) for b in batches]
-    out['encode_genpy'] = time.perf_counter() - t
-    t = time.perf_counter()
-    codec_down = []
-    secs, nsecs = list_codec.time_from_sec([1.7e9])
-    head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'base_link', RSU_ID, 5)
-    ids = list_codec.SourceIdTails()
-    for b in batches:
-        rows = np.arange(len(b))
-        tails = ids.tails(b.station, b.object_id, rows, rows)
-        codec_down.append(list_codec.encode_segments(
-            head, list_codec.object_records(b, tails.count), tails, limit))
-    out['encode_codec'] = time.perf_counter() - t
-    assert codec_down == genpy_down  # byte-identical
-    for b in batches:  # OBU lists carry no source ids
-        b.source_ids = None
-    up = [serialize(conversions.object_list_to_msg(ObjectList(s + 1, 1.7e9, 'map',
-                                                              objects=b.to_objects())))
-          for s, b in enumerate(batches)]
-    t = time.perf_counter()
-    for s, data in enumerate(up):
-        olist = conversions.object_list_from_msg(V2XObjectList().deserialize(data))
-        ObjectBatch.from_objects(olist.objects, s + 1)
-    out['decode_genpy'] = time.perf_counter() - t
-    t = time.perf_counter()
-    for s, data in enumerate(up):
-        list_codec.decode_list(data, s + 1)
-    out['decode_codec'] = time.perf_counter() - t
-    return {k: v * 1e3 for k, v in out.items()}
+def v1_segments(head, records, tails, rows, limit):
+    """Version 1 of the link: a list as V2XObjectList segments (equal runs of objects, as few
+    as fit ``limit``), from list_codec records and source-id tails."""
+    n = len(rows)
+    size = np.full(n, list_codec.RECORD_BYTES, dtype=np.int64)
+    if tails is not None:
+        size += tails.stop[rows.start:rows.stop] - tails.start[rows.start:rows.stop]
+    cum = np.r_[0, np.cumsum(size)]
+    fixed = len(head) + 4
+    count = max(1, int(np.ceil((fixed + cum[-1]) / limit)))
+    while True:
+        step = max(1, int(np.ceil(n / count)))
+        cuts = list(range(0, n, step)) + [n]
+        if all(fixed + cum[b] - cum[a] <= limit for a, b in zip(cuts[:-1], cuts[1:])):
+            return [list_codec.encode(head, records, tails, range(rows.start + a, rows.start + b))
+                    for a, b in zip(cuts[:-1], cuts[1:])]
+        count += 1
 
 
-def cpu_per_cycle(n_obus, n_objects, seed, cycles=5):
+class CompactWire:
+    """The link's object lists: V2XCompactObjectList (compact_codec), as rsu_node sends them."""
+
+    md5sum = compact_codec.MD5SUM
+
+    def up(self, batch, secs, nsecs, sid, ego, limit):
+        head = compact_codec.encode_head(secs, nsecs, 'map', sid, 5, ego)
+        return compact_codec.encode_segments(head, compact_codec.object_records(batch), None,
+                                             limit)
+
+    def decode(self, payloads, sid):
+        return compact_codec.decode_lists(payloads, sid)
+
+    def down(self, fused, idx, offsets, local, secs, limit):
+        sources = compact_codec.Sources.from_groups(fused.station, fused.object_id, fused.order,
+                                                    fused.starts).take(idx)
+        records = compact_codec.object_records(local, sources.count)
+        head = compact_codec.encode_head(secs, 0, 'base_link', RSU_ID, 15)
+        return [compact_codec.encode_segments(head, records, sources, limit,
+                                              range(offsets[k], offsets[k + 1]))
+                for k in range(len(offsets) - 1)]
+
+
+class V1Wire:
+    """The reference: version 1 of the link, V2XObjectList payloads (list_codec)."""
+
+    md5sum = list_codec.MD5SUM
+
+    def __init__(self):
+        self.ids = list_codec.SourceIdTails()
+
+    def up(self, batch, secs, nsecs, sid, ego, limit):
+        head = list_codec.encode_head(secs, nsecs, 'map', sid, 5, ego)
+        return v1_segments(head, list_codec.object_records(batch), None, range(len(batch)),
+                           limit)
+
+    def decode(self, payloads, sid):
+        parts = [list_codec.decode_list(p, sid) for p in payloads]
+        parts[0].objects = ObjectBatch.concat([d.objects for d in parts])
+        return parts[0]
+
+    def down(self, fused, idx, offsets, local, secs, limit):
+        tails = self.ids.tails(fused.station, fused.object_id, fused.order,
+                               fused.starts).take(idx)
+        records = list_codec.object_records(local, tails.count)
+        head = list_codec.encode_head(secs, 0, 'base_link', RSU_ID, 15)
+        return [v1_segments(head, records, tails, range(offsets[k], offsets[k + 1]), limit)
+                for k in range(len(offsets) - 1)]
+
+
+def cpu_per_cycle(n_obus, n_objects, seed, cycles=5, wire=None):
     """CPU time [ms] of one cycle's work of rsu_node, stage by stage, in this process and one
     thread (the node's own code, no ROS): what the RSU needs per cycle on an idle machine,
-    less sensitive to other load than wall time."""
+    less sensitive to other load than wall time. ``wire``: :class:`CompactWire` (default) or
+    :class:`V1Wire`, the object-list payloads."""
     from bench_rsu import make_world, obu_list
     from v2x_perception.rsu.envelope import SecurityPolicy
     from v2x_perception.rsu.fusion import Fuser, StationStore
@@ -227,8 +244,9 @@ def cpu_per_cycle(n_obus, n_objects, seed, cycles=5):
     sink = UdpEndpoint('127.0.0.1', 0)  # never read: the kernel drops what overflows
     rsu = SecureLink(UdpEndpoint('127.0.0.1', 0), RSU_ID, signers[RSU_ID],
                      SecurityPolicy(trust, own_station_id=RSU_ID))
-    type_hash = int(list_codec.MD5SUM[:8], 16)
-    store, fuser, ids = StationStore(1.0), Fuser(), list_codec.SourceIdTails()
+    wire = wire or CompactWire()
+    type_hash = int(wire.md5sum[:8], 16)
+    store, fuser = StationStore(1.0), Fuser()
     model = RangeModel(radius)
     t = time.time()
     stages = {k: [] for k in ('verify', 'parse', 'fuse + filter', 'serialise', 'sign',
@@ -241,11 +259,10 @@ def cpu_per_cycle(n_obus, n_objects, seed, cycles=5):
                          n_objects)
             b.stamp[:] = t
             secs, nsecs = list_codec.time_from_sec([t])
-            head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', s + 1, 5,
-                                          EgoState(position=obus[s], yaw=float(yaws[s])))
             obu = SecureLink(sink, s + 1, signers[s + 1], SecurityPolicy(trust))
-            payloads = list_codec.encode_segments(head, list_codec.object_records(b), None,
-                                                  65000 - 105)
+            payloads = wire.up(b, int(secs[0]), int(nsecs[0]), s + 1,
+                               EgoState(position=obus[s], yaw=float(yaws[s])),
+                               obu.max_payload_bytes)
             first = obu.next_sequences(len(payloads))
             for k, p in enumerate(payloads):
                 datagrams.append(envelope.encode(envelope.Envelope(
@@ -261,7 +278,7 @@ def cpu_per_cycle(n_obus, n_objects, seed, cycles=5):
                 by_station.setdefault(e.station_id, []).append(e.payload)
         assert len(by_station) == n_obus
         for sid, payloads in by_station.items():
-            d = list_codec.decode_lists(payloads, sid)
+            d = wire.decode(payloads, sid)
             store.update(sid, d.stamp_s, d.ego, d.objects, t)
         c2 = time.process_time()
         fused = fuser.fuse(store.all_objects(), t)
@@ -270,12 +287,7 @@ def cpu_per_cycle(n_obus, n_objects, seed, cycles=5):
         idx, offsets = select_flat(fused.batch.pos, vehicles)
         local = localise_flat(fused.batch, idx, offsets, vehicles)
         c3 = time.process_time()
-        tails = ids.tails(fused.station, fused.object_id, fused.order, fused.starts).take(idx)
-        records = list_codec.object_records(local, tails.count)
-        head = list_codec.encode_head(int(t), 0, 'base_link', RSU_ID, 15)
-        lists = [list_codec.encode_segments(head, records, tails, rsu.max_payload_bytes,
-                                            range(offsets[k], offsets[k + 1]))
-                 for k in range(len(entries))]
+        lists = wire.down(fused, idx, offsets, local, int(t), rsu.max_payload_bytes)
         c4 = time.process_time()
         signed = [envelope.encode(envelope.Envelope(
             msg_type=MsgType.OBJECT_LIST_DOWN, station_id=RSU_ID, sequence=1, timestamp_ns=0,
@@ -291,6 +303,20 @@ def cpu_per_cycle(n_obus, n_objects, seed, cycles=5):
     sink.close()
     rsu.endpoint.close()
     return {k: float(np.median(v)) for k, v in stages.items()}, len(signed), len(datagrams)
+
+
+def markers(datagram, sid):
+    """The list numbers of the markers of station ``sid`` among the source ids of a signed
+    V2XCompactObjectList datagram (no verification: the RSU is the only sender here)."""
+    p = HEADER_BYTES + 12
+    (flen,) = struct.unpack_from('<I', datagram, p)
+    p += 4 + flen + struct.calcsize('<IB8d')
+    (n,) = struct.unpack_from('<I', datagram, p)
+    p += 4 + n * compact_codec.RECORD_BYTES
+    (m,) = struct.unpack_from('<I', datagram, p)
+    station = np.frombuffer(datagram, '<u4', m, p + 4)
+    objects = np.frombuffer(datagram, '<u4', m, p + 8 + 4 * m)
+    return (objects[(station == sid) & (objects >= MARKER_BASE)] - MARKER_BASE).tolist()
 
 
 def measure(args, n_obus, n_objects):
@@ -340,10 +366,6 @@ def measure(args, n_obus, n_objects):
                                 '--obus', str(n_obus), '--objects', str(n_objects),
                                 '--rate', str(args.rate), '--seed', str(args.seed)],
                                env=dict(os.environ, OPENBLAS_NUM_THREADS='1'))
-        # A marker's source id "station:2147483648+n" with its length prefix (exact start).
-        marker = {sid: re.compile(re.escape(struct.pack('<I', len(b'%d:' % sid) + 10) +
-                                            b'%d:' % sid) + rb'(2\d{9})')
-                  for sid in socks.values()}
         cycle_done = {}  # cycle stamp -> [last list datagram arrival, vehicles reached]
         back = {}  # (station, list number) -> first arrival of its marker
         cpu0 = None
@@ -365,8 +387,8 @@ def measure(args, n_obus, n_objects):
                     c = cycle_done.setdefault(secs + nsecs * 1e-9, [t, set()])
                     c[0] = max(c[0], t)
                     c[1].add(sid)
-                    for mid in marker[sid].findall(data, HEADER_BYTES):
-                        back.setdefault((sid, int(mid) - MARKER_BASE), t)
+                    for n in markers(data, sid):
+                        back.setdefault((sid, n), t)
         cpu1 = [cpu_seconds(p) for p in (rsu.pid, snd.pid, os.getpid())] + [time.time()]
         snd.wait(timeout=60)
         with open(out) as f:
@@ -449,8 +471,8 @@ def main():
     ap.add_argument('--warmup', type=float, default=8.0, help='seconds before measuring')
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--profile', metavar='DIR',
-                    help='cProfile the RSU cycle and receive threads into DIR/rsu_{cycle,receive}'
-                    '.prof')
+                    help='cProfile the RSU cycle (with the decoding of the received lists) '
+                    'into DIR/rsu_cycle.prof')
     ap.add_argument('--sender', action='store_true', help=argparse.SUPPRESS)
     ap.add_argument('--keys', help=argparse.SUPPRESS)
     ap.add_argument('--rsu-port', type=int, help=argparse.SUPPRESS)
@@ -470,20 +492,19 @@ def main():
     print('the real rsu_node over signed UDP on 127.0.0.1; %d cores shared by the RSU, the OBU '
           'senders and the receiver' % os.cpu_count())
     loads = [tuple(int(v) for v in load.split('x')) for load in args.loads.split(',')]
-    ref = serialisation_reference(*loads[0], args.seed)
-    print('one cycle\'s lists (%d x %d objects), same data, same run: sending genpy %.0f ms vs '
-          'list_codec %.1f ms (%.0fx, byte-identical); receiving genpy %.0f ms vs list_codec '
-          '%.1f ms (%.0fx)' % (*loads[0], ref['encode_genpy'], ref['encode_codec'],
-                               ref['encode_genpy'] / ref['encode_codec'], ref['decode_genpy'],
-                               ref['decode_codec'], ref['decode_genpy'] / ref['decode_codec']))
     for n_obus, n_objects in loads:
         cpu, n_down, n_up = cpu_per_cycle(n_obus, n_objects, args.seed)
-        total = sum(cpu.values())
+        ref, ref_down, ref_up = cpu_per_cycle(n_obus, n_objects, args.seed, wire=V1Wire())
         print('--- %d OBUs x %d objects: CPU per cycle of the node\'s work, in-process, one '
-              'thread (median of 5 cycles; %d datagrams in, %d out) [ms]: %s; total %.0f ms = '
-              '%.1f cores at %.0f Hz' % (n_obus, n_objects, n_up, n_down, ', '.join(
-                  '%s %.1f' % kv for kv in cpu.items()), total, total * args.rate / 1e3,
-                  args.rate))
+              'thread, median of 5 cycles [ms], compact lists (V2XCompactObjectList) vs the '
+              'version-1 V2XObjectList payloads in the same run:' % (n_obus, n_objects))
+        print('    ' + ', '.join('%s %.1f vs %.1f' % (k, v, ref[k]) for k, v in cpu.items()))
+        total, ref_total = sum(cpu.values()), sum(ref.values())
+        print('    total %.0f vs %.0f ms (%.1fx less) = %.2f vs %.2f cores at %.0f Hz; datagrams '
+              'in %d vs %d, out %d vs %d' % (total, ref_total, ref_total / total,
+                                             total * args.rate / 1e3,
+                                             ref_total * args.rate / 1e3, args.rate, n_up,
+                                             ref_up, n_down, ref_down))
         report(args, measure(args, n_obus, n_objects))
 
 

@@ -1,6 +1,6 @@
-"""list_codec against genpy: the payloads the RSU writes from arrays are byte-identical to genpy's
-serialize of the message conversions.object_list_to_msg builds (and split_object_list's
-segments), and parsing gives exactly what genpy deserialize + object_list_from_msg give.
+"""list_codec against genpy: the V2XObjectList payloads written from arrays are byte-identical to
+genpy's serialize of the message conversions.object_list_to_msg builds, and parsing gives
+exactly what genpy deserialize + object_list_from_msg give.
 Random lists (seeded) plus edge cases: empty lists, unicode and long strings, id and time
 limits, non-canonical nanoseconds; truncated and random payloads only ever raise ValueError.
 
@@ -19,7 +19,6 @@ from v2x_perception.v2x.objects import EgoState, ObjectList, StationType
 
 msg = pytest.importorskip('v2x_perception.msg', reason='needs the built workspace (make build)')
 conversions = pytest.importorskip('v2x_perception.v2x.conversions')
-ros_link = pytest.importorskip('v2x_perception.rsu.ros_link', reason='needs rospy')
 
 IDS = ['1:2', '100:ego', 'ünïcødé:ß→✓', 'x' * 3000, '', '4294967295:4294967294']
 
@@ -84,26 +83,11 @@ def test_encode_byte_identical_to_genpy(seed):
     ref = reference_payload(batch, stamp, frame, 4242, stype, ego)
     head = codec_head(stamp, frame, 4242, stype, ego)
     records, tails = codec_inputs(batch)
-    assert list_codec.encode_segments(head, records, tails, None) == [serialize(ref)]
-    # Segmentation: the same segments as split_object_list, for several datagram sizes.
-    whole = len(serialize(ref))
-    for limit in sorted({whole, whole - 1, whole // 2 + 1, whole // 3, 6000, 2000}):
-        assert_same_segments(ref, head, records, tails, limit)
+    assert list_codec.encode(head, records, tails) == serialize(ref)
     # A sub-range of rows (one vehicle's share of all sent objects).
     if n > 4:
         part = reference_payload(batch.take(np.arange(2, n - 1)), stamp, frame, 4242, stype, ego)
-        for limit in (20000, 6000):
-            assert_same_segments(part, head, records, tails, limit, range(2, n - 1))
-
-
-def assert_same_segments(ref, head, records, tails, limit, rows=None):
-    try:
-        expected = ros_link.split_object_list(ref, limit)
-    except ValueError:
-        with pytest.raises(ValueError):
-            list_codec.encode_segments(head, records, tails, limit, rows)
-        return
-    assert list_codec.encode_segments(head, records, tails, limit, rows) == expected, limit
+        assert list_codec.encode(head, records, tails, range(2, n - 1)) == serialize(part)
 
 
 def test_encode_rejects_what_genpy_cannot_serialise():
@@ -213,17 +197,6 @@ def test_decode_equals_genpy_and_object_list_from_msg(seed):
     assert list_codec.decode_list(memoryview(data)).objects.station.tolist() == [m.station_id] * n
 
 
-@pytest.mark.parametrize('with_ids', [False, True])
-def test_decode_merges_segments(with_ids):
-    rng = np.random.default_rng(9)
-    m = random_message(rng, 120, with_ids=with_ids)
-    parts = ros_link.split_object_list(m, 20000)
-    assert len(parts) > 2
-    merged = list_codec.decode_lists(parts, 4)
-    whole = list_codec.decode_list(serialize(m), 4)
-    assert_batches_equal(merged.objects, whole.objects)
-
-
 def test_bad_payloads_raise_value_error_only():
     rng = np.random.default_rng(11)
     for with_ids in (False, True):
@@ -269,7 +242,7 @@ def test_round_trip_through_codec():
     batch.stamp = np.abs(batch.stamp) % 4e9
     records, tails = codec_inputs(batch)
     head = codec_head(1.5e9, 'map', 9, StationType.PASSENGER_CAR, EgoState())
-    (payload,) = list_codec.encode_segments(head, records, tails, None)
+    payload = list_codec.encode(head, records, tails)
     back = list_codec.decode_list(payload, station=7)
     np.testing.assert_allclose(back.objects.pos, batch.pos)
     np.testing.assert_allclose(np.cos(back.objects.yaw - batch.yaw), 1.0)

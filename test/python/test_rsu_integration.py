@@ -153,10 +153,11 @@ def test_three_obus_one_rsu_lossy_link(tmp_path):
 
 
 def test_rsu_node_publishes_codec_lists_that_genpy_reads(tmp_path):
-    """rsu_node's pre-serialised rsu/fused_objects and its downlink lists (list_codec bytes)
-    are read by genpy subscribers and by genpy deserialize, with the expected content."""
-    from v2x_perception.msg import V2XObjectList
-    from v2x_perception.rsu import list_codec
+    """rsu_node's pre-serialised rsu/fused_objects (list_codec) and its compact downlink lists
+    (compact_codec) are read by genpy subscribers and by genpy deserialize, with the expected
+    content."""
+    from v2x_perception.msg import V2XCompactObjectList
+    from v2x_perception.rsu import compact_codec, list_codec
     from v2x_perception.rsu.batch import ObjectBatch
     from v2x_perception.rsu.envelope import MsgType, SecurityPolicy
     from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
@@ -191,17 +192,18 @@ def test_rsu_node_publishes_codec_lists_that_genpy_reads(tmp_path):
             now = time.time()
             objects.stamp[:] = now
             secs, nsecs = list_codec.time_from_sec([now])
-            head = list_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', 7, 5, ego)
-            link.send(MsgType.OBJECT_LIST_UP, list_codec.encode_segments(
-                head, list_codec.object_records(objects), None, 60000), ('127.0.0.1', rsu_port),
-                RSU_ID, int(list_codec.MD5SUM[:8], 16))
+            head = compact_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', 7, 5, ego)
+            link.send(MsgType.OBJECT_LIST_UP, compact_codec.encode_segments(
+                head, compact_codec.object_records(objects), None, 60000),
+                ('127.0.0.1', rsu_port), RSU_ID, int(compact_codec.MD5SUM[:8], 16))
             for r in h.records(0.3):
                 if r['probe'] == 'fused_probe' and len(r['objects']) == n + 1:
                     rec = r
                 break
             for envelopes, _ in link.poll(0.05):
                 if envelopes[0].msg_type == MsgType.OBJECT_LIST_DOWN:
-                    down.append([V2XObjectList().deserialize(e.payload) for e in envelopes])
+                    down.append([V2XCompactObjectList().deserialize(e.payload)
+                                 for e in envelopes])
         h.check_alive()
         assert rec is not None, 'no rsu/fused_objects with the 3 objects and the ego state'
         srcs = sorted(s for o in rec['objects'] for s in o['src'])
@@ -210,8 +212,9 @@ def test_rsu_node_publishes_codec_lists_that_genpy_reads(tmp_path):
         msg = down[-1][0]
         assert msg.header.frame_id == 'base_link' and msg.station_id == RSU_ID
         # The vehicle faces +y: the object at (0, 5) is 5 m ahead; its own ego is excluded.
-        local = {tuple(o.source_ids): (o.pose.pose.position.x, o.pose.pose.position.y)
-                 for o in msg.objects}
+        ids = ['%d:%d' % st for st in zip(msg.source_station_ids, msg.source_object_ids)]
+        assert [o.source_count for o in msg.objects] == [1, 1, 1]
+        local = {(i,): (o.x, o.y) for i, o in zip(ids, msg.objects)}
         assert set(local) == {('7:40',), ('7:41',), ('7:42',)}, local
         assert np.allclose(local[('7:41',)], (5.0, 0.0), atol=0.1)
         assert np.allclose(local[('7:40',)], (0.0, -5.0), atol=0.1)

@@ -187,7 +187,7 @@ def test_udp_link_segments_and_rejects(keys):
         rejected = []
         raw = UdpEndpoint('127.0.0.1', 0)
         raw.send(b'\xff' * 50, b.endpoint.address)
-        raw.send(b'V2XL' + b'\x01' * 60000, b.endpoint.address)
+        raw.send(b'V2XL' + bytes((VERSION,)) + b'\x01' * 60000, b.endpoint.address)
         raw.send(encode(env(sid=1, ts=time.time_ns())), b.endpoint.address)
         a.send(MsgType.ADVISORY, [b'ok'], b.endpoint.address)
         got = poll_until(b, 1, on_reject=lambda r, d, addr: rejected.append(r))

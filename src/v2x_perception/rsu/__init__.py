@@ -7,6 +7,10 @@ ROS-free modules (importable and testable without a master or a built workspace)
 * :mod:`.transport` -- UDP endpoint, secure link (sign/verify/segment) and a lossy relay for tests.
 * :mod:`.batch` -- struct-of-arrays object batches the vectorised RSU core works on.
 * :mod:`.list_codec` -- V2XObjectList payloads straight from/to batches (genpy's exact bytes).
+* :mod:`.compact_codec` -- V2XCompactObjectList, the link's object lists (one datagram per 200
+  objects), from/to batches and from/to V2XObjectList.
+* :mod:`.receiver_process` -- the RSU's receive side (verify, reassemble, parse) in a child
+  process.
 * :mod:`.polar_filter` -- the paper's polar (r, theta) range filter and global<->local frames.
 * :mod:`.fusion` -- multi-vehicle fusion (chi-square gating, Covariance Intersection, stable ids).
 * :mod:`.traffic_optimizer` -- pedestrian-phase signal control of the crossing.

@@ -1,10 +1,10 @@
 """Versioned, signed wire format of the OBU<->RSU link and the receive-side security checks.
 
-Wire format, version 1 (all integers big-endian / network order)::
+Wire format, version 2 (all integers big-endian / network order)::
 
     offset size  field
     0      4     magic           b"V2XL"
-    4      1     version         1
+    4      1     version         2 (1: object lists were V2XObjectList)
     5      1     msg_type        MsgType (1 object list up, 2 object list down, 3 advisory,
                                  4 signal state)
     6      1     segment         index of this segment, 0 .. segment_count-1
@@ -15,7 +15,7 @@ Wire format, version 1 (all integers big-endian / network order)::
     24     8     timestamp_ns    sender time of sending [ns since the Unix epoch]
     32     4     type_hash       first 4 bytes of the payload's ROS md5sum (0 = not checked)
     36     4     payload_length  N
-    40     N     payload         ROS 1 message serialization (genpy ``serialize``)
+    40     N     payload         ROS 1 message serialization (type per msg_type)
     40+N   1     sig_alg         0 = unsigned, 1 = ECDSA P-256 with SHA-256
     41+N   64    signature       raw r || s over bytes [0, 41+N) (only if sig_alg = 1)
 
@@ -40,7 +40,7 @@ from typing import Dict, Optional, Tuple
 from v2x_perception.rsu.security import SIGNATURE_BYTES, Signer, TrustStore, verify_signature
 
 MAGIC = b'V2XL'
-VERSION = 1
+VERSION = 2
 HEADER = struct.Struct('>4sBBBBIIQqII')
 HEADER_BYTES = HEADER.size  # 40
 SIG_ALG_NONE = 0
@@ -54,8 +54,8 @@ UDP_MAX_BYTES = 65507
 class MsgType(enum.IntEnum):
     """What the payload is (the ROS type is fixed per value)."""
 
-    OBJECT_LIST_UP = 1  #: v2x_perception/V2XObjectList, OBU -> RSU, global frame
-    OBJECT_LIST_DOWN = 2  #: v2x_perception/V2XObjectList, RSU -> OBU, vehicle-local frame
+    OBJECT_LIST_UP = 1  #: v2x_perception/V2XCompactObjectList, OBU -> RSU, global frame
+    OBJECT_LIST_DOWN = 2  #: v2x_perception/V2XCompactObjectList, RSU -> OBU, vehicle frame
     ADVISORY = 3  #: v2x_perception/Advisory, RSU -> OBU
     SIGNAL_STATE = 4  #: v2x_perception/SignalState, RSU -> OBU
 

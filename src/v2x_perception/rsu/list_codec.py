@@ -1,12 +1,13 @@
 """V2XObjectList payloads straight from and to :class:`~.batch.ObjectBatch` arrays.
 
-The RSU handles about 20,000 objects per cycle in each direction; one genpy ``V2XObject`` per
-object (plus the ROS-free ``V2XObject`` in between) costs seconds per cycle. This module writes
-and parses the same ROS 1 serialization with numpy structured arrays and ``struct``: the bytes
-are identical to genpy's ``serialize`` of the message :mod:`v2x_perception.v2x.conversions`
-builds from the same objects, and parsing gives the same values as genpy ``deserialize``
-followed by ``object_list_from_msg`` (``test/python/test_rsu_codec.py`` checks both against
-genpy). The wire format does not change.
+The RSU publishes thousands of fused objects per cycle on ``rsu/fused_objects``, and the OBU
+link converts each vehicle's list between V2XObjectList and the link's compact form
+(:mod:`.compact_codec`); one genpy ``V2XObject`` per object (plus the ROS-free ``V2XObject``
+in between) is far too slow for that. This module writes and parses the same ROS 1
+serialization with numpy structured arrays and ``struct``: the bytes are identical to genpy's
+``serialize`` of the message :mod:`v2x_perception.v2x.conversions` builds from the same
+objects, and parsing gives the same values as genpy ``deserialize`` followed by
+``object_list_from_msg`` (``test/python/test_rsu_codec.py`` checks both against genpy).
 
 Layout (little-endian, as every ROS 1 serialization): the list head (Header, station_id,
 station_type, ego pose and velocity with covariances), the object count, then per object a
@@ -21,7 +22,7 @@ import dataclasses
 import itertools
 import math
 import struct
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, Optional, Sequence
 
 import numpy as np
 
@@ -58,6 +59,9 @@ class DecodedList:
     station_type: StationType
     ego: EgoState
     objects: ObjectBatch
+    stamp_secs: int = 0  # header.stamp as sent
+    stamp_nsecs: int = 0
+    dropped: int = 0  # objects left out (non-finite state)
 
 
 def time_from_sec(t) -> (np.ndarray, np.ndarray):
@@ -215,39 +219,17 @@ def _payload(head: bytes, view: memoryview, tails: Optional[Tails], a: int, b: i
                                     itertools.chain.from_iterable(zip(records, ids))))
 
 
-def encode_segments(head: bytes, records: np.ndarray, tails: Optional[Tails],
-                    max_payload_bytes: Optional[int], rows: Optional[range] = None
-                    ) -> List[bytes]:
-    """One list (``head`` + objects ``rows`` of ``records`` with their source-id ``tails``) as
-    few payloads as fit ``max_payload_bytes`` each; the same segments, byte for byte, as
-    ``ros_link.split_object_list`` makes of the equivalent genpy message.
+def encode(head: bytes, records: np.ndarray, tails: Optional[Tails],
+           rows: Optional[range] = None) -> bytes:
+    """One list: ``head`` + objects ``rows`` of ``records`` with their source-id ``tails``;
+    the bytes genpy's ``serialize`` writes for the equivalent message.
 
     :param records: from :func:`object_records` (``n_ids`` = ``tails.count``).
     :param tails: serialised source ids per record, None if no record has any.
-    :param max_payload_bytes: None: one payload, whatever its size.
     """
     rows = range(len(records)) if rows is None else rows
-    a0, n = rows.start, len(rows)
     view = memoryview(np.ascontiguousarray(records).view(np.uint8))
-    fixed = len(head) + 4
-    if tails is None:
-        cum = range(0, (n + 1) * RECORD_BYTES, RECORD_BYTES)  # bytes before object i
-    else:
-        cum = [0] + list(itertools.accumulate((RECORD_BYTES + tails.stop[a0:a0 + n] -
-                                               tails.start[a0:a0 + n]).tolist()))
-    whole = fixed + cum[n]
-    if max_payload_bytes is None or whole <= max_payload_bytes:
-        return [_payload(head, view, tails, a0, a0 + n)]
-    count = max(2, int(math.ceil(whole / float(max_payload_bytes))))
-    while count <= min(255, max(n, 1)):
-        size = int(math.ceil(n / float(count)))
-        cuts = list(range(0, n, size)) + [n]
-        if all(fixed + cum[b] - cum[a] <= max_payload_bytes for a, b in zip(cuts[:-1], cuts[1:])):
-            return [_payload(head, view, tails, a0 + a, a0 + b)
-                    for a, b in zip(cuts[:-1], cuts[1:])]
-        count += 1
-    raise ValueError('object list of %d bytes cannot be split into 255 segments of %d bytes'
-                     % (whole, max_payload_bytes))
+    return _payload(head, view, tails, rows.start, rows.stop)
 
 
 def _text(data) -> str:
@@ -317,22 +299,14 @@ def _parse(payload):
 _MAX_CLASS = max(int(c) for c in ObjectClass)  # classes are 0 .. _MAX_CLASS
 
 
-def decode_lists(payloads: Sequence, station: Optional[int] = None) -> DecodedList:
-    """Parse the segments of one V2XObjectList (or a single payload) into one list: the head
-    of the first segment, the objects of all as one batch (``station`` fills the batch's
-    station column; default: the list's ``station_id``).
+def decode_list(payload, station: Optional[int] = None) -> DecodedList:
+    """Parse one V2XObjectList (``station`` fills the batch's station column; default: the
+    list's ``station_id``).
 
     :raises ValueError: on truncated, oversized or trailing data and on unknown object classes
         (where ``object_list_from_msg`` fails too); never anything else.
     """
-    parsed = [_parse(p) for p in payloads]
-    if not parsed:
-        raise ValueError('no payload')
-    secs, nsecs, frame_id, ego_fields = parsed[0][0]
-    rec = parsed[0][1] if len(parsed) == 1 else np.concatenate([r for _, r, _ in parsed])
-    ids = None
-    if any(i for _, _, i in parsed):
-        ids = [s for _, r, i in parsed for s in (i if i is not None else [[]] * len(r))]
+    (secs, nsecs, frame_id, ego_fields), rec, ids = _parse(payload)
     n = len(rec)
     if n and rec['cls'].max() > _MAX_CLASS:
         raise ValueError('unknown object class %d' % rec['cls'].max())
@@ -356,9 +330,5 @@ def decode_lists(payloads: Sequence, station: Optional[int] = None) -> DecodedLi
     stype = ego_fields[1]
     return DecodedList(station_id=sid, stamp_s=float(time_to_sec(secs, nsecs)), frame_id=frame_id,
                        station_type=StationType(stype) if stype in StationType._value2member_map_
-                       else StationType.UNKNOWN, ego=ego, objects=objects)
-
-
-def decode_list(payload, station: Optional[int] = None) -> DecodedList:
-    """One payload: :func:`decode_lists` of ``[payload]``."""
-    return decode_lists([payload], station)
+                       else StationType.UNKNOWN, ego=ego, objects=objects, stamp_secs=secs,
+                       stamp_nsecs=nsecs)

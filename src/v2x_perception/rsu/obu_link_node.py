@@ -4,8 +4,9 @@ the RSU sends back. See the README section "obu_link_node" for topics and parame
 
 import rospy
 
+from v2x_perception.rsu import compact_codec
 from v2x_perception.rsu.envelope import MsgType
-from v2x_perception.rsu.ros_link import LinkNode, merge_object_lists
+from v2x_perception.rsu.ros_link import LinkNode, preserialised
 from v2x_perception.rsu.rsu_node import DEFAULT_PORT, parse_address
 from v2x_perception.node_runner import run_node
 
@@ -39,7 +40,7 @@ class ObuLinkNode:
         if self.link.send(MsgType.OBJECT_LIST_UP, msg, self.rsu_address, self.rsu_station_id):
             self.sent += 1
 
-    def _on_receive(self, msg_type, msgs, envelopes, addr):
+    def _on_receive(self, msg_type, msg, envelopes, addr):
         sender = envelopes[0].station_id
         if self.rsu_station_id and sender != self.rsu_station_id:
             self.link.count('not_from_rsu')
@@ -50,7 +51,8 @@ class ObuLinkNode:
         if pub is None:
             self.link.count('unexpected_type')
             return
-        msg = merge_object_lists(msgs) if msg_type == MsgType.OBJECT_LIST_DOWN else msgs[0]
+        if msg_type == MsgType.OBJECT_LIST_DOWN:
+            msg = preserialised(compact_codec.to_v2x_list(msg))
         self.received += 1
         pub.publish(msg)
 

@@ -1,31 +1,42 @@
 """rospy side of the OBU<->RSU link shared by both bridge nodes: payload (de)serialisation,
-segmentation of object lists, the receive thread, parameters and diagnostics.
+the receive thread, parameters and diagnostics.
 
-Payloads are plain ROS 1 serialisations (genpy ``serialize``/``deserialize``, or the same bytes
-from :mod:`.list_codec` where the RSU handles object lists as arrays); each envelope
-carries the first 4 bytes of the message type's md5sum so a peer built with a different
-message definition is rejected as ``bad_payload`` instead of being misread.
+Payloads are ROS 1 serialisations: object lists as V2XCompactObjectList
+(:mod:`.compact_codec`, converted from and to the V2XObjectList of the ROS topics), advisories
+and signal states by genpy. Each envelope carries the first 4 bytes of the payload type's
+md5sum so a peer built with a different message definition is rejected as ``bad_payload``
+instead of being misread.
 """
 
 import io
-import math
 import threading
 import time
 
+import numpy as np
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from v2x_perception.rsu import security
+from v2x_perception.rsu import compact_codec, security
 from v2x_perception.rsu.envelope import MsgType, Reason, SecurityPolicy
+from v2x_perception.rsu.receiver_process import ReceiverProcess
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 
 
 def message_classes():
     """ROS message class per :class:`MsgType` (imported late: needs the built workspace)."""
-    from v2x_perception.msg import Advisory, SignalState, V2XObjectList
+    from v2x_perception.msg import Advisory, SignalState, V2XCompactObjectList
 
-    return {MsgType.OBJECT_LIST_UP: V2XObjectList, MsgType.OBJECT_LIST_DOWN: V2XObjectList,
-            MsgType.ADVISORY: Advisory, MsgType.SIGNAL_STATE: SignalState}
+    if V2XCompactObjectList._md5sum != compact_codec.MD5SUM:
+        raise ValueError('msg/V2XCompactObjectList.msg (md5sum %s) differs from the layout '
+                         'compact_codec implements (%s): update compact_codec' % (
+                             V2XCompactObjectList._md5sum, compact_codec.MD5SUM))
+    return {MsgType.OBJECT_LIST_UP: V2XCompactObjectList,
+            MsgType.OBJECT_LIST_DOWN: V2XCompactObjectList, MsgType.ADVISORY: Advisory,
+            MsgType.SIGNAL_STATE: SignalState}
+
+
+#: Message types whose payloads are object lists (compact_codec; several segments possible).
+LIST_TYPES = (MsgType.OBJECT_LIST_UP, MsgType.OBJECT_LIST_DOWN)
 
 
 def type_hash(msg_class) -> int:
@@ -44,38 +55,12 @@ def deserialize(msg_class, data: bytes):
     return msg
 
 
-def split_object_list(msg, max_payload_bytes: int):
-    """Serialise a V2XObjectList into as few payloads as fit ``max_payload_bytes`` each.
-
-    Every segment is a complete V2XObjectList (same header, ego and station) holding a share
-    of the objects, so a receiver can use each one alone (CPM segmentation does the same).
-    """
-    whole = serialize(msg)
-    if len(whole) <= max_payload_bytes:
-        return [whole]
-    objects = list(msg.objects)
-    count = max(2, int(math.ceil(len(whole) / float(max_payload_bytes))))
-    while count <= min(255, max(len(objects), 1)):
-        size = int(math.ceil(len(objects) / float(count)))
-        parts = []
-        for k in range(0, len(objects), size):
-            part = type(msg)(header=msg.header, station_id=msg.station_id,
-                             station_type=msg.station_type, ego_pose=msg.ego_pose,
-                             ego_velocity=msg.ego_velocity, objects=objects[k:k + size])
-            parts.append(serialize(part))
-        if all(len(p) <= max_payload_bytes for p in parts):
-            return parts
-        count += 1
-    raise ValueError('object list of %d bytes cannot be split into 255 segments of %d bytes'
-                     % (len(whole), max_payload_bytes))
-
-
-def merge_object_lists(msgs):
-    """The segments of one list as one V2XObjectList."""
-    out = msgs[0]
-    for m in msgs[1:]:
-        out.objects.extend(m.objects)
-    return out
+def preserialised(payload: bytes):
+    """A serialised message for ``Publisher.publish`` (rospy sends the bytes as they are;
+    header.seq stays as serialised)."""
+    msg = rospy.AnyMsg()
+    msg._buff = payload
+    return msg
 
 
 def _param(name, default, kind):
@@ -95,17 +80,18 @@ class LinkNode:
     ``replay_window``, ``max_datagram_bytes``, ``diagnostics_period_s``.
 
     :param name: diagnostics status name.
-    :param handler: called as ``handler(msg_type, [decoded payloads], envelopes, addr)`` for
-        every complete, authenticated, decoded list (from the receive thread).
-    :param decoders: ``{MsgType: decode([segment payloads])}`` for types not to be deserialised
-        into genpy messages (e.g. :func:`.list_codec.decode_lists`): the handler then gets
-        ``[decode(payloads)]``; a decoder raises ValueError on bad payloads.
+    :param handler: called as ``handler(msg_type, msg, envelopes, addr)`` for every complete,
+        authenticated, decoded message: object lists (all segments) as one
+        :class:`~.list_codec.DecodedList`, the other types as genpy messages. Called from the
+        receive thread, or with ``receive_in_process`` from :meth:`drain`.
+    :param receive_in_process: receive and authenticate in a child process
+        (:mod:`.receiver_process`) instead of a thread; the owner calls :meth:`drain`.
     """
 
-    def __init__(self, name: str, handler, default_port: int = 0, decoders=None):
+    def __init__(self, name: str, handler, default_port: int = 0,
+                 receive_in_process: bool = False):
         self.name = name
         self.handler = handler
-        self.decoders = dict(decoders or {})
         self.station_id = _param('~station_id', 0, int)
         if not 0 < self.station_id < 2 ** 32:
             raise ValueError('~station_id must be set to a station id in 1..2^32-1')
@@ -123,15 +109,21 @@ class LinkNode:
         if not len(trust) and require:
             rospy.logwarn('%s: empty trust store (~trust_store=%r): every datagram will be '
                           'rejected', name, trust_path)
-        self.policy = SecurityPolicy(trust, own_station_id=self.station_id,
-                                     require_signature=require,
-                                     max_age_s=_param('~max_age_s', 2.0, float),
-                                     max_future_s=_param('~max_future_s', 0.5, float),
-                                     replay_window=_param('~replay_window', 256, int))
+        policy = dict(own_station_id=self.station_id, require_signature=require,
+                      max_age_s=_param('~max_age_s', 2.0, float),
+                      max_future_s=_param('~max_future_s', 0.5, float),
+                      replay_window=_param('~replay_window', 256, int))
+        self.policy = SecurityPolicy(trust, **policy)
         self.endpoint = UdpEndpoint(bind, port, max_bytes)
         self.link = SecureLink(self.endpoint, self.station_id, signer, self.policy, max_bytes)
         self.classes = message_classes()
         self.hashes = {t: type_hash(c) for t, c in self.classes.items()}
+        self.receiver = None
+        self._remote_counters = {}
+        if receive_in_process:
+            self.receiver = ReceiverProcess(self.endpoint, trust_path, policy, max_bytes,
+                                            {t: self.hashes[t] for t in LIST_TYPES})
+            rospy.on_shutdown(self.receiver.close)
         self.extra_counters = {}
         self._lock = threading.Lock()
         self._last_counters = {}
@@ -144,17 +136,47 @@ class LinkNode:
                       self.station_id, *self.endpoint.address, len(trust))
 
     def start(self):
-        self._thread.start()
+        if self.receiver is None:
+            self._thread.start()
+
+    def drain(self):
+        """With ``receive_in_process``: deliver everything received since the last call (the
+        object lists decoded in one pass)."""
+        try:
+            items, records, counters, rejects = self.receiver.collect()
+            lists = [(e, p) for e, _, p in items if p is not None]
+            # The station column is the authenticated sender of each list.
+            lists = iter(compact_codec.decode_parsed(
+                [p for _, p in lists], np.frombuffer(records, dtype=compact_codec.RECORD_DTYPE),
+                [e[0].station_id for e, _ in lists]))
+        except (RuntimeError, ValueError) as e:
+            self.count('receive_errors')
+            rospy.logerr_throttle(5.0, '%s: %s' % (self.name, e))
+            return
+        self._remote_counters = counters
+        for reason, detail, addr in rejects:
+            self._on_reject(Reason(reason), detail, addr)
+        for envelopes, addr, p in items:
+            if p is None:
+                self._dispatch(envelopes, addr)
+            else:
+                self._deliver(envelopes[0].msg_type, next(lists), envelopes, addr)
 
     def count(self, key: str, n: int = 1):
         with self._lock:
             self.extra_counters[key] = self.extra_counters.get(key, 0) + n
 
     def send(self, msg_type: MsgType, msg, addr, destination_id: int = 0) -> bool:
-        """Serialise (segmenting object lists) and send one ROS message; never raises."""
+        """Serialise and send one ROS message (object lists: a V2XObjectList, sent compact and
+        segmented where needed); never raises."""
         try:
-            if msg_type in (MsgType.OBJECT_LIST_UP, MsgType.OBJECT_LIST_DOWN):
-                payloads = split_object_list(msg, self.link.max_payload_bytes)
+            if msg_type in LIST_TYPES:
+                payloads, bad_ids = compact_codec.from_v2x_list(serialize(msg),
+                                                                self.link.max_payload_bytes)
+                if bad_ids:
+                    self.count('source_ids_left_out', bad_ids)
+                    rospy.logwarn_throttle(10.0, '%s: %d source_ids are not "station:object" '
+                                           'and were left out' % (self.name, bad_ids))
             else:
                 payloads = [serialize(msg)]
         except Exception as e:  # a bad message must not kill the node
@@ -208,24 +230,38 @@ class LinkNode:
             if any(e.type_hash not in (0, self.hashes[msg_type]) for e in envelopes):
                 raise ValueError('message definition differs (type hash %08x, expected %08x)' % (
                     envelopes[0].type_hash, self.hashes[msg_type]))
-            decode = self.decoders.get(msg_type)
-            msgs = [decode([e.payload for e in envelopes])] if decode else [
-                deserialize(cls, e.payload) for e in envelopes]
+            if msg_type in LIST_TYPES:
+                msg = compact_codec.decode_lists([e.payload for e in envelopes],
+                                                 envelopes[0].station_id)
+            elif len(envelopes) != 1:
+                raise ValueError('%d segments' % len(envelopes))
+            else:
+                msg = deserialize(cls, envelopes[0].payload)
         except Exception as e:
             self.policy.count(Reason.BAD_PAYLOAD)
             rospy.logwarn_throttle(5.0, '%s: bad %s payload from station %d: %s' % (
                 self.name, msg_type.name, envelopes[0].station_id, e))
             return
-        self.handler(msg_type, msgs, envelopes, addr)
+        self._deliver(msg_type, msg, envelopes, addr)
+
+    def _deliver(self, msg_type, msg, envelopes, addr):
+        if msg_type in LIST_TYPES and msg.dropped:
+            self.count('non_finite_objects', msg.dropped)
+            rospy.logwarn_throttle(5.0, '%s: station %d sent %d objects with a non-finite '
+                                   'state; left out' % (self.name, envelopes[0].station_id,
+                                                         msg.dropped))
+        self.handler(msg_type, msg, envelopes, addr)
 
     def counters(self):
         c = self.policy.snapshot()
+        c['incomplete_lists'] = self.link.assembler.incomplete
+        for k, v in self._remote_counters.items():  # the receiver process's checks
+            c[k] = c.get(k, 0) + v
         with self._lock:
             c.update(self.extra_counters)
         c['sent_datagrams'] = self.link.sent_datagrams
         c['sent_bytes'] = self.link.sent_bytes
         c['send_errors'] = self.link.send_errors
-        c['incomplete_lists'] = self.link.assembler.incomplete
         return c
 
     def _publish_diagnostics(self, _event=None, extra=None):

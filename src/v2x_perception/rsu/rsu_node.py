@@ -14,13 +14,13 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import numpy as np  # noqa: E402
 import rospy
 
-from v2x_perception.rsu import list_codec
+from v2x_perception.rsu import compact_codec, list_codec
 from v2x_perception.rsu.batch import EGO_OBJECT_ID
 from v2x_perception.rsu.envelope import MsgType
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
 from v2x_perception.rsu.polar_filter import RangeModel, localise_flat, select_flat
 from v2x_perception.rsu.recommender import Recommender, RecommenderConfig
-from v2x_perception.rsu.ros_link import LinkNode
+from v2x_perception.rsu.ros_link import LinkNode, preserialised
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
 from v2x_perception.v2x.objects import StationType
 from v2x_perception.node_runner import run_node
@@ -38,8 +38,6 @@ def parse_address(text, default_port=DEFAULT_PORT):
 
 def _dataclass_from_params(cls, ns, **fixed):
     """Fill a config dataclass from the private parameters under ``ns`` (unknown keys warn)."""
-    import dataclasses
-
     values = rospy.get_param(ns, {}) or {}
     names = {f.name for f in dataclasses.fields(cls)}
     for key in sorted(set(values) - names):
@@ -97,29 +95,27 @@ class RsuNode:
         # keeps the order of everything sent.
         self._sender = ThreadPoolExecutor(1, thread_name_prefix='rsu-send')
         self._sending = []  # the previous cycle's sends: (is an object list, future)
+        # Receiving and verifying a hundred lists per cycle needs a core of its own.
         self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT,
-                             decoders={MsgType.OBJECT_LIST_UP: list_codec.decode_lists})
+                             receive_in_process=True)
         self.link.status_values = self._status_values
         self.timer = rospy.Timer(rospy.Duration(self.period_s), self._cycle)
         self.link.start()
 
-    def _on_receive(self, msg_type, msgs, envelopes, addr):
+    def _on_receive(self, msg_type, olist, envelopes, addr):
         if msg_type != MsgType.OBJECT_LIST_UP:
             self.link.count('unexpected_type')
             rospy.logwarn_throttle(5.0, 'rsu: ignoring %s from station %d' % (
                 msg_type.name, envelopes[0].station_id))
             return
-        olist = msgs[0]  # all segments in one (list_codec.decode_lists)
         sid = envelopes[0].station_id
         if olist.station_id != sid:
             # The envelope's authenticated id wins; a mismatch hints at misconfiguration.
             self.link.count('station_id_mismatch')
             rospy.logwarn_throttle(5.0, 'rsu: list claims station %d inside an envelope signed '
                                    'by %d; using %d' % (olist.station_id, sid, sid))
-        objects = dataclasses.replace(olist.objects,
-                                      station=np.full(len(olist.objects), sid, dtype=np.int64))
-        with self._lock:
-            self.store.update(sid, olist.stamp_s, olist.ego, objects,
+        with self._lock:  # the objects' station column is already the envelope's id
+            self.store.update(sid, olist.stamp_s, olist.ego, olist.objects,
                               rospy.Time.now().to_sec(), addr)
 
     def _range(self, sid):
@@ -136,6 +132,7 @@ class RsuNode:
 
     def _run_cycle(self):
         wall = rospy.get_time()
+        self.link.drain()
         now = rospy.Time.now()
         t = now.to_sec()
         with self._lock:
@@ -146,14 +143,14 @@ class RsuNode:
         signal = self.optimizer.step(t, fused.batch)
         signal_msg = self._signal_msg(now, signal)
         self.signal_pub.publish(signal_msg)
-        # Every outgoing list is serialised straight from the arrays (list_codec): source ids
-        # once per fused object, the fixed part of all sent objects in one structured array.
-        tails = self.source_ids.tails(fused.station, fused.object_id, fused.order,
-                                      fused.starts)
+        # rsu/fused_objects is serialised straight from the arrays (list_codec).
         if self.fused_pub.get_num_connections():
-            self.fused_pub.publish(self._any_msg(list_codec.encode_segments(
-                self._head(now, self.frame_id),
-                list_codec.object_records(fused.batch, tails.count), tails, None)[0]))
+            tails = self.source_ids.tails(fused.station, fused.object_id, fused.order,
+                                          fused.starts)
+            head = list_codec.encode_head(now.secs, now.nsecs, self.frame_id,
+                                          self.link.station_id, int(StationType.ROADSIDE_UNIT))
+            self.fused_pub.publish(preserialised(list_codec.encode(
+                head, list_codec.object_records(fused.batch, tails.count), tails)))
         # Vehicle poses predicted to the fusion stamp: the local frame of the sent lists.
         vehicles = []
         for e in entries:
@@ -171,9 +168,12 @@ class RsuNode:
             idx, owner = idx[keep], owner[keep]
             offsets = np.r_[0, np.cumsum(np.bincount(owner, minlength=len(entries)))]
         local = localise_flat(fused.batch, idx, offsets, vehicles)
-        local_tails = tails.take(idx)
-        records = list_codec.object_records(local, local_tails.count)
-        head = self._head(now, self.vehicle_frame_id)
+        # The downlink lists (compact_codec): the records of all vehicles in one array.
+        sources = compact_codec.Sources.from_groups(fused.station, fused.object_id, fused.order,
+                                                    fused.starts).take(idx)
+        records = compact_codec.object_records(local, sources.count)
+        head = compact_codec.encode_head(now.secs, now.nsecs, self.vehicle_frame_id,
+                                         self.link.station_id, int(StationType.ROADSIDE_UNIT))
         max_payload = self.link.link.max_payload_bytes
         # At most one cycle's sends in flight: wait for the previous cycle's.
         self._finish_sending()
@@ -188,8 +188,8 @@ class RsuNode:
                 continue
             addrs.append(addr)
             try:
-                payloads = list_codec.encode_segments(head, records, local_tails, max_payload,
-                                                      range(offsets[k], offsets[k + 1]))
+                payloads = compact_codec.encode_segments(head, records, sources, max_payload,
+                                                         range(offsets[k], offsets[k + 1]))
             except ValueError as exc:
                 self.link.send_failed(MsgType.OBJECT_LIST_DOWN, addr, exc)
                 payloads = None
@@ -214,17 +214,6 @@ class RsuNode:
             if f.result() and is_list:
                 self.sent_lists += 1
         self._sending = []
-
-    def _head(self, stamp, frame_id):
-        return list_codec.encode_head(stamp.secs, stamp.nsecs, frame_id, self.link.station_id,
-                                      int(StationType.ROADSIDE_UNIT))
-
-    @staticmethod
-    def _any_msg(payload):
-        """A pre-serialised message for ``Publisher.publish`` (header.seq stays 0)."""
-        msg = rospy.AnyMsg()
-        msg._buff = payload
-        return msg
 
     def _signal_msg(self, stamp, s):
         msg = self.SignalState(phase=int(s.phase), remaining=s.remaining_s,

@@ -40,6 +40,15 @@ class UdpEndpoint:
         self.sock.bind((host, port))
         self.sock.setblocking(False)
 
+    @classmethod
+    def from_socket(cls, sock: socket.socket, max_bytes: int = UDP_MAX_BYTES) -> 'UdpEndpoint':
+        """Wrap an already bound socket (e.g. inherited by a child process)."""
+        endpoint = cls.__new__(cls)
+        endpoint.max_bytes = max_bytes
+        endpoint.sock = sock
+        sock.setblocking(False)
+        return endpoint
+
     @property
     def address(self) -> Address:
         return self.sock.getsockname()
