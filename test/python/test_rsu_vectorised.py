@@ -198,6 +198,73 @@ def test_components_and_split_equal_reference(seed, n, stations, spread, same_pl
     assert key.shape[1] == n
 
 
+def tie_prone_batch(rng, mode):
+    """Random batches, some built so that distances tie (quantised positions, one covariance)
+    or many pairs lie beyond d2 = 15.9, where _mutual_best's clipped keys tie."""
+    n = int(rng.integers(2, 300))
+    stations = tuple(int(s) for s in rng.choice(np.arange(1, 40), int(rng.integers(1, 10)),
+                                                replace=False))
+    b = random_batch(rng, n, stations, float(rng.choice([0.5, 2.0, 5.0, 15.0])),
+                     classes=(1, 2) if mode % 2 else (1,), same_place=mode == 4)
+    if mode == 1:
+        b.pos = np.round(b.pos * 2) / 2
+        b.pos_cov[:] = np.eye(2) * 0.3
+    elif mode == 2:
+        b.pos_cov *= 4.0
+    elif mode == 3:
+        b.pos = np.round(b.pos, 1) + 1e6  # far from the origin
+    return b
+
+
+@pytest.mark.parametrize('seed,n,stations,spread,same_place', CASES)
+def test_grid_pairs_equal_tree_pairs(seed, n, stations, spread, same_place):
+    rng = np.random.default_rng(seed)
+    for cap in (10.0, 0.5):  # the pre-gate radius from the covariances, or capped
+        f = Fuser(FusionConfig(max_gate_distance_m=cap))
+        b = prepared(f, random_batch(rng, n, stations, spread, same_place=same_place), 10.0)
+        if n < 2:
+            return
+        got, want = f._gated_pairs_grid(b), f._gated_pairs(b)
+        # The same pairs with bit-identical d2, in another order.
+        key = [sorted(zip(np.minimum(i, j).tolist(), np.maximum(i, j).tolist(),
+                          d2.view(np.int64).tolist())) for i, j, d2 in (got, want)]
+        assert key[0] == key[1]
+    b.pos[0, 0] = np.nan  # the KD-tree path keeps its own handling of such input
+    assert f._gated_pairs_grid(b) is None
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_clusters_equal_tree_order(seed):
+    """The grid + untied mutual-best path gives _clusters_tree_order's labels (the previous
+    algorithm on the KD-tree's pair order); tie-prone inputs reach both the cases where ties
+    provably decide nothing and the fallback to the tree order."""
+    rng = np.random.default_rng(seed)
+    calls = {'tree': 0, 'ties_irrelevant': 0}
+    tree, decide = Fuser._clusters_tree_order, F._ties_decide_nothing
+
+    def counted_tree(self, b):
+        calls['tree'] += 1
+        return tree(self, b)
+
+    def counted_decide(*args):
+        out = decide(*args)
+        calls['ties_irrelevant'] += out
+        return out
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Fuser, '_clusters_tree_order', counted_tree)
+        mp.setattr(F, '_ties_decide_nothing', counted_decide)
+        trials = 60
+        for t in range(trials):
+            cfg = FusionConfig(gate_probability=float(rng.choice([0.99, 0.9999, 0.999999])),
+                               max_gate_distance_m=float(rng.choice([1.0, 10.0])))
+            fast, ref = Fuser(cfg), Fuser(cfg)
+            b = prepared(fast, tie_prone_batch(rng, t % 5), 10.0)
+            assert np.array_equal(fast._clusters(b), tree(ref, b))
+            assert fast.last_split_components == ref.last_split_components
+    assert 0 < calls['tree'] < trials // 2 and calls['ties_irrelevant'] > 0
+
+
 def test_dense_index_and_stable_argsort_edge_cases():
     rng = np.random.default_rng(8)
     for v in (np.zeros(0, np.int64), np.array([5]), np.array([3, 3, 3]), rng.integers(0, 9, 50),

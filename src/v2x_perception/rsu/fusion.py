@@ -4,8 +4,9 @@ One cycle (:meth:`Fuser.fuse`):
 
 1. **Time alignment.** Every station's objects are predicted to the common fusion stamp with
    the constant-velocity model (position covariance grows by ``vel_cov * dt^2``).
-2. **Gating.** Candidate pairs come from a KD-tree radius query (radius bounded by the largest
-   covariance so no pair inside the gate is missed); a pair is kept if both objects have the
+2. **Gating.** Candidate pairs come from a uniform grid of cells one pre-gate radius wide
+   (radius bounded by the largest covariance so no pair inside the gate is missed; KD-trees
+   where the grid does not apply); a pair is kept if both objects have the
    same class, come from different stations and their squared Mahalanobis distance
    ``d^T (P_i + P_j)^-1 d`` is below the chi-square quantile (2 dof, ``gate_probability``).
 3. **Association.** Gated pairs form a graph; each connected component is one object, unless
@@ -29,6 +30,7 @@ One cycle (:meth:`Fuser.fuse`):
 """
 
 import dataclasses
+import itertools
 import math
 from typing import Dict, List, Optional, Tuple
 
@@ -321,6 +323,235 @@ def _first_per_group(group: np.ndarray, order: np.ndarray) -> np.ndarray:
     return order[np.r_[True, g[1:] != g[:-1]]] if len(g) else order
 
 
+def _order_by(major: np.ndarray, minor: np.ndarray) -> np.ndarray:
+    """``np.lexsort((minor, major))`` for non-negative ints; two linear-time radix passes when
+    both fit 16 bits (same permutation: a stable sort is unique)."""
+    if len(major) and major.max() < 2 ** 16 and minor.max() < 2 ** 16 and \
+            major.min() >= 0 and minor.min() >= 0:
+        o = np.argsort(minor.astype(np.uint16), kind='stable')
+        return o[np.argsort(major.astype(np.uint16)[o], kind='stable')]
+    return np.lexsort((minor, major))
+
+
+def _expand_ranges(owner: np.ndarray, start: np.ndarray, count: np.ndarray):
+    """``(np.repeat(owner, count), concatenated aranges start[k] .. start[k] + count[k] - 1)``,
+    built with two cumulative sums (cheaper than repeat for many short ranges)."""
+    nz = np.flatnonzero(count)
+    owner, start, count = owner[nz], start[nz], count[nz]
+    total = int(count.sum())
+    at = np.cumsum(count) - count  # where each range begins in the output
+    step = np.ones(total, dtype=np.int64)
+    if total:
+        step[at[0]] = start[0]
+        step[at[1:]] = start[1:] - (start[:-1] + count[:-1] - 1)
+    jump = np.zeros(total, dtype=np.int64)
+    if total:
+        jump[at[0]] = owner[0]
+        jump[at[1:]] = owner[1:] - owner[:-1]
+    return np.cumsum(jump), np.cumsum(step)
+
+
+def _grid_pairs(x: np.ndarray, y: np.ndarray, cls: np.ndarray, r: float):
+    """All pairs of rows of one class within ``r``, by a uniform grid instead of a KD-tree.
+
+    Returns ``(o, p, q, dx, dy, dxx, dyy)``: rows sorted by cell ``o``, each pair once as
+    positions ``p, q`` in that order, ``dx = x[o[p]] - x[o[q]]`` (and dy), their squares; a
+    pair is in iff ``dxx + dyy <= r * r``, cKDTree.query_pairs' own test. None (use the tree)
+    if the coordinates are not finite or the grid would not fit int64 keys.
+    """
+    n = len(x)
+    if n < 2 or not (r > 0 and np.isfinite(x).all() and np.isfinite(y).all()):
+        return None
+    # Cells a hair wider than r: two points within r are never two cells apart, whatever the
+    # rounding of the cell coordinates.
+    cell = r * (1.0 + 1e-6)
+    fx = np.floor((x - x.min()) / cell)
+    fy = np.floor((y - y.min()) / cell)
+    c = cls - cls.min()
+    if c.max() >= 64:  # sparse class values: one plane per class present
+        c = np.unique(cls, return_inverse=True)[1]
+    # Column 0 and w - 1 and row h - 1 stay empty, so neighbour keys never wrap to another row
+    # or class.
+    w, h, planes = int(fx.max()) + 3, int(fy.max()) + 2, int(c.max()) + 1
+    if float(w) * h * planes >= 2.0 ** 62:
+        return None
+    cells = w * h * planes
+    key = (c * h + fy.astype(np.int64)) * w + fx.astype(np.int64) + 1
+    if cells <= 2 ** 32:
+        o = _order_by(key >> 16, key & 0xFFFF)
+    else:
+        o = np.argsort(key, kind='stable')
+    ks = key[o]
+    # Each point pairs with the later points of its cell and the cell to its right (one key
+    # range), and with the three cells of the next row (another range).
+    if cells <= 8 * n + 65536:  # a table of cell starts
+        first = np.zeros(cells + w + 3, dtype=np.int64)
+        np.cumsum(np.bincount(key, minlength=cells), out=first[1:cells + 1])
+        first[cells + 1:] = n
+        end1, start2, end2 = first[ks + 2], first[ks + (w - 1)], first[ks + (w + 2)]
+    else:
+        end1 = np.searchsorted(ks, ks + 1, 'right')
+        start2 = np.searchsorted(ks, ks + (w - 1), 'left')
+        end2 = np.searchsorted(ks, ks + (w + 1), 'right')
+    own = np.arange(n)
+    p, q = _expand_ranges(np.r_[own, own], np.r_[own + 1, start2],
+                          np.r_[end1 - own - 1, end2 - start2])
+    xs, ys = x[o], y[o]
+    dx = np.take(xs, p)
+    dx -= np.take(xs, q)
+    dy = np.take(ys, p)
+    dy -= np.take(ys, q)
+    dxx, dyy = dx * dx, dy * dy
+    near = np.flatnonzero(dxx + dyy <= r * r)
+    return (o, np.take(p, near), np.take(q, near), np.take(dx, near), np.take(dy, near),
+            np.take(dxx, near), np.take(dyy, near))
+
+
+def _mutual_best_untied(i, j, d2, station_index, n_st):
+    """:meth:`Fuser._mutual_best` (same float sort keys, bit for bit) without its float sort:
+    each object's closest neighbour per station as the minimum of its group.
+
+    Returns ``(best, tied)``: per directed edge (``i -> j`` then ``j -> i``) whether it is its
+    group's closest, and the groups whose minimum is tied (each an array of its tied directed
+    edges; ``best`` holds the first of them), where the unstable sort's pick depends on the
+    edge order.
+    """
+    m = len(i)
+    if m == 0:
+        return np.zeros(0, dtype=bool), []
+    both_i, to_st = np.r_[i, j], station_index[np.r_[j, i]]
+    key = (both_i * n_st + to_st) * 16.0 + np.minimum(np.r_[d2, d2], 15.9)
+    order = _order_by(both_i, to_st)
+    g_i, g_st, k = both_i[order], to_st[order], key[order]
+    new_group = np.r_[True, (g_i[1:] != g_i[:-1]) | (g_st[1:] != g_st[:-1])]
+    group = np.cumsum(new_group) - 1
+    is_low = k == np.minimum.reduceat(k, np.flatnonzero(new_group))[group]
+    tied = []
+    if np.count_nonzero(is_low) != int(group[-1]) + 1:
+        lows = np.flatnonzero(is_low)
+        again = group[lows[1:]] == group[lows[:-1]]
+        is_low[lows[1:][again]] = False  # all but the first low of a group
+        shared = lows[np.r_[again, False] | np.r_[False, again]]
+        tied = np.split(order[shared], np.flatnonzero(np.diff(group[shared])) + 1)
+    best = np.empty(2 * m, dtype=bool)
+    best[order] = is_low
+    return best, tied
+
+
+def _component_outcome(station, ei, ej, ed):
+    """Association inside one component (stations of its k rows, edges as local row pairs):
+    (components, final labels), both numbered by first appearance, as ``Fuser._components``
+    and ``Fuser._split`` would give them; None if _split's pair order would decide."""
+    k = len(station)
+    parent = list(range(k))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, c in zip(ei, ej):
+        a, c = find(a), find(c)
+        if a != c:
+            parent[c] = a
+    comp = [find(a) for a in range(k)]
+    seen, bad = set(), set()
+    for a in range(k):
+        if (comp[a], station[a]) in seen:
+            bad.add(comp[a])
+        seen.add((comp[a], station[a]))
+    final = list(comp)
+    if bad:
+        edges = sorted((d, a, c) for d, a, c in zip(ed, ei, ej) if comp[a] in bad)
+        if any(x[0] == y[0] for x, y in zip(edges, edges[1:])):
+            return None
+        parent = list(range(k))
+        mask = [1 << s for s in station]
+        for _, a, c in edges:
+            a, c = find(a), find(c)
+            if a != c and not mask[a] & mask[c]:
+                parent[c] = a
+                mask[a] |= mask[c]
+        final = [(1, find(a)) if comp[a] in bad else (0, comp[a]) for a in range(k)]
+
+    def numbered(labels):
+        first = {}
+        return tuple(first.setdefault(v, len(first)) for v in labels)
+
+    return numbered(comp), numbered(final)
+
+
+def _ties_decide_nothing(labels, i, j, d2, best, tied, station_index, limit=64) -> bool:
+    """True if every way of breaking the ``tied`` groups' ties (:func:`_mutual_best_untied`)
+    gives the same association of their components, so the edge order cannot matter."""
+    m = len(i)
+    both_i = np.r_[i, j]
+    by_comp: Dict[int, list] = {}
+    for t in tied:
+        by_comp.setdefault(int(labels[both_i[t[0]]]), []).append(t)
+    for comp, groups in by_comp.items():
+        if math.prod(len(t) for t in groups) > limit:
+            return False
+        rows = np.flatnonzero(labels == comp)
+        edges = np.flatnonzero(labels[i] == comp)
+        ei, ej = np.searchsorted(rows, i[edges]).tolist(), np.searchsorted(rows, j[edges]).tolist()
+        ed, st = d2[edges].tolist(), np.unique(station_index[rows], return_inverse=True)[1]
+        st = st.tolist()
+        outcomes = set()
+        for picks in itertools.product(*groups):
+            b = best.copy()
+            for t, pick in zip(groups, picks):
+                b[t] = False
+                b[pick] = True
+            keep = (b[edges] & b[m + edges]).tolist()
+            outcome = _component_outcome(st, [a for a, kk in zip(ei, keep) if kk],
+                                         [c for c, kk in zip(ej, keep) if kk],
+                                         [d for d, kk in zip(ed, keep) if kk])
+            if outcome is None:
+                return False
+            outcomes.add(outcome)
+            if len(outcomes) > 1:
+                return False
+    return True
+
+
+def _first_labels(labels: np.ndarray) -> np.ndarray:
+    """Row of the first occurrence of each label, for labels numbered in order of first
+    occurrence (connected_components numbers them so)."""
+    if not len(labels):
+        return np.zeros(0, dtype=np.int64)
+    seen = np.maximum.accumulate(labels)
+    return np.flatnonzero(np.r_[True, labels[1:] > seen[:-1]])
+
+
+def _recomponent(labels, in_bad, i, j, station_index):
+    """``Fuser._components`` of the graph whose edges in the components ``in_bad`` of
+    ``labels`` are now ``(i, j)`` (edges elsewhere unchanged): only those components are
+    traversed again, and the labels are connected_components' numbering on the whole graph
+    (by smallest row)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(labels)
+    rows = np.flatnonzero(in_bad[labels])
+    local = np.empty(n, dtype=np.int64)
+    local[rows] = np.arange(len(rows))
+    graph = coo_matrix((np.ones(len(i)), (local[i], local[j])), shape=(len(rows),) * 2)
+    graph.has_canonical_format = True
+    _, sub = connected_components(graph.tocsr(), directed=False)
+    # Every row's component as its smallest row, then ranked: the whole graph's numbering.
+    smallest = _first_labels(labels)[labels]
+    smallest[rows] = rows[_first_labels(sub)][sub]
+    rank = np.cumsum(smallest == np.arange(n)) - 1
+    new = rank[smallest]
+    # A station twice can only be left in the new components.
+    order = _order_by(sub, station_index[rows])
+    ls, ss = sub[order], station_index[rows][order]
+    dup = np.flatnonzero((ls[1:] == ls[:-1]) & (ss[1:] == ss[:-1])) + 1
+    return new, np.unique(new[rows[order[dup]]])
+
+
 class Fuser:
     """Fuses the objects of all stations, cycle after cycle, keeping fused ids stable."""
 
@@ -334,12 +565,18 @@ class Fuser:
         self.last_split_components = 0
 
     # -- association --------------------------------------------------------------------------
+    def _gate_radius(self, b: ObjectBatch) -> float:
+        """Pre-gate radius: no pair inside the chi-square gate is farther apart."""
+        return min(self.config.max_gate_distance_m,
+                   math.sqrt(self.gate * 2.0 * float(_max_eig2(b.pos_cov).max())))
+
     def _gated_pairs(self, b: ObjectBatch):
-        """Candidate pairs (i, j, d2) of different stations, same class, inside the gate."""
+        """Candidate pairs (i, j, d2) of different stations, same class, inside the gate, in
+        the order of one KD-tree per class (the order :meth:`_clusters_tree_order` breaks ties
+        by)."""
         from scipy.spatial import cKDTree
 
-        radius = min(self.config.max_gate_distance_m,
-                     math.sqrt(self.gate * 2.0 * float(_max_eig2(b.pos_cov).max())))
+        radius = self._gate_radius(b)
         # Per class, every quantity the gate needs as a contiguous 1-D array, indexed by the
         # tree's local row numbers (much cheaper than (N, 2) / (N, 2, 2) gathers).
         pc = b.pos_cov
@@ -413,8 +650,79 @@ class Fuser:
         dup = (ls[1:] == ls[:-1]) & (ss[1:] == ss[:-1])
         return labels, np.unique(ls[1:][dup])
 
+    def _gated_pairs_grid(self, b: ObjectBatch):
+        """The pairs of :meth:`_gated_pairs` (same set, bit-identical d2) from a grid instead
+        of KD-trees, in another order; None where the grid does not apply."""
+        found = _grid_pairs(b.pos[:, 0], b.pos[:, 1], b.cls, self._gate_radius(b))
+        if found is None:
+            return None
+        o, p, q, dx, dy, dxx, dyy = found
+        pc = b.pos_cov
+        # Per-row quantities in cell order, so the pair gathers read nearby memory.
+        ca, cc = np.take(pc[:, 0, 0], o), np.take(pc[:, 1, 1], o)
+        cb = np.take(0.5 * (pc[:, 0, 1] + pc[:, 1, 0]), o)
+        st = np.take(b.station, o)
+        sa = np.take(ca, p)
+        sa += np.take(ca, q)
+        sb = np.take(cb, p)
+        sb += np.take(cb, q)
+        sc = np.take(cc, p)
+        sc += np.take(cc, q)
+        # _gated_pairs' formula operation by operation (dx, dy may have the other sign, which
+        # changes no product here).
+        d2 = (dxx * sc - 2.0 * dx * dy * sb + dyy * sa) / (sa * sc - sb * sb)
+        keep = np.flatnonzero((d2 <= self.gate) & (np.take(st, p) != np.take(st, q)))
+        return np.take(o, np.take(p, keep)), np.take(o, np.take(q, keep)), np.take(d2, keep)
+
     def _clusters(self, b: ObjectBatch) -> np.ndarray:
-        """Cluster label per row of ``b`` (already predicted and regularised)."""
+        """Cluster label per row of ``b`` (already predicted and regularised).
+
+        Labels equal :meth:`_clusters_tree_order`'s. Its decisions depend on the order of the
+        pairs only where sort keys tie (its unstable sort picks among equal keys, and keys clip
+        d2 at 15.9); the fast path finds its pairs in another order, so where such a tie could
+        change the result it leaves the cycle to the tree-order path.
+        """
+        n = len(b)
+        if n < 2:
+            return np.arange(n)
+        pairs = self._gated_pairs_grid(b)
+        labels = None if pairs is None else self._associate(n, *pairs, b.station)
+        return self._clusters_tree_order(b) if labels is None else labels
+
+    def _associate(self, n, i, j, d2, station) -> Optional[np.ndarray]:
+        """Labels from the gated pairs in any order, or None if a tie makes them depend on it
+        (the steps of :meth:`_clusters_tree_order`; its second components pass only on the
+        components that held a station twice)."""
+        station_index = _dense_index(station)
+        n_st = int(station_index.max()) + 1
+        if n * n_st * 16.0 >= 2.0 ** 48:  # keys of neighbouring groups could round together
+            return None
+        by_station = _stable_argsort_small(station_index)
+        labels, bad = self._components(n, i, j, station, station_index, by_station)
+        if len(bad):
+            in_bad = np.zeros(int(labels.max()) + 1, dtype=bool)
+            in_bad[bad] = True
+            conflict = np.flatnonzero(in_bad[labels[i]])
+            i, j, d2 = i[conflict], j[conflict], d2[conflict]
+            best, tied = _mutual_best_untied(i, j, d2, station_index, n_st)
+            if tied and not _ties_decide_nothing(labels, i, j, d2, best, tied, station_index):
+                return None
+            keep = best[:len(i)] & best[len(i):]
+            i, j, d2 = i[keep], j[keep], d2[keep]
+            labels, bad = _recomponent(labels, in_bad, i, j, station_index)
+            if len(bad):
+                in_bad = np.zeros(int(labels.max()) + 1, dtype=bool)
+                in_bad[bad] = True
+                ed = np.sort(d2[in_bad[labels[i]]])
+                if np.any(ed[1:] == ed[:-1]):
+                    return None  # _split takes equal distances in pair order
+        self.last_split_components = len(bad)
+        if len(bad):
+            labels = self._split(labels, bad, i, j, d2, station)
+        return labels
+
+    def _clusters_tree_order(self, b: ObjectBatch) -> np.ndarray:
+        """:meth:`_clusters` on the KD-tree pair order (the reference the fast path equals)."""
         n = len(b)
         if n < 2:
             return np.arange(n)
