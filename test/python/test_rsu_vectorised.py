@@ -152,6 +152,47 @@ def ref_fuse_clusters(b, labels, crit):
     return {f: np.array(v) for f, v in out.items()}, order, groups
 
 
+def prev_fuse_clusters(b, labels, crit):
+    """The previous Fuser._fuse_clusters: one _ci_components call per rank, on (2, n) stacks."""
+    order = F._cluster_order(labels, b.station, b.object_id)
+    lab = labels[order]
+    starts = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
+    sizes = np.diff(np.r_[starts, len(lab)])
+    n = len(starts)
+    by_size = F._stable_argsort_small(sizes.max() - sizes)
+    sz, at = sizes[by_size], starts[by_size]
+    pc, vc = b.pos_cov.reshape(-1, 4), b.vel_cov.reshape(-1, 4)
+
+    def gather(p, v):
+        return np.stack([p[order], v[order]])
+
+    mx1, mx2 = gather(b.pos[:, 0], b.vel[:, 0]), gather(b.pos[:, 1], b.vel[:, 1])
+    mp11, mp22 = gather(pc[:, 0], vc[:, 0]), gather(pc[:, 3], vc[:, 3])
+    mp12 = gather(0.5 * (pc[:, 1] + pc[:, 2]), 0.5 * (vc[:, 1] + vc[:, 2]))
+    x1, x2, p11, p12, p22 = (v[:, at] for v in (mx1, mx2, mp11, mp12, mp22))
+    tr_all = mp11[0] + mp22[0]
+    best, best_tr = at.copy(), tr_all[at]
+    for rank in range(1, int(sz[0])):
+        m = int(np.count_nonzero(sz > rank))
+        rows = at[:m] + rank
+        (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]), _ = F._ci_components(
+            (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]),
+            (mx1[:, rows], mx2[:, rows]), (mp11[:, rows], mp12[:, rows], mp22[:, rows]), crit)
+        tr = tr_all[rows]
+        better = np.flatnonzero(tr < best_tr[:m])
+        best[better], best_tr[better] = rows[better], tr[better]
+    back = np.empty(n, dtype=np.int64)
+    back[by_size] = np.arange(n)
+    x1, x2, p11, p12, p22 = (v[:, back] for v in (x1, x2, p11, p12, p22))
+    best = order[best[back]]
+    return order, starts, {
+        'pos': np.stack([x1[0], x2[0]], axis=1),
+        'pos_cov': F._cov_from_components(p11[0], p12[0], p22[0]),
+        'vel': np.stack([x1[1], x2[1]], axis=1),
+        'vel_cov': F._cov_from_components(p11[1], p12[1], p22[1]),
+        'yaw': b.yaw[best], 'z': b.z[best], 'dims': b.dims[best]}
+
+
 def ref_select(points, vehicles):
     return [np.flatnonzero(in_range(points, pos, yaw, model)) for pos, yaw, model in vehicles]
 
@@ -312,6 +353,39 @@ def test_fuse_clusters_equal_sequential_ci(criterion, seed, n, stations, spread,
             assert np.allclose(got, val, rtol=1e-9, atol=1e-12), name
         else:
             assert np.array_equal(got, val), name
+
+
+@pytest.mark.parametrize('criterion', ['trace', 'det'])
+@pytest.mark.parametrize('seed', range(5))
+def test_fuse_clusters_bit_identical_to_previous(criterion, seed):
+    rng = np.random.default_rng(seed)
+    for mode in range(5):
+        b = tie_prone_batch(rng, mode)
+        if mode == 2:  # junk covariances a sender may send (regularised, or inf / 0 after it)
+            k = rng.integers(0, len(b), max(1, len(b) // 8))
+            b.pos_cov[k] = rng.choice([np.nan, np.inf, 1e200, 1e-300, 0.0, -1.0])
+            b.vel_cov[k[::2]] = np.eye(2) * rng.choice([1e-12, 1e12])
+        f = Fuser(FusionConfig(ci_criterion=criterion))
+        with np.errstate(all='ignore'):
+            b = prepared(f, b, 10.0)
+            labels = f._clusters(b)
+            fused, order, starts = f._fuse_clusters(b, labels)
+            want_order, want_starts, want = prev_fuse_clusters(b, labels, criterion)
+        assert np.array_equal(order, want_order) and np.array_equal(starts, want_starts)
+        for name, val in want.items():
+            got = getattr(fused, name)
+            assert got.shape == val.shape and got.tobytes() == val.tobytes(), (mode, name)
+
+
+def test_clip_unit_equals_clip_then_nan_to_zero():
+    special = np.array([-0.0, 0.0, np.nan, -np.nan, np.inf, -np.inf, 0.5, -3.0, 7.0, 1.0, 1e-320,
+                        -1e-320, np.nextafter(1.0, 2.0), np.nextafter(0.0, -1.0)])
+    rng = np.random.default_rng(3)
+    for n in (1, 3, 8, 17, 1000):  # scalar tails and SIMD bodies
+        r = rng.choice(special, (2, n))
+        want = np.clip(r, 0.0, 1.0)
+        want = np.where(np.isnan(want), 0.0, want)
+        assert F._clip_unit(r.copy()).tobytes() == want.tobytes()
 
 
 def test_ci_components_equal_covariance_intersection():

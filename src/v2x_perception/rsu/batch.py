@@ -21,6 +21,17 @@ def source_key(station, object_id):
     return (np.asarray(station, dtype=np.int64) << 32) | np.asarray(object_id, dtype=np.int64)
 
 
+def argsort_pairs(major: np.ndarray, minor: np.ndarray) -> np.ndarray:
+    """``np.lexsort((minor, major))``: rows ordered by (major, minor), stably. Two linear-time
+    radix passes when both are non-negative and fit 16 bits (a stable sort is unique, so the
+    permutation is the same)."""
+    if len(major) and major.max() < 2 ** 16 and minor.max() < 2 ** 16 and \
+            major.min() >= 0 and minor.min() >= 0:
+        o = np.argsort(minor.astype(np.uint16), kind='stable')
+        return o[np.argsort(major.astype(np.uint16)[o], kind='stable')]
+    return np.lexsort((minor, major))
+
+
 def source_id_string(station: int, object_id: int) -> str:
     """``"station_id:object_id"`` as in ``V2XObject.source_ids`` (ego: ``"station_id:ego"``)."""
     return '%d:%s' % (station, 'ego' if object_id == EGO_OBJECT_ID else object_id)

@@ -36,7 +36,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch, source_id_string, source_key
+from v2x_perception.rsu.batch import (EGO_OBJECT_ID, ObjectBatch, argsort_pairs,
+                                      source_id_string, source_key)
 from v2x_perception.v2x.objects import EgoState, ObjectClass, Sensor
 
 
@@ -202,6 +203,112 @@ def covariance_intersection(xa, pa, xb, pb, criterion: str = 'trace'):
     return x, p, w
 
 
+def _clip_unit(r: np.ndarray) -> np.ndarray:
+    """In place: ``np.clip(r, 0, 1)`` with NaN -> 0, bit for bit (as :func:`_ci_weights` treats
+    its roots). fmax and fmin drop NaN and adding 0.0 turns -0.0 into 0.0, as clip does;
+    np.clip branches per element, ~10x slower on random roots."""
+    np.fmax(r, 0.0, out=r)
+    np.fmin(r, 1.0, out=r)
+    r += 0.0
+    return r
+
+
+def _ci_sequential(state: np.ndarray, later: np.ndarray, counts, criterion: str) -> None:
+    """Fuse, in place, ``state[:, :, :m]`` with ``later``'s next ``m`` columns for each ``m``
+    of ``counts`` in turn: one CI per column and step, :func:`_ci_components`' arithmetic
+    operation by operation (bit-identical results), on (5, rows, columns) stacks of estimates
+    ``(x1, x2, p11, p12, p22)``. What depends on the member alone (its information matrix and
+    vector, the parts of the weight polynomials) is computed once for all steps."""
+    if not len(counts):
+        return
+    if criterion not in ('trace', 'det'):
+        raise ValueError("criterion must be 'trace' or 'det', got %r" % criterion)
+    x1, x2, q11, q12, q22 = later
+    det = q11 * q22 - q12 * q12
+    info_0, info_1, info_2 = q22 / det, -q12 / det, q11 / det
+    info_y1, info_y2 = info_0 * x1 + info_1 * x2, info_1 * x1 + info_2 * x2
+    info_d0 = info_0 * info_2 - info_1 * info_1
+    info_t0 = info_0 + info_2
+    info_1x2, info_qb = 2.0 * info_1, -2.0 * info_t0
+    trace = criterion == 'trace'
+    # The cost at w = 0 is the member's own wherever d1, d2 (and t1) are finite: d1 * 0.0 and
+    # the like are then zeros, which leave d0 and t0 as they are.
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+        info_cost0 = np.where(info_d0 > 0, info_t0 / info_d0 if trace else 1.0 / info_d0,
+                              np.inf)
+    pos = 0
+    for m in counts:
+        cut = slice(pos, pos + m)
+        pos += m
+        x1, x2, p11, p12, p22 = state[:, :, :m]
+        b0, b1, b2, d0, t0 = info_0[:, cut], info_1[:, cut], info_2[:, cut], info_d0[:, cut], \
+            info_t0[:, cut]
+        det = p11 * p22 - p12 * p12
+        a0, a1, a2 = p22 / det, -p12 / det, p11 / det
+        d11, d12, d22 = a0 - b0, a1 - b1, a2 - b2
+        d1 = b0 * d22 + b2 * d11 - info_1x2[:, cut] * d12
+        d2 = d11 * d22 - d12 * d12
+        t1 = d11 + d22
+        with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+            if trace:
+                qa, qb, qc = -t1 * d2, info_qb[:, cut] * d2, t1 * d0 - t0 * d1
+                disc = np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))
+                small = np.abs(qa) <= 1e-15 * (np.abs(qb) + np.abs(qc) + 1e-300)
+                neg_qb = -qb
+                roots = np.empty((2,) + d0.shape)
+                np.add(neg_qb, disc, out=roots[0])
+                np.subtract(neg_qb, disc, out=roots[1])
+                roots /= 2.0 * qa
+                if small.any():
+                    np.copyto(roots, -qc / qb, where=small)
+            else:
+                roots = (-d1 / (2.0 * d2))[None]
+            _clip_unit(roots)
+            zeros_exact = np.isfinite(d1 + d2 + t1 if trace else d1 + d2).all()
+            # Candidates 0.5 (first: it wins ties), 0, 1, the roots; a candidate replaces
+            # the best so far if strictly better.
+            best_w = np.full(d0.shape, 0.5)
+            for k, w in enumerate((0.5, 0.0, 1.0) + tuple(roots)):
+                if k == 1 and zeros_exact:
+                    cost = info_cost0[:, cut]
+                else:
+                    if k == 2:  # d1 * 1.0 is d1 (and so on): the same values
+                        det_m = d0 + d1 + d2
+                        num = t0 + t1 if trace else None
+                    else:
+                        det_m = d0 + d1 * w + d2 * w * w
+                        num = t0 + t1 * w if trace else None
+                    cost = num / det_m if trace else 1.0 / det_m
+                    positive = det_m > 0
+                    if not positive.all():
+                        cost = np.where(positive, cost, np.inf)
+                if k == 0:
+                    best_cost = cost * (1.0 - 1e-9)
+                    # fmin keeps the best so far where a cost is NaN, as the strict "<" does,
+                    # but it would replace a NaN best (there nothing may replace it).
+                    nan_best = np.isnan(best_cost).any()
+                    continue
+                better = cost < best_cost
+                # putmask and fmin: the selections of np.where, without its branches on
+                # random masks (several times faster here).
+                np.putmask(best_w, better, w)
+                if nan_best:
+                    np.putmask(best_cost, better, cost)
+                else:
+                    np.fmin(best_cost, cost, out=best_cost)
+        w = best_w
+        v = 1.0 - w
+        i11, i12, i22 = w * a0 + v * b0, w * a1 + v * b1, w * a2 + v * b2
+        y1 = w * (a0 * x1 + a1 * x2) + v * info_y1[:, cut]
+        y2 = w * (a1 * x1 + a2 * x2) + v * info_y2[:, cut]
+        det = i11 * i22 - i12 * i12
+        np.divide(i22, det, out=p11)
+        np.divide(-i12, det, out=p12)
+        np.divide(i11, det, out=p22)
+        np.add(p11 * y1, p12 * y2, out=x1)
+        np.add(p12 * y1, p22 * y2, out=x2)
+
+
 @dataclasses.dataclass
 class FusionConfig:
     """:param gate_probability: chi-square gate (2 dof) of the Mahalanobis association test.
@@ -323,41 +430,20 @@ def _first_per_group(group: np.ndarray, order: np.ndarray) -> np.ndarray:
     return order[np.r_[True, g[1:] != g[:-1]]] if len(g) else order
 
 
-def _order_by(major: np.ndarray, minor: np.ndarray) -> np.ndarray:
-    """``np.lexsort((minor, major))`` for non-negative ints; two linear-time radix passes when
-    both fit 16 bits (same permutation: a stable sort is unique)."""
-    if len(major) and major.max() < 2 ** 16 and minor.max() < 2 ** 16 and \
-            major.min() >= 0 and minor.min() >= 0:
-        o = np.argsort(minor.astype(np.uint16), kind='stable')
-        return o[np.argsort(major.astype(np.uint16)[o], kind='stable')]
-    return np.lexsort((minor, major))
-
-
 def _expand_ranges(owner: np.ndarray, start: np.ndarray, count: np.ndarray):
-    """``(np.repeat(owner, count), concatenated aranges start[k] .. start[k] + count[k] - 1)``,
-    built with two cumulative sums (cheaper than repeat for many short ranges)."""
-    nz = np.flatnonzero(count)
-    owner, start, count = owner[nz], start[nz], count[nz]
+    """``(np.repeat(owner, count), concatenated aranges start[k] .. start[k] + count[k] - 1)``."""
     total = int(count.sum())
-    at = np.cumsum(count) - count  # where each range begins in the output
-    step = np.ones(total, dtype=np.int64)
-    if total:
-        step[at[0]] = start[0]
-        step[at[1:]] = start[1:] - (start[:-1] + count[:-1] - 1)
-    jump = np.zeros(total, dtype=np.int64)
-    if total:
-        jump[at[0]] = owner[0]
-        jump[at[1:]] = owner[1:] - owner[:-1]
-    return np.cumsum(jump), np.cumsum(step)
+    begin = np.cumsum(count) - count  # where each range begins in the output
+    return np.repeat(owner, count), np.arange(total) - np.repeat(begin - start, count)
 
 
 def _grid_pairs(x: np.ndarray, y: np.ndarray, cls: np.ndarray, r: float):
     """All pairs of rows of one class within ``r``, by a uniform grid instead of a KD-tree.
 
-    Returns ``(o, p, q, dx, dy, dxx, dyy)``: rows sorted by cell ``o``, each pair once as
-    positions ``p, q`` in that order, ``dx = x[o[p]] - x[o[q]]`` (and dy), their squares; a
-    pair is in iff ``dxx + dyy <= r * r``, cKDTree.query_pairs' own test. None (use the tree)
-    if the coordinates are not finite or the grid would not fit int64 keys.
+    Returns ``(o, p, q, dx, dy)``: rows sorted by cell ``o``, each pair once as positions
+    ``p, q`` in that order, ``dx = x[o[p]] - x[o[q]]`` (and dy); a pair is in iff
+    ``dx * dx + dy * dy <= r * r``, cKDTree.query_pairs' own test. None (use the tree) if the
+    coordinates are not finite or the grid would not fit int64 keys.
     """
     n = len(x)
     if n < 2 or not (r > 0 and np.isfinite(x).all() and np.isfinite(y).all()):
@@ -378,7 +464,7 @@ def _grid_pairs(x: np.ndarray, y: np.ndarray, cls: np.ndarray, r: float):
     cells = w * h * planes
     key = (c * h + fy.astype(np.int64)) * w + fx.astype(np.int64) + 1
     if cells <= 2 ** 32:
-        o = _order_by(key >> 16, key & 0xFFFF)
+        o = argsort_pairs(key >> 16, key & 0xFFFF)
     else:
         o = np.argsort(key, kind='stable')
     ks = key[o]
@@ -401,10 +487,8 @@ def _grid_pairs(x: np.ndarray, y: np.ndarray, cls: np.ndarray, r: float):
     dx -= np.take(xs, q)
     dy = np.take(ys, p)
     dy -= np.take(ys, q)
-    dxx, dyy = dx * dx, dy * dy
-    near = np.flatnonzero(dxx + dyy <= r * r)
-    return (o, np.take(p, near), np.take(q, near), np.take(dx, near), np.take(dy, near),
-            np.take(dxx, near), np.take(dyy, near))
+    near = np.flatnonzero(dx * dx + dy * dy <= r * r)
+    return o, np.take(p, near), np.take(q, near), np.take(dx, near), np.take(dy, near)
 
 
 def _mutual_best_untied(i, j, d2, station_index, n_st):
@@ -421,7 +505,7 @@ def _mutual_best_untied(i, j, d2, station_index, n_st):
         return np.zeros(0, dtype=bool), []
     both_i, to_st = np.r_[i, j], station_index[np.r_[j, i]]
     key = (both_i * n_st + to_st) * 16.0 + np.minimum(np.r_[d2, d2], 15.9)
-    order = _order_by(both_i, to_st)
+    order = argsort_pairs(both_i, to_st)
     g_i, g_st, k = both_i[order], to_st[order], key[order]
     new_group = np.r_[True, (g_i[1:] != g_i[:-1]) | (g_st[1:] != g_st[:-1])]
     group = np.cumsum(new_group) - 1
@@ -546,7 +630,7 @@ def _recomponent(labels, in_bad, i, j, station_index):
     rank = np.cumsum(smallest == np.arange(n)) - 1
     new = rank[smallest]
     # A station twice can only be left in the new components.
-    order = _order_by(sub, station_index[rows])
+    order = argsort_pairs(sub, station_index[rows])
     ls, ss = sub[order], station_index[rows][order]
     dup = np.flatnonzero((ls[1:] == ls[:-1]) & (ss[1:] == ss[:-1])) + 1
     return new, np.unique(new[rows[order[dup]]])
@@ -656,7 +740,7 @@ class Fuser:
         found = _grid_pairs(b.pos[:, 0], b.pos[:, 1], b.cls, self._gate_radius(b))
         if found is None:
             return None
-        o, p, q, dx, dy, dxx, dyy = found
+        o, p, q, dx, dy = found
         pc = b.pos_cov
         # Per-row quantities in cell order, so the pair gathers read nearby memory.
         ca, cc = np.take(pc[:, 0, 0], o), np.take(pc[:, 1, 1], o)
@@ -670,7 +754,7 @@ class Fuser:
         sc += np.take(cc, q)
         # _gated_pairs' formula operation by operation (dx, dy may have the other sign, which
         # changes no product here).
-        d2 = (dxx * sc - 2.0 * dx * dy * sb + dyy * sa) / (sa * sc - sb * sb)
+        d2 = (dx * dx * sc - 2.0 * dx * dy * sb + dy * dy * sa) / (sa * sc - sb * sb)
         keep = np.flatnonzero((d2 <= self.gate) & (np.take(st, p) != np.take(st, q)))
         return np.take(o, np.take(p, keep)), np.take(o, np.take(q, keep)), np.take(d2, keep)
 
@@ -800,45 +884,38 @@ class Fuser:
         first = order[starts]
         n = len(first)
         # Clusters processed largest first: those with more than ``rank`` members are then a
-        # prefix, so each rank works on slices. State: components of position (row 0) and
-        # velocity (row 1) estimates, shape (2, n), in that cluster order.
+        # prefix. Every estimate as 5 components (x1, x2, p11, p12, p22) of 2 rows (position,
+        # velocity); the state holds each cluster's running fusion, in that cluster order.
         by_size = _stable_argsort_small(sizes.max() - sizes) if n else sizes
         sz = sizes[by_size]
         at = starts[by_size]  # position in ``order`` of each cluster's first member
         pc, vc = b.pos_cov.reshape(-1, 4), b.vel_cov.reshape(-1, 4)
-
-        def gather(p, v):  # (2, N): row 0 position, row 1 velocity component, sorted by order
-            out = np.empty((2, len(order)))
-            np.take(np.ascontiguousarray(p), order, out=out[0])
-            np.take(np.ascontiguousarray(v), order, out=out[1])
-            return out
-
-        mx1 = gather(b.pos[:, 0], b.vel[:, 0])
-        mx2 = gather(b.pos[:, 1], b.vel[:, 1])
-        mp11 = gather(pc[:, 0], vc[:, 0])
-        mp12 = gather(0.5 * (pc[:, 1] + pc[:, 2]), 0.5 * (vc[:, 1] + vc[:, 2]))
-        mp22 = gather(pc[:, 3], vc[:, 3])
-        # np.take along axis 1: several times faster than fancy indexing [:, index].
-        x1, x2, p11, p12, p22 = (np.take(v, at, axis=1) for v in (mx1, mx2, mp11, mp12, mp22))
-        tr_all = mp11[0] + mp22[0]  # member with the smallest position covariance: yaw, size
+        cols = np.empty((5, 2, len(order)))
+        for k, (p, v) in enumerate(((b.pos[:, 0], b.vel[:, 0]), (b.pos[:, 1], b.vel[:, 1]),
+                                    (pc[:, 0], vc[:, 0]),
+                                    (0.5 * (pc[:, 1] + pc[:, 2]), 0.5 * (vc[:, 1] + vc[:, 2])),
+                                    (pc[:, 3], vc[:, 3]))):
+            cols[k, 0], cols[k, 1] = p, v
+        state = np.take(cols, order[at], axis=2)
+        tr_all = (pc[:, 0] + pc[:, 3])[order]  # member with the smallest position covariance
         best = at.copy()
         best_tr = tr_all[at]
-        for rank in range(1, int(sz[0]) if n else 0):
-            m = int(np.count_nonzero(sz > rank))
-            rows = at[:m] + rank
-            (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]), _ = _ci_components(
-                (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]),
-                (np.take(mx1, rows, axis=1), np.take(mx2, rows, axis=1)),
-                (np.take(mp11, rows, axis=1), np.take(mp12, rows, axis=1),
-                 np.take(mp22, rows, axis=1)),
-                crit)
-            tr = tr_all[rows]
+        # The later members rank by rank (rank r of the first m_r clusters), contiguous.
+        ranks = range(1, int(sz[0]) if n else 0)
+        counts = [int(np.count_nonzero(sz > r)) for r in ranks]
+        later = np.concatenate([at[:m] + r for r, m in zip(ranks, counts)]) if counts else at[:0]
+        _ci_sequential(state, np.take(cols, order[later], axis=2), counts, crit)
+        tr_later = tr_all[later]
+        pos = 0
+        for m in counts:
+            rows, tr = later[pos:pos + m], tr_later[pos:pos + m]
+            pos += m
             better = np.flatnonzero(tr < best_tr[:m])
             best[better] = rows[better]
             best_tr[better] = tr[better]
         back = np.empty(n, dtype=np.int64)
         back[by_size] = np.arange(n)  # cluster k is column back[k]
-        x1, x2, p11, p12, p22 = (np.take(v, back, axis=1) for v in (x1, x2, p11, p12, p22))
+        x1, x2, p11, p12, p22 = np.take(state, back, axis=2)
         best = order[best[back]]
         fused = ObjectBatch(
             station=np.full(n, -1, dtype=np.int64), object_id=np.zeros(n, dtype=np.int64),
