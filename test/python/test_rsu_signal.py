@@ -31,6 +31,27 @@ def test_points_in_polygon():
     assert points_in_polygon(np.array([[1, 1], [3, 3]]), tri).tolist() == [True, False]
 
 
+def test_pedestrian_demand_equals_stepping_every_pedestrian():
+    """The reach prefilter drops no pedestrian that is on the crossing or can enter it."""
+    cfg = SignalConfig(crossing_polygon=CROSSING)
+    opt = TrafficOptimizer(cfg, start_s=0.0)
+    steps = np.arange(cfg.lookahead_step_s, cfg.lookahead_s + 1e-9, cfg.lookahead_step_s)
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        n = 300
+        pos = rng.uniform(-25, 25, (n, 2))
+        vel = rng.normal(0, 3, (n, 2))
+        b = peds(*np.c_[pos, vel].tolist())
+        b.cls[rng.random(n) < 0.2] = int(ObjectClass.VEHICLE)
+        ped = b.cls == int(ObjectClass.PEDESTRIAN)
+        p, v = b.pos[ped], b.vel[ped]
+        on = points_in_polygon(p, np.array(CROSSING))
+        future = (p[None] + v[None] * steps[:, None, None]).reshape(-1, 2)
+        will = points_in_polygon(future, np.array(CROSSING)).reshape(len(steps), -1).any(axis=0)
+        slow = np.hypot(v[:, 0], v[:, 1]) <= cfg.max_pedestrian_speed_mps
+        assert opt.pedestrian_demand(b) == (int(on.sum()), int((~on & will & slow).sum()))
+
+
 def run(opt, t0, t1, objects, dt=0.1):
     out, t = None, t0
     while t < t1 - 1e-9:

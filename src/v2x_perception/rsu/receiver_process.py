@@ -164,7 +164,8 @@ def serve(config: Dict, requests, answers):
     while True:
         ready, _, _ = select.select([requests, endpoint.sock], [], [], 1.0)
         if endpoint.sock in ready:
-            for envelopes, addr in link.poll(0.0, on_reject, max_datagrams=256):
+            # A few datagrams at a time, so a request is answered within a few ms.
+            for envelopes, addr in link.poll(0.0, on_reject, max_datagrams=16):
                 item = take(envelopes, addr)
                 if item is None:
                     continue

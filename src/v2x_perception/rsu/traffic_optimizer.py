@@ -104,10 +104,15 @@ class TrafficOptimizer:
     def pedestrian_demand(self, fused: ObjectBatch) -> Tuple[int, int]:
         """(pedestrians on the crossing, pedestrians predicted to enter within the lookahead)."""
         cfg = self.config
-        ped = fused.cls == int(ObjectClass.PEDESTRIAN)
-        if not ped.any():
+        # Only pedestrians within reach of the crossing can be on it or enter it in time (the
+        # speed limit bounds the distance): the other thousands are not stepped through.
+        reach = cfg.max_pedestrian_speed_mps * cfg.lookahead_s
+        lo, hi = self.polygon.min(axis=0) - reach, self.polygon.max(axis=0) + reach
+        near = (fused.cls == int(ObjectClass.PEDESTRIAN)) & \
+            np.all((fused.pos >= lo) & (fused.pos <= hi), axis=1)
+        if not near.any():
             return 0, 0
-        pos, vel = fused.pos[ped], fused.vel[ped]
+        pos, vel = fused.pos[near], fused.vel[near]
         on = points_in_polygon(pos, self.polygon)
         speed = np.hypot(vel[:, 0], vel[:, 1])
         steps = np.arange(cfg.lookahead_step_s, cfg.lookahead_s + 1e-9, cfg.lookahead_step_s)
