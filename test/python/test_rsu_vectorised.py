@@ -481,6 +481,86 @@ def test_select_flat_equals_per_vehicle_in_range(seed):
     assert all(np.array_equal(g, w) and g.dtype == np.int64 for g, w in zip(got, want))
 
 
+@pytest.mark.parametrize('seed', range(6))
+def test_select_flat_grid_equals_tree_and_reference(seed):
+    """The grid pre-selection gives what the KD-tree ball query gave (and the per-vehicle
+    polar test), also for vehicles far outside the objects, one place, far from the origin."""
+    from v2x_perception.rsu import polar_filter as P
+
+    rng = np.random.default_rng(seed)
+    for mode in range(5):
+        n = int(rng.integers(1, 2000))
+        points = rng.uniform(-100, 100, (n, 2))
+        vehicles = vehicles_for(rng, int(rng.integers(1, 20)), spread=150.0)
+        if mode == 1:
+            points = np.round(points)
+        elif mode == 2:
+            points[:] = points[0]
+        elif mode == 3:
+            points += 1e6
+            vehicles = [(pos + 1e6, yaw, model) for pos, yaw, model in vehicles]
+        elif mode == 4:  # objects exactly on the vehicles and on their range edge
+            vehicles = [(points[int(rng.integers(0, n))].copy(), yaw, model)
+                        for _, yaw, model in vehicles]
+            pos, yaw, model = vehicles[0]
+            points = np.concatenate(
+                [points, [pos + model.radius_m * np.array([math.cos(yaw), math.sin(yaw)])]])
+        got = select_flat(points, vehicles)
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(P, '_grid_candidates', lambda *args: None)
+            tree = select_flat(points, vehicles)
+        want = ref_select(points, vehicles)
+        for idx, offsets in (got, tree):
+            assert idx.dtype == np.int64 and offsets.dtype == np.int64
+            assert [idx[offsets[k]:offsets[k + 1]].tolist() for k in range(len(vehicles))] == \
+                [w.tolist() for w in want]
+    points[0] = np.nan  # non-finite input keeps the KD-tree path
+    assert P._grid_candidates(points, np.zeros((1, 2)), np.ones(1)) is None
+
+
+def prev_localise_flat(batch, idx, offsets, vehicles):
+    """The previous localise_flat: batch.take, then the rotations on the taken rows."""
+    from v2x_perception.rsu.polar_filter import wrap_angle
+
+    def rotate(p, c, s):
+        a, b, e, d = p[:, 0, 0], p[:, 0, 1], p[:, 1, 0], p[:, 1, 1]
+        m00, m01, m10, m11 = c * a + s * e, c * b + s * d, c * e - s * a, c * d - s * b
+        out = np.empty_like(p)
+        out[:, 0, 0], out[:, 0, 1] = m00 * c + m01 * s, m01 * c - m00 * s
+        out[:, 1, 0], out[:, 1, 1] = m10 * c + m11 * s, m11 * c - m10 * s
+        return out
+
+    out = batch.take(idx)
+    owner = np.repeat(np.arange(len(vehicles)), np.diff(offsets))
+    ego_pos = np.array([v[0] for v in vehicles], dtype=float).reshape(-1, 2)
+    ego_yaw = np.array([v[1] for v in vehicles], dtype=float)
+    c, s = np.cos(ego_yaw)[owner], np.sin(ego_yaw)[owner]
+    dx, dy = out.pos[:, 0] - ego_pos[owner, 0], out.pos[:, 1] - ego_pos[owner, 1]
+    out.pos = np.stack([c * dx + s * dy, c * dy - s * dx], axis=1)
+    vx, vy = out.vel[:, 0], out.vel[:, 1]
+    out.vel = np.stack([c * vx + s * vy, c * vy - s * vx], axis=1)
+    out.pos_cov, out.vel_cov = rotate(out.pos_cov, c, s), rotate(out.vel_cov, c, s)
+    out.yaw = wrap_angle(out.yaw - ego_yaw[owner])
+    return out
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_localise_flat_bit_identical_to_previous(seed):
+    rng = np.random.default_rng(seed)
+    b = random_batch(rng, 600, spread=60.0)
+    b.pos_cov[:, 0, 1] += rng.normal(size=len(b))  # asymmetric, as given
+    b.vel_cov = np.asfortranarray(b.vel_cov)
+    b.source_ids = [['1:%d' % k] for k in range(len(b))]
+    vehicles = vehicles_for(rng, 9)
+    idx, offsets = select_flat(b.pos, vehicles)
+    got = localise_flat(b, idx, offsets, vehicles)
+    want = prev_localise_flat(b, idx, offsets, vehicles)
+    for name in FIELDS:
+        g, w = getattr(got, name), getattr(want, name)
+        assert g.shape == w.shape and g.dtype == w.dtype and g.tobytes() == w.tobytes(), name
+    assert got.source_ids == want.source_ids
+
+
 def test_select_edge_cases():
     rng = np.random.default_rng(1)
     vehicles = vehicles_for(rng, 3)

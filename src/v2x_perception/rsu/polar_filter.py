@@ -19,7 +19,7 @@ from typing import List, Sequence, Tuple
 
 import numpy as np
 
-from v2x_perception.rsu.batch import ObjectBatch
+from v2x_perception.rsu.batch import ObjectBatch, argsort_pairs
 
 TWO_PI = 2.0 * math.pi
 
@@ -116,6 +116,42 @@ def _in_range_rows(d, radius, yaw, fov):
     return inside
 
 
+def _grid_candidates(points: np.ndarray, centres: np.ndarray, reach: np.ndarray):
+    """(owner, idx): every point within ``reach[k]`` of centre ``k`` (and some farther), from a
+    grid of cells half the largest reach wide; None where the grid does not apply (non-finite
+    input, or far more cells than points)."""
+    if not (np.isfinite(points).all() and np.isfinite(centres).all() and
+            np.isfinite(reach).all()) or not reach.max() > 0:
+        return None
+    cell = 0.5 * float(reach.max())
+    x0, y0 = points.min(axis=0)
+    gx = np.floor((points[:, 0] - x0) / cell).astype(np.int64)
+    gy = np.floor((points[:, 1] - y0) / cell).astype(np.int64)
+    w, h = int(gx.max()) + 1, int(gy.max()) + 1
+    if w * h > 4 * len(points) + 65536:
+        return None
+    key = gy * w + gx
+    order = np.argsort(key.astype(np.uint16) if w * h <= 2 ** 16 else key, kind='stable')
+    first = np.zeros(w * h + 1, dtype=np.int64)
+    np.cumsum(np.bincount(key, minlength=w * h), out=first[1:])
+    # Each centre's block of cells, widened by a margin against the rounding of the cell
+    # coordinates, clipped to the grid; one key range per row of the block.
+    margin = reach * (1.0 + 1e-6) + 1e-6 * (np.abs(centres).max() + np.abs(points).max() + 1.0)
+    lo_x = np.clip(np.floor((centres[:, 0] - margin - x0) / cell), 0, w - 1).astype(np.int64)
+    hi_x = np.clip(np.floor((centres[:, 0] + margin - x0) / cell), -1, w - 1).astype(np.int64)
+    lo_y = np.clip(np.floor((centres[:, 1] - margin - y0) / cell), 0, h).astype(np.int64)
+    hi_y = np.clip(np.floor((centres[:, 1] + margin - y0) / cell), -1, h - 1).astype(np.int64)
+    rows = np.where(hi_x >= lo_x, np.maximum(hi_y - lo_y + 1, 0), 0)
+    vehicle = np.repeat(np.arange(len(centres)), rows)
+    row = np.arange(int(rows.sum())) - np.repeat(np.cumsum(rows) - rows - lo_y, rows)
+    start = first[row * w + lo_x[vehicle]]
+    count = first[row * w + hi_x[vehicle] + 1] - start
+    total = int(count.sum())
+    owner = np.repeat(vehicle, count)
+    at = np.arange(total) - np.repeat(np.cumsum(count) - count - start, count)
+    return owner, order[at]
+
+
 def select_flat(points: np.ndarray, vehicles: Sequence[Tuple[Sequence[float], float, RangeModel]]
                 ) -> Tuple[np.ndarray, np.ndarray]:
     """:func:`select_for_vehicles` as one index array: vehicle ``k``'s objects are
@@ -124,25 +160,43 @@ def select_flat(points: np.ndarray, vehicles: Sequence[Tuple[Sequence[float], fl
     k = len(vehicles)
     if k == 0 or len(points) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(k + 1, dtype=np.int64)
-    from scipy.spatial import cKDTree
-
-    tree = cKDTree(points)
     centres = np.array([v[0] for v in vehicles], dtype=float).reshape(-1, 2)
     radius = np.array([v[2].radius_m for v in vehicles], dtype=float)
-    # A tiny margin so the KD-tree's own float rounding never drops an object on the edge.
-    candidates = tree.query_ball_point(centres, radius * (1 + 1e-9) + 1e-9, return_sorted=True)
-    sizes = np.fromiter(map(len, candidates), dtype=np.int64, count=k)
-    idx = np.fromiter(itertools.chain.from_iterable(candidates), dtype=np.int64,
-                      count=int(sizes.sum()))
-    owner = np.repeat(np.arange(k), sizes)
-    # The polar test on all candidates of all vehicles at once (per-row vehicle parameters).
     yaw = np.array([v[1] for v in vehicles], dtype=float)
     fov = np.array([v[2].fov_rad for v in vehicles], dtype=float)
+    # A tiny margin so the pre-selection's own float rounding never drops an object on the
+    # edge; the polar test below decides.
+    reach = radius * (1 + 1e-9) + 1e-9
+    found = _grid_candidates(points, centres, reach)
+    if found is None:
+        owner, idx = _tree_candidates(points, centres, reach)
+    else:
+        owner, idx = found
+    # The polar test on all candidates of all vehicles at once (per-row vehicle parameters),
+    # after a cheap squared-distance cut (beyond reach, the test fails anyway).
     d = np.take(points, idx, axis=0) - np.take(centres, owner, axis=0)
-    keep = _in_range_rows(d, radius[owner], yaw[owner], fov[owner])
+    dx, dy = d[:, 0], d[:, 1]
+    near = np.flatnonzero(dx * dx + dy * dy <= np.take(reach * reach, owner))
+    owner, idx, d = np.take(owner, near), np.take(idx, near), np.take(d, near, axis=0)
+    keep = np.flatnonzero(_in_range_rows(d, radius[owner], yaw[owner], fov[owner]))
+    owner, idx = np.take(owner, keep), np.take(idx, keep)
+    if found is not None:  # grid candidates come in cell order: ascending per vehicle
+        by_vehicle = argsort_pairs(owner, idx)
+        owner, idx = owner[by_vehicle], idx[by_vehicle]
     offsets = np.zeros(k + 1, dtype=np.int64)
-    np.cumsum(np.bincount(owner[keep], minlength=k), out=offsets[1:])
-    return idx[keep], offsets
+    np.cumsum(np.bincount(owner, minlength=k), out=offsets[1:])
+    return idx, offsets
+
+
+def _tree_candidates(points, centres, reach):
+    """(owner, idx) from a KD-tree ball query, ascending per vehicle."""
+    from scipy.spatial import cKDTree
+
+    candidates = cKDTree(points).query_ball_point(centres, reach, return_sorted=True)
+    sizes = np.fromiter(map(len, candidates), dtype=np.int64, count=len(centres))
+    idx = np.fromiter(itertools.chain.from_iterable(candidates), dtype=np.int64,
+                      count=int(sizes.sum()))
+    return np.repeat(np.arange(len(centres)), sizes), idx
 
 
 def select_for_vehicles(points: np.ndarray, vehicles: Sequence[Tuple[Sequence[float], float,
@@ -159,35 +213,46 @@ def select_for_vehicles(points: np.ndarray, vehicles: Sequence[Tuple[Sequence[fl
     return [idx[offsets[k]:offsets[k + 1]] for k in range(len(vehicles))]
 
 
-def _rotate_cov_into(p: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``R^T P R`` per row, ``R = [[c, -s], [s, c]]`` (any 2x2 ``P``), written out."""
-    a, b, e, d = p[:, 0, 0], p[:, 0, 1], p[:, 1, 0], p[:, 1, 1]
+def _rotate_cov_rows(p: np.ndarray, idx: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``R^T P R`` of the rows ``idx`` of ``p``, ``R = [[c, -s], [s, c]]`` per row (any 2x2
+    ``P``), written out; the four components gathered straight from ``p``."""
+    flat = p.reshape(-1, 4)
+    a, b, e, d = (np.take(flat[:, k], idx) for k in range(4))
     m00, m01 = c * a + s * e, c * b + s * d  # R^T P
     m10, m11 = c * e - s * a, c * d - s * b
-    out = np.empty_like(p)
-    out[:, 0, 0], out[:, 0, 1] = m00 * c + m01 * s, m01 * c - m00 * s
-    out[:, 1, 0], out[:, 1, 1] = m10 * c + m11 * s, m11 * c - m10 * s
-    return out
+    out = np.empty((len(idx), 4))
+    out[:, 0], out[:, 1] = m00 * c + m01 * s, m01 * c - m00 * s
+    out[:, 2], out[:, 3] = m10 * c + m11 * s, m11 * c - m10 * s
+    return out.reshape(-1, 2, 2)
+
+
+_ROTATED = ('pos', 'vel', 'pos_cov', 'vel_cov', 'yaw', 'source_ids')
 
 
 def localise_flat(batch: ObjectBatch, idx: np.ndarray, offsets: np.ndarray,
                   vehicles: Sequence[Tuple[Sequence[float], float, RangeModel]]) -> ObjectBatch:
     """Rows ``idx`` of ``batch``, vehicle ``k``'s (``idx[offsets[k]:offsets[k + 1]]``) in its
-    local frame: one gather, per-row rotations written out for 2x2."""
+    local frame: one gather per field, per-row rotations written out for 2x2."""
     idx = np.asarray(idx, dtype=np.int64)
-    out = batch.take(idx)
     if len(idx) == 0:
-        return out
+        return batch.take(idx)
     owner = np.repeat(np.arange(len(vehicles)), np.diff(offsets))
     ego_pos = np.array([v[0] for v in vehicles], dtype=float).reshape(-1, 2)
     ego_yaw = np.array([v[1] for v in vehicles], dtype=float)
-    cv, sv = np.cos(ego_yaw), np.sin(ego_yaw)
-    c, s = cv[owner], sv[owner]
-    dx, dy = out.pos[:, 0] - ego_pos[owner, 0], out.pos[:, 1] - ego_pos[owner, 1]
-    out.pos = np.stack([c * dx + s * dy, c * dy - s * dx], axis=1)
-    vx, vy = out.vel[:, 0], out.vel[:, 1]
-    out.vel = np.stack([c * vx + s * vy, c * vy - s * vx], axis=1)
-    out.pos_cov = _rotate_cov_into(out.pos_cov, c, s)
-    out.vel_cov = _rotate_cov_into(out.vel_cov, c, s)
-    out.yaw = wrap_angle(out.yaw - ego_yaw[owner])
-    return out
+    c, s = np.take(np.cos(ego_yaw), owner), np.take(np.sin(ego_yaw), owner)
+    fields = {f.name: np.take(getattr(batch, f.name), idx, axis=0)
+              for f in dataclasses.fields(batch) if f.name not in _ROTATED}
+    n = len(idx)
+    dx = np.take(batch.pos[:, 0], idx) - np.take(ego_pos[:, 0], owner)
+    dy = np.take(batch.pos[:, 1], idx) - np.take(ego_pos[:, 1], owner)
+    pos = np.empty((n, 2))
+    pos[:, 0], pos[:, 1] = c * dx + s * dy, c * dy - s * dx
+    vx, vy = np.take(batch.vel[:, 0], idx), np.take(batch.vel[:, 1], idx)
+    vel = np.empty((n, 2))
+    vel[:, 0], vel[:, 1] = c * vx + s * vy, c * vy - s * vx
+    return ObjectBatch(
+        pos=pos, vel=vel, pos_cov=_rotate_cov_rows(batch.pos_cov, idx, c, s),
+        vel_cov=_rotate_cov_rows(batch.vel_cov, idx, c, s),
+        yaw=wrap_angle(np.take(batch.yaw, idx) - np.take(ego_yaw, owner)),
+        source_ids=[batch.source_ids[i] for i in idx] if batch.source_ids is not None else None,
+        **fields)
