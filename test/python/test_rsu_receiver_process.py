@@ -52,16 +52,16 @@ def send_list(link, to, objects, secs, limit=None):
 
 def collect_until(receiver, done, timeout_s=30.0):
     """Collect (as the RSU does every cycle) until ``done(items, counters)``."""
-    items, records, counters = [], b'', {}
+    items, columns, counters = [], [], {}
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        got, rec, counters, _ = receiver.collect()
-        items += got
-        records += rec
+        for got, cols, counters, _ in receiver.collect():
+            items += got
+            columns.append(cols)
         if done(items, counters):
             break
         time.sleep(0.02)
-    return items, records, counters
+    return items, {k: np.concatenate([c[k] for c in columns]) for k in columns[0]}, counters
 
 
 def test_lists_handed_over_in_order_and_rejections_counted(keys):
@@ -83,7 +83,7 @@ def test_lists_handed_over_in_order_and_rejections_counted(keys):
         b.send(MsgType.OBJECT_LIST_UP, [b'not a list'], to, RSU,
                LIST_HASH)
         b.send(MsgType.ADVISORY, [b'advice'], to, RSU, 0)
-        items, records, counters = collect_until(
+        items, columns, counters = collect_until(
             receiver, lambda items, c: len(items) >= 7 and c.get('forged') and
             c.get('bad_payload'))
         lists = [(e, p) for e, _, p in items if p is not None]
@@ -92,9 +92,8 @@ def test_lists_handed_over_in_order_and_rejections_counted(keys):
         other = [e for e, _, p in items if p is None]
         assert len(other) == 1 and other[0][0].msg_type == MsgType.ADVISORY
         assert other[0][0].payload == b'advice'
-        decoded = compact_codec.decode_parsed(
-            [p for _, p in lists], np.frombuffer(records, dtype=compact_codec.RECORD_DTYPE),
-            [e[0].station_id for e, _ in lists])
+        decoded = compact_codec.decode_columns([p for _, p in lists], columns,
+                                               [e[0].station_id for e, _ in lists])
         for sid in (1, 2):
             got = [d for (e, _), d in zip(lists, decoded) if e[0].station_id == sid]
             assert [d.ego.position[0] for d in got] == [100.0 + k if sid == 1 else 200.0 + k
@@ -104,7 +103,19 @@ def test_lists_handed_over_in_order_and_rejections_counted(keys):
                 np.testing.assert_array_equal(d.objects.object_id, want.object_id)
                 assert d.objects.station.tolist() == [sid] * len(want)
         # Nothing twice: the next answer is empty.
-        assert receiver.collect()[0] == []
+        assert [a[0] for a in receiver.collect()] == [[]]
+        # Asked ahead (as the RSU does at the end of a cycle): collect() then returns two
+        # answers, and across answers every list comes exactly once.
+        send_list(b, to, batch(2, 2, 51), 400)
+        receiver.request()
+        send_list(a, to, batch(4, 1, 52), 301)
+        answers = receiver.collect()
+        assert len(answers) == 2
+        counts = [p.count for answer in answers for _, _, p in answer[0]]
+        deadline = time.monotonic() + 30.0
+        while len(counts) < 2 and time.monotonic() < deadline:
+            counts += [p.count for answer in receiver.collect() for _, _, p in answer[0]]
+        assert sorted(counts) == [2, 4]
     finally:
         receiver.close()
         for link in (a, b, forger):
@@ -139,4 +150,20 @@ def test_dead_child_is_restarted(keys):
     finally:
         receiver.close()
         a.endpoint.close()
+        endpoint.close()
+
+
+def test_asked_ahead_and_again_gives_two_answers_each_time(keys):
+    """The RSU's pattern: request() at the end of a cycle, collect() at the start of the next;
+    both answers can be in the pipe at once."""
+    endpoint = UdpEndpoint('127.0.0.1', 0)
+    receiver = ReceiverProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                               {MsgType.OBJECT_LIST_UP: LIST_HASH})
+    try:
+        for _ in range(20):
+            receiver.request()
+            assert len(receiver.collect(timeout_s=10.0)) == 2
+        assert receiver.restarts == 0
+    finally:
+        receiver.close()
         endpoint.close()

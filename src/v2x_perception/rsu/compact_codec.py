@@ -20,7 +20,7 @@ rospy or genpy here.
 import dataclasses
 import math
 import struct
-from typing import List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -283,29 +283,38 @@ def parse_lists(payloads: Sequence) -> (ParsedList, np.ndarray):
     return ParsedList(parsed[0][0], n, sources), rec
 
 
-def decode_parsed(lists: Sequence[ParsedList], rec: np.ndarray,
-                  stations: Optional[Sequence[int]] = None) -> List[DecodedList]:
-    """Convert checked lists whose records are consecutive in ``rec``, all in one pass over
-    the records (the RSU decodes a cycle's hundred lists at once). ``stations`` fill the
-    batches' station column (default: each list's ``station_id``). Objects with a non-finite
-    position or velocity are left out and counted in ``dropped``.
-    """
-    counts = np.array([p.count for p in lists], dtype=np.int64)
-    if counts.sum() != len(rec):
-        raise ValueError('%d records for lists of %d' % (len(rec), counts.sum()))
-    ids = np.array([p.head[3][0] for p in lists] if stations is None else stations,
-                   dtype=np.int64)
-    stamp = time_to_sec(rec['secs'], rec['nsecs'])
+def record_columns(rec: np.ndarray) -> Dict[str, np.ndarray]:
+    """The records as contiguous :class:`~.batch.ObjectBatch` columns (no station), plus
+    ``finite``: the rows whose position and velocity are finite."""
     pos = np.stack((rec['x'], rec['y']), axis=1)
     vel = np.stack((rec['vx'], rec['vy']), axis=1)
-    finite = np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1)
-    columns = dict(
-        station=np.repeat(ids, counts), object_id=rec['object_id'].astype(np.int64),
-        stamp=stamp, cls=rec['cls'].astype(np.int64), cls_conf=rec['cls_conf'].astype(float),
-        pos=pos, pos_cov=_full(rec['pos_cov']), vel=vel, vel_cov=_full(rec['vel_cov']),
-        yaw=rec['yaw'].astype(float), z=rec['z'].astype(float),
-        dims=rec['dims'].astype(float), sensors=rec['sensors'].astype(np.int64),
-        existence=rec['existence'].astype(float))
+    return dict(
+        object_id=rec['object_id'].astype(np.int64), stamp=time_to_sec(rec['secs'], rec['nsecs']),
+        cls=rec['cls'].astype(np.int64), cls_conf=rec['cls_conf'].astype(float), pos=pos,
+        pos_cov=_full(rec['pos_cov']), vel=vel, vel_cov=_full(rec['vel_cov']),
+        yaw=rec['yaw'].astype(float), z=rec['z'].astype(float), dims=rec['dims'].astype(float),
+        sensors=rec['sensors'].astype(np.int64), existence=rec['existence'].astype(float),
+        finite=np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1))
+
+
+def decode_columns(lists: Sequence[ParsedList], columns: Dict[str, np.ndarray],
+                   stations: Optional[Sequence[int]] = None) -> List[DecodedList]:
+    """Convert checked lists whose rows are consecutive in ``columns`` (from
+    :func:`record_columns`; the RSU converts a cycle's hundred lists at once, its receiver
+    process does the column pass). ``stations`` fill the batches' station column (default:
+    each list's ``station_id``). Objects with a non-finite position or velocity are left out
+    and counted in ``dropped``.
+
+    :raises ValueError: if the lists' object counts do not add up to the rows.
+    """
+    counts = np.array([p.count for p in lists], dtype=np.int64)
+    if counts.sum() != len(columns['finite']):
+        raise ValueError('%d rows for lists of %d objects' % (len(columns['finite']),
+                                                              counts.sum()))
+    ids = np.array([p.head[3][0] for p in lists] if stations is None else stations,
+                   dtype=np.int64)
+    columns = dict(columns, station=np.repeat(ids, counts))
+    finite = columns.pop('finite')
     out = []
     a = 0
     for p in lists:
@@ -336,12 +345,13 @@ def decode_parsed(lists: Sequence[ParsedList], rec: np.ndarray,
 
 def decode_lists(payloads: Sequence, station: Optional[int] = None) -> DecodedList:
     """Parse the segments of one list (or a single payload) into one :class:`DecodedList`
-    (:func:`parse_lists` then :func:`decode_parsed`).
+    (:func:`parse_lists`, :func:`record_columns`, :func:`decode_columns`).
 
     :raises ValueError: as :func:`parse_lists`.
     """
     parsed, rec = parse_lists(payloads)
-    return decode_parsed([parsed], rec, None if station is None else [station])[0]
+    return decode_columns([parsed], record_columns(rec),
+                          None if station is None else [station])[0]
 
 
 def from_v2x_list(data: bytes, max_payload_bytes: Optional[int]) -> (List[bytes], int):

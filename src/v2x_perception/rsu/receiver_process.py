@@ -4,31 +4,35 @@ A Python thread cannot take the RSU's receive load: every datagram needs the int
 a few times (select, recvfrom, hashing, verification), and while the fusion cycle runs it gets
 it back only every switch interval (5 ms), so a hundred lists per cycle fall behind. The child
 process receives, authenticates, reassembles and checks the object lists on the other core and
-hands them over when the parent asks (once per cycle), the records of all lists as one block
-the parent converts in one pass (:func:`~.compact_codec.decode_parsed`).
+hands them over when the parent asks (once per cycle), the objects of all lists as one set of
+columns (:func:`~.compact_codec.record_columns`) the parent only slices
+(:func:`~.compact_codec.decode_columns`).
 
 Parent side: :class:`ReceiverProcess` (no rospy). Child: ``python3 -m
 v2x_perception.rsu.receiver_process CONFIG`` with the bound socket inherited as a file
 descriptor; the child exits when its stdin closes (the parent ended).
 
-Protocol: the parent writes one byte to the child's stdin to ask; the child answers on stdout
-with two frames (8-byte little-endian length, then the bytes): a pickle of ``(items, counters,
-rejects)`` and the records. ``items`` are the messages completed since the last answer as
-``(envelopes, address, parsed)`` (``parsed``: the :class:`~.compact_codec.ParsedList` of an
-object list, whose records follow the previous lists' in the records frame; None for other
-types, whose payloads stay in the envelopes), then the child's security counters and up to
-one ``(reason, detail, address)`` per rejection reason since the last answer.
+Protocol: the parent writes one byte to the child's stdin to ask (the RSU asks at the end of a
+cycle, so the answer is ready when the next one starts, and once more at its start for what
+came in between); the child answers each byte on stdout with an 8-byte little-endian length and a pickle of ``(items, columns, counters, rejects)``:
+``items`` are the messages completed since the last answer as ``(envelopes, address, parsed)``
+(``parsed``: the :class:`~.compact_codec.ParsedList` of an object list, whose rows follow the
+previous lists' in ``columns``; None for other types, whose payloads stay in the envelopes),
+then the child's security counters and up to one ``(reason, detail, address)`` per rejection
+reason since the last answer.
 """
 
 import fcntl
 import json
 import os
 import pickle
+import queue
 import select
 import socket
 import struct
 import subprocess
 import sys
+import threading
 from typing import Dict, List, Optional, Tuple
 
 from v2x_perception.rsu.envelope import Reason, SecurityPolicy
@@ -37,7 +41,7 @@ from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 
 _LENGTH = struct.Struct('<Q')
 _F_SETPIPE_SZ = 1031  # fcntl.F_SETPIPE_SZ (Python >= 3.10), spelled out for older ones
-#: Pipe buffer asked for: a cycle's records (~3 MB at 100 x 200) in few copies.
+#: Pipe buffer asked for: a cycle's objects (~3 MB at 100 x 200) in few copies.
 PIPE_BYTES = 1 << 20
 #: Lists held per station between two requests; older ones are dropped (and counted).
 MAX_HELD_PER_STATION = 8
@@ -62,9 +66,11 @@ class ReceiverProcess:
                        'list_types': {str(int(k)): int(v) for k, v in list_types.items()}}
         self.restarts = 0
         self.proc = None
+        self._pending = 0  # requests not answered yet
         self._start()
 
     def _start(self):
+        self._pending = 0
         package_root = os.path.dirname(os.path.dirname(os.path.dirname(
             os.path.abspath(__file__))))
         env = dict(os.environ)
@@ -79,8 +85,19 @@ class ReceiverProcess:
         except OSError:  # above /proc/sys/fs/pipe-max-size: the default buffer works too
             pass
 
-    def collect(self, timeout_s: float = 5.0) -> Tuple[List, bytes, Dict[str, int], List]:
-        """Everything received since the last call: (items, records, counters, rejects).
+    def request(self):
+        """Ask for everything received up to now; the child builds the answer in the
+        background (the RSU asks at the end of a cycle) and :meth:`collect` reads it."""
+        try:
+            self.proc.stdin.write(b'?')
+            self.proc.stdin.flush()
+            self._pending += 1
+        except OSError:  # a dead child: collect() restarts it
+            pass
+
+    def collect(self, timeout_s: float = 5.0) -> List[Tuple[List, Dict, Dict[str, int], List]]:
+        """Ask once more and return the answers to every request outstanding, oldest first:
+        each ``(items, columns, counters, rejects)`` (see the module doc).
 
         :raises RuntimeError: if the child died or did not answer (it is restarted; the lists
             it held are lost).
@@ -88,11 +105,15 @@ class ReceiverProcess:
         try:
             self.proc.stdin.write(b'?')
             self.proc.stdin.flush()
-            ready, _, _ = select.select([self.proc.stdout.fileno()], [], [], timeout_s)
-            if not ready:
-                raise RuntimeError('no answer within %.1f s' % timeout_s)
-            items, counters, rejects = pickle.loads(self._frame())
-            return items, self._frame(), counters, rejects
+            self._pending += 1
+            answers = []
+            while self._pending:
+                ready, _, _ = select.select([self.proc.stdout.fileno()], [], [], timeout_s)
+                if not ready:
+                    raise RuntimeError('no answer within %.1f s' % timeout_s)
+                answers.append(pickle.loads(self._frame()))
+                self._pending -= 1
+            return answers
         except (OSError, EOFError, ValueError, pickle.UnpicklingError, RuntimeError) as e:
             code = self.proc.poll()
             self.close()
@@ -102,12 +123,20 @@ class ReceiverProcess:
                 'exited with %s' % code if code is not None else 'failed', e))
 
     def _frame(self) -> bytes:
-        head = self.proc.stdout.read(_LENGTH.size)
-        n = _LENGTH.unpack(head)[0] if len(head) == _LENGTH.size else -1
-        data = self.proc.stdout.read(n) if n >= 0 else b''
-        if len(data) != n:
-            raise EOFError('receiver process closed its output')
-        return data
+        # os.read, not the buffered pipe: read-ahead would hide a next answer from select().
+        fd = self.proc.stdout.fileno()
+
+        def read(n):
+            parts, got = [], 0
+            while got < n:
+                part = os.read(fd, min(n - got, PIPE_BYTES))
+                if not part:
+                    raise EOFError('receiver process closed its output')
+                parts.append(part)
+                got += len(part)
+            return b''.join(parts)
+
+        return read(_LENGTH.unpack(read(_LENGTH.size))[0])
 
     def close(self):
         if self.proc is None:
@@ -126,6 +155,8 @@ class ReceiverProcess:
 
 def serve(config: Dict, requests, answers):
     """The child: receive until ``requests`` closes, answer each request byte."""
+    import numpy as np
+
     from v2x_perception.rsu import compact_codec
 
     store = TrustStore.load(config['trust_store']) if config['trust_store'] else TrustStore()
@@ -133,7 +164,7 @@ def serve(config: Dict, requests, answers):
     endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
     link = SecureLink(endpoint, 0, None, policy, config['max_bytes'])
     list_types = {int(k): v for k, v in config['list_types'].items()}
-    held: Dict[int, List] = {}  # station -> [(envelopes, addr, parsed, record bytes)]
+    held: Dict[int, List] = {}  # station -> [(envelopes, addr, parsed, columns)]
     rejects: Dict[str, Tuple[str, str, Tuple]] = {}
     dropped = 0
 
@@ -141,7 +172,7 @@ def serve(config: Dict, requests, answers):
         rejects[reason.value] = (reason.value, detail, addr)
 
     def take(envelopes, addr):
-        parsed = records = None
+        parsed = columns = None
         msg_type = int(envelopes[0].msg_type)
         if msg_type in list_types:
             try:
@@ -154,13 +185,28 @@ def serve(config: Dict, requests, answers):
                 on_reject(Reason.BAD_PAYLOAD, 'station %d: %s' % (envelopes[0].station_id, e),
                           addr)
                 return
-            records = rec.tobytes()
+            columns = compact_codec.record_columns(rec)  # now, not when the parent waits
         for e in envelopes:  # checked; only the metadata travels on
             e.signed_bytes = e.signature = b''
             if parsed is not None:
                 e.payload = b''
-        return envelopes, addr, parsed, records
+        return envelopes, addr, parsed, columns
 
+    # Answers are written by a thread: while the parent is not reading, the pipe fills and the
+    # write blocks, and receiving must go on meanwhile.
+    outbox: 'queue.Queue[Optional[bytes]]' = queue.Queue()
+
+    def write_answers():
+        while True:
+            data = outbox.get()
+            if data is None:
+                return
+            answers.write(_LENGTH.pack(len(data)))
+            answers.write(data)
+            answers.flush()
+
+    writer = threading.Thread(target=write_answers, name='answers', daemon=True)
+    writer.start()
     while True:
         ready, _, _ = select.select([requests, endpoint.sock], [], [], 1.0)
         if endpoint.sock in ready:
@@ -169,29 +215,31 @@ def serve(config: Dict, requests, answers):
                 item = take(envelopes, addr)
                 if item is None:
                     continue
-                queue = held.setdefault(envelopes[0].station_id, [])
-                queue.append(item)
-                if len(queue) > MAX_HELD_PER_STATION:
-                    del queue[0]
+                station_lists = held.setdefault(envelopes[0].station_id, [])
+                station_lists.append(item)
+                if len(station_lists) > MAX_HELD_PER_STATION:
+                    del station_lists[0]
                     dropped += 1
         if requests in ready:
-            if not os.read(requests, 4096):
+            asked = os.read(requests, 4096)
+            if not asked:
+                outbox.put(None)
                 return
-            items = [item for queue in held.values() for item in queue]
+            items = [item for station_lists in held.values() for item in station_lists]
             held = {}
             counters = policy.snapshot()
             counters['incomplete_lists'] = link.assembler.incomplete
             counters['receiver_dropped_lists'] = dropped
-            meta = pickle.dumps(([item[:3] for item in items], counters,
+            parts = [item[3] for item in items if item[3] is not None] or [
+                compact_codec.record_columns(np.zeros(0, compact_codec.RECORD_DTYPE))]
+            columns = {k: np.concatenate([c[k] for c in parts]) for k in parts[0]}
+            data = pickle.dumps(([item[:3] for item in items], columns, counters,
                                  list(rejects.values())), protocol=pickle.HIGHEST_PROTOCOL)
-            records = [item[3] for item in items if item[3] is not None]
             rejects = {}
-            answers.write(_LENGTH.pack(len(meta)))
-            answers.write(meta)
-            answers.write(_LENGTH.pack(sum(len(r) for r in records)))
-            for r in records:
-                answers.write(r)
-            answers.flush()
+            outbox.put(data)
+            for _ in range(len(asked) - 1):  # several requests at once: empty answers
+                outbox.put(pickle.dumps(([], {k: v[:0] for k, v in columns.items()}, counters,
+                                         []), protocol=pickle.HIGHEST_PROTOCOL))
 
 
 def main(argv: Optional[List[str]] = None):

@@ -12,7 +12,6 @@ import io
 import threading
 import time
 
-import numpy as np
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -140,27 +139,35 @@ class LinkNode:
             self._thread.start()
 
     def drain(self):
-        """With ``receive_in_process``: deliver everything received since the last call (the
-        object lists decoded in one pass)."""
+        """With ``receive_in_process``: deliver everything received up to now."""
         try:
-            items, records, counters, rejects = self.receiver.collect()
-            lists = [(e, p) for e, _, p in items if p is not None]
-            # The station column is the authenticated sender of each list.
-            lists = iter(compact_codec.decode_parsed(
-                [p for _, p in lists], np.frombuffer(records, dtype=compact_codec.RECORD_DTYPE),
-                [e[0].station_id for e, _ in lists]))
-        except (RuntimeError, ValueError) as e:
+            answers = self.receiver.collect()
+        except RuntimeError as e:
             self.count('receive_errors')
             rospy.logerr_throttle(5.0, '%s: %s' % (self.name, e))
             return
-        self._remote_counters = counters
-        for reason, detail, addr in rejects:
-            self._on_reject(Reason(reason), detail, addr)
-        for envelopes, addr, p in items:
-            if p is None:
-                self._dispatch(envelopes, addr)
-            else:
-                self._deliver(envelopes[0].msg_type, next(lists), envelopes, addr)
+        for items, columns, counters, rejects in answers:
+            self._remote_counters = counters
+            for reason, detail, addr in rejects:
+                self._on_reject(Reason(reason), detail, addr)
+            lists = [(e, p) for e, _, p in items if p is not None]
+            try:  # the station column is the authenticated sender of each list
+                decoded = iter(compact_codec.decode_columns(
+                    [p for _, p in lists], columns, [e[0].station_id for e, _ in lists]))
+            except ValueError as e:
+                self.count('receive_errors')
+                rospy.logerr_throttle(5.0, '%s: %s' % (self.name, e))
+                continue
+            for envelopes, addr, p in items:
+                if p is None:
+                    self._dispatch(envelopes, addr)
+                else:
+                    self._deliver(envelopes[0].msg_type, next(decoded), envelopes, addr)
+
+    def prefetch(self):
+        """With ``receive_in_process``: have the lists received up to now ready for the next
+        :meth:`drain` (the receiver prepares them meanwhile)."""
+        self.receiver.request()
 
     def count(self, key: str, n: int = 1):
         with self._lock:

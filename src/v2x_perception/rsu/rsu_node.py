@@ -206,6 +206,7 @@ class RsuNode:
             sending.append((False, self._sender.submit(self.link.broadcast, MsgType.SIGNAL_STATE,
                                                        signal_msg, addrs)))
         self._sending = sending
+        self.link.prefetch()  # the next cycle's lists get ready while this one is sent
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
 
