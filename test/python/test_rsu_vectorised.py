@@ -314,6 +314,16 @@ def test_dense_index_and_stable_argsort_edge_cases():
         assert np.array_equal(F._stable_argsort_small(v), np.argsort(v, kind='stable'))
 
 
+def test_stable_key_order_equals_stable_argsort():
+    rng = np.random.default_rng(5)
+    for n in (0, 1, 7, 3000):
+        station = rng.choice([0, 3, 2 ** 16 + 1, 2 ** 31 - 1], n).astype(np.int64)
+        object_id = rng.choice([0, 1, 2 ** 16, 2 ** 32 - 1, 77], n).astype(np.int64)
+        for keys in (F.source_key(station, object_id), np.zeros(n, np.int64),
+                     rng.integers(0, 40, n), F.source_key(station, object_id) - 2 ** 40):
+            assert np.array_equal(F._stable_key_order(keys), np.argsort(keys, kind='stable'))
+
+
 @pytest.mark.parametrize('seed', range(6))
 def test_cluster_order_equals_lexsort(seed):
     rng = np.random.default_rng(seed)

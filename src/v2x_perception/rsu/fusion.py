@@ -72,7 +72,8 @@ def regularise(cov: np.ndarray, floor: float = 1e-6) -> np.ndarray:
     send junk: NaN, asymmetric or indefinite matrices). Closed form, vectorised."""
     cov = np.array(cov, dtype=float)
     bad = ~np.isfinite(cov).all(axis=(-1, -2))
-    cov[bad] = np.eye(2)
+    if bad.any():
+        cov[bad] = np.eye(2)
     off = 0.5 * (cov[..., 0, 1] + cov[..., 1, 0])
     cov[..., 0, 1] = cov[..., 1, 0] = off
     a, d = cov[..., 0, 0], cov[..., 1, 1]
@@ -266,9 +267,11 @@ def _ci_sequential(state: np.ndarray, later: np.ndarray, counts, criterion: str)
             _clip_unit(roots)
             zeros_exact = np.isfinite(d1 + d2 + t1 if trace else d1 + d2).all()
             # Candidates 0.5 (first: it wins ties), 0, 1, the roots; a candidate replaces
-            # the best so far if strictly better.
+            # the best so far if strictly better. A root clipped to 0 or 1 costs exactly what
+            # that end point cost before it, so roots matter only where one lies in (0, 1).
+            inner = tuple(r for r in roots if (r * (1.0 - r)).max() > 0)
             best_w = np.full(d0.shape, 0.5)
-            for k, w in enumerate((0.5, 0.0, 1.0) + tuple(roots)):
+            for k, w in enumerate((0.5, 0.0, 1.0) + inner):
                 if k == 1 and zeros_exact:
                     cost = info_cost0[:, cut]
                 else:
@@ -399,6 +402,21 @@ def _stable_argsort_small(v: np.ndarray) -> np.ndarray:
     if len(v) and v.min() >= 0 and v.max() < 2 ** 16:
         v = v.astype(np.uint16)
     return np.argsort(v, kind='stable')
+
+
+def _stable_key_order(keys: np.ndarray) -> np.ndarray:
+    """``np.argsort(keys, kind='stable')`` for non-negative int64 keys: linear-time radix
+    passes over their 16-bit digits (constant digits skipped; a stable sort is unique)."""
+    if not len(keys) or keys.min() < 0:
+        return np.argsort(keys, kind='stable')
+    order = None
+    for shift in (0, 16, 32, 48):
+        digit = ((keys >> shift) & 0xFFFF).astype(np.uint16)
+        if digit.min() == digit.max():
+            continue
+        order = np.argsort(digit, kind='stable') if order is None else \
+            order[np.argsort(digit[order], kind='stable')]
+    return np.arange(len(keys)) if order is None else order
 
 
 def _dense_index(v: np.ndarray) -> np.ndarray:
@@ -832,11 +850,13 @@ class Fuser:
         """Greedy constrained linkage inside the components ``bad`` (closest pairs first)."""
         labels = labels.copy()
         next_label = labels.max() + 1
-        in_bad = np.isin(labels[i], bad)
+        is_bad = np.zeros(int(next_label), dtype=bool)  # np.isin(label, bad) as a lookup
+        is_bad[bad] = True
+        in_bad = is_bad[labels[i]]
         ei, ej, ed = i[in_bad], j[in_bad], d2[in_bad]
-        rows = np.flatnonzero(np.isin(labels, bad))
-        # Edge ends as positions in ``rows`` (sorted), and plain Python lists for the loop.
-        ei, ej = np.searchsorted(rows, ei).tolist(), np.searchsorted(rows, ej).tolist()
+        rows = np.flatnonzero(is_bad[labels])
+        # Edge ends as positions in ``rows`` (sorted).
+        ei, ej = np.searchsorted(rows, ei), np.searchsorted(rows, ej)
         parent = list(range(len(rows)))
 
         def find(k):
@@ -848,12 +868,11 @@ class Fuser:
         # Station set of each cluster as a bit mask (Python int) over the stations involved.
         _, bit = np.unique(station[rows], return_inverse=True)
         masks = [1 << b for b in bit.tolist()]
-        for e in np.argsort(ed, kind='stable').tolist():
-            a = ei[e]  # find(a), find(c) inlined: path halving
-            while parent[a] != a:
+        by_distance = np.argsort(ed, kind='stable')
+        for a, c in zip(ei[by_distance].tolist(), ej[by_distance].tolist()):
+            while parent[a] != a:  # find(a), find(c) inlined: path halving
                 parent[a] = parent[parent[a]]
                 a = parent[a]
-            c = ej[e]
             while parent[c] != c:
                 parent[c] = parent[parent[c]]
                 c = parent[c]
@@ -889,15 +908,16 @@ class Fuser:
         by_size = _stable_argsort_small(sizes.max() - sizes) if n else sizes
         sz = sizes[by_size]
         at = starts[by_size]  # position in ``order`` of each cluster's first member
-        pc, vc = b.pos_cov.reshape(-1, 4), b.vel_cov.reshape(-1, 4)
+        pc, vc = b.pos_cov, b.vel_cov  # (no reshape: it would copy non-contiguous stacks)
         cols = np.empty((5, 2, len(order)))
         for k, (p, v) in enumerate(((b.pos[:, 0], b.vel[:, 0]), (b.pos[:, 1], b.vel[:, 1]),
-                                    (pc[:, 0], vc[:, 0]),
-                                    (0.5 * (pc[:, 1] + pc[:, 2]), 0.5 * (vc[:, 1] + vc[:, 2])),
-                                    (pc[:, 3], vc[:, 3]))):
+                                    (pc[:, 0, 0], vc[:, 0, 0]),
+                                    (0.5 * (pc[:, 0, 1] + pc[:, 1, 0]),
+                                     0.5 * (vc[:, 0, 1] + vc[:, 1, 0])),
+                                    (pc[:, 1, 1], vc[:, 1, 1]))):
             cols[k, 0], cols[k, 1] = p, v
         state = np.take(cols, order[at], axis=2)
-        tr_all = (pc[:, 0] + pc[:, 3])[order]  # member with the smallest position covariance
+        tr_all = (pc[:, 0, 0] + pc[:, 1, 1])[order]  # member with the smallest position cov.
         best = at.copy()
         best_tr = tr_all[at]
         # The later members rank by rank (rank r of the first m_r clusters), contiguous.
@@ -964,7 +984,10 @@ class Fuser:
                 o = np.lexsort((pp, pc, -votes))
                 fc = _first_per_group(pc, o[np.argsort(pc[o], kind='stable')])
                 fp = _first_per_group(pp, o[np.argsort(pp[o], kind='stable')])
-                win = np.intersect1d(fc, fp, assume_unique=True)  # one entry per group each
+                won = np.zeros(len(pc), dtype=np.int8)  # one entry per group each
+                won[fc] += 1
+                won[fp] += 1
+                win = np.flatnonzero(won == 2)  # np.intersect1d(fc, fp), without its sort
                 ids[pc[win]] = pp[win]
         # Fallback: unclaimed clusters vs vanished fused objects of the same class, closest
         # Mahalanobis pairs first (KD-tree candidates, so it stays cheap when many are free).
@@ -990,13 +1013,14 @@ class Fuser:
         gi = np.concatenate([np.asarray(c, dtype=np.int64) for c in cand])
         d2 = mahalanobis2(free.pos[fi], free.pos_cov[fi], gone.pos[gi], gone.pos_cov[gi])
         ok = (d2 <= self.gate) & (free.cls[fi] == gone.cls[gi])
-        fi, gi, d2 = fi[ok], gi[ok], d2[ok]
+        by_distance = np.argsort(d2[ok], kind='stable')
+        fi, gi = fi[ok][by_distance].tolist(), gi[ok][by_distance].tolist()
         taken_f, taken_g = set(), set()
-        for k in np.argsort(d2, kind='stable'):
-            if fi[k] not in taken_f and gi[k] not in taken_g:
-                out[fi[k]] = gone.object_id[gi[k]]
-                taken_f.add(fi[k])
-                taken_g.add(gi[k])
+        for f, g in zip(fi, gi):  # closest first, each at most once
+            if f not in taken_f and g not in taken_g:
+                out[f] = gone.object_id[g]
+                taken_f.add(f)
+                taken_g.add(g)
         return out
 
     def fuse(self, objects: ObjectBatch, stamp: float) -> FusedObjects:
@@ -1015,7 +1039,7 @@ class Fuser:
         b = b.predicted(stamp)
         labels = self._clusters(b)
         keys = b.keys()
-        key_order = np.argsort(keys, kind='stable')
+        key_order = _stable_key_order(keys)
         fused, order, starts = self._fuse_clusters(b, labels, key_order)
         cluster_of = np.empty(len(b), dtype=np.int64)
         cluster_of[order] = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(order)]))
