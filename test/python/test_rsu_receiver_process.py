@@ -83,22 +83,28 @@ def test_lists_handed_over_in_order_and_rejections_counted(keys):
         b.send(MsgType.OBJECT_LIST_UP, [b'not a list'], to, RSU,
                LIST_HASH)
         b.send(MsgType.ADVISORY, [b'advice'], to, RSU, 0)
-        items, columns, counters = collect_until(
-            receiver, lambda items, c: len(items) >= 7 and c.get('forged') and
-            c.get('bad_payload'))
+        def newest_seen(items, c):
+            stamps = {p.head[0] for _, _, p in items if p is not None}
+            return {102, 202} <= stamps and c.get('forged') and c.get('bad_payload') and \
+                any(p is None for _, _, p in items)
+
+        items, columns, counters = collect_until(receiver, newest_seen)
         lists = [(e, p) for e, _, p in items if p is not None]
-        assert len(lists) == 6 and counters['forged'] == 1 and counters['bad_payload'] == 1
+        assert counters['forged'] == 1 and counters['bad_payload'] == 1
         assert counters['accepted'] >= 3 * 3 + 3 + 2
+        # Every list handed over or superseded by a newer one of its station, none twice.
+        assert len(lists) + counters['superseded_lists'] == 6
         other = [e for e, _, p in items if p is None]
         assert len(other) == 1 and other[0][0].msg_type == MsgType.ADVISORY
         assert other[0][0].payload == b'advice'
         decoded = compact_codec.decode_columns([p for _, p in lists], columns,
                                                [e[0].station_id for e, _ in lists])
-        for sid in (1, 2):
+        for sid, base in ((1, 100), (2, 200)):
             got = [d for (e, _), d in zip(lists, decoded) if e[0].station_id == sid]
-            assert [d.ego.position[0] for d in got] == [100.0 + k if sid == 1 else 200.0 + k
-                                                        for k in range(3)]
-            for d, want in zip(got, sent[sid]):
+            k = [int(d.ego.position[0]) - base for d in got]
+            assert k == sorted(set(k)) and k[-1] == 2, k  # in order, ending with the newest
+            for d, i in zip(got, k):
+                want = sent[sid][i]
                 np.testing.assert_array_equal(d.objects.pos, want.pos)
                 np.testing.assert_array_equal(d.objects.object_id, want.object_id)
                 assert d.objects.station.tolist() == [sid] * len(want)

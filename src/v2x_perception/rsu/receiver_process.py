@@ -14,12 +14,14 @@ descriptor; the child exits when its stdin closes (the parent ended).
 
 Protocol: the parent writes one byte to the child's stdin to ask (the RSU asks at the end of a
 cycle, so the answer is ready when the next one starts, and once more at its start for what
-came in between); the child answers each byte on stdout with an 8-byte little-endian length and a pickle of ``(items, columns, counters, rejects)``:
-``items`` are the messages completed since the last answer as ``(envelopes, address, parsed)``
-(``parsed``: the :class:`~.compact_codec.ParsedList` of an object list, whose rows follow the
-previous lists' in ``columns``; None for other types, whose payloads stay in the envelopes),
-then the child's security counters and up to one ``(reason, detail, address)`` per rejection
-reason since the last answer.
+came in between); the child answers each byte on stdout with an 8-byte little-endian length
+and a pickle of ``(items, columns, counters, rejects)``: ``items`` are the messages completed
+since the last answer as ``(envelopes, address, parsed)``, of the object lists only the newest
+per station (by list stamp; the others count as ``superseded_lists``): ``parsed`` is the
+:class:`~.compact_codec.ParsedList` of an object list, whose rows follow the previous lists' in
+``columns``, None for other types, whose payloads stay in the envelopes; then the child's
+security counters and up to one ``(reason, detail, address)`` per rejection reason since the
+last answer.
 """
 
 import fcntl
@@ -43,8 +45,6 @@ _LENGTH = struct.Struct('<Q')
 _F_SETPIPE_SZ = 1031  # fcntl.F_SETPIPE_SZ (Python >= 3.10), spelled out for older ones
 #: Pipe buffer asked for: a cycle's objects (~3 MB at 100 x 200) in few copies.
 PIPE_BYTES = 1 << 20
-#: Lists held per station between two requests; older ones are dropped (and counted).
-MAX_HELD_PER_STATION = 8
 
 
 class ReceiverProcess:
@@ -164,9 +164,14 @@ def serve(config: Dict, requests, answers):
     endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
     link = SecureLink(endpoint, 0, None, policy, config['max_bytes'])
     list_types = {int(k): v for k, v in config['list_types'].items()}
-    held: Dict[int, List] = {}  # station -> [(envelopes, addr, parsed, columns)]
+    # (station, type) -> (envelopes, addr, parsed, columns) of the newest list
+    held: Dict[Tuple[int, int], Tuple] = {}
+    others: List[Tuple] = []
     rejects: Dict[str, Tuple[str, str, Tuple]] = {}
-    dropped = 0
+    superseded = 0
+
+    def stamp(parsed):
+        return parsed.head[0], parsed.head[1]  # (secs, nsecs) of the list
 
     def on_reject(reason: Reason, detail: str, addr):
         rejects[reason.value] = (reason.value, detail, addr)
@@ -215,21 +220,29 @@ def serve(config: Dict, requests, answers):
                 item = take(envelopes, addr)
                 if item is None:
                     continue
-                station_lists = held.setdefault(envelopes[0].station_id, [])
-                station_lists.append(item)
-                if len(station_lists) > MAX_HELD_PER_STATION:
-                    del station_lists[0]
-                    dropped += 1
+                # Of an object list only the newest per station matters to a cycle (the RSU
+                # keeps one list per station): an older one is superseded and not handed over.
+                key = (envelopes[0].station_id, int(envelopes[0].msg_type))
+                kept = held.get(key)
+                if item[2] is not None and kept is not None:
+                    superseded += 1
+                    if stamp(kept[2]) > stamp(item[2]):
+                        continue
+                    held[key] = item
+                elif item[2] is not None:
+                    held[key] = item
+                else:  # other messages are handed over one by one
+                    others.append(item)
         if requests in ready:
             asked = os.read(requests, 4096)
             if not asked:
                 outbox.put(None)
                 return
-            items = [item for station_lists in held.values() for item in station_lists]
-            held = {}
+            items = others + list(held.values())
+            held, others = {}, []
             counters = policy.snapshot()
             counters['incomplete_lists'] = link.assembler.incomplete
-            counters['receiver_dropped_lists'] = dropped
+            counters['superseded_lists'] = superseded
             parts = [item[3] for item in items if item[3] is not None] or [
                 compact_codec.record_columns(np.zeros(0, compact_codec.RECORD_DTYPE))]
             columns = {k: np.concatenate([c[k] for c in parts]) for k in parts[0]}
