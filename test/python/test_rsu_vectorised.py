@@ -303,7 +303,36 @@ def test_clusters_equal_tree_order(seed):
             b = prepared(fast, tie_prone_batch(rng, t % 5), 10.0)
             assert np.array_equal(fast._clusters(b), tree(ref, b))
             assert fast.last_split_components == ref.last_split_components
-    assert 0 < calls['tree'] < trials // 2 and calls['ties_irrelevant'] > 0
+    assert 0 < calls['tree'] < trials // 2
+
+
+@pytest.mark.parametrize('a1_present', [True, False])
+def test_clipped_tie_in_mutual_best(a1_present):
+    """Two objects of station 2 at d2 16.5 and 17 from one of station 1: _mutual_best's keys
+    clip both to 15.9, so their order decides which is 1:0's closest. If both have a closer
+    object of station 1, that cannot matter (fast path); else the tree order decides."""
+    pos = [(0.0, 0.0), (-2.915 - 0.3, 0.0), (2.872, 0.0), (-2.915, 0.0)]
+    station, oid = [1, 1, 2, 2], [0, 2, 0, 1]
+    if a1_present:
+        pos.append((2.872 + 0.3, 0.0))
+        station.append(1)
+        oid.append(1)
+    n = len(pos)
+    b = ObjectBatch(
+        station=np.array(station, dtype=np.int64), object_id=np.array(oid, dtype=np.int64),
+        stamp=np.full(n, 10.0), cls=np.ones(n, dtype=np.int64), cls_conf=np.ones(n),
+        pos=np.array(pos), pos_cov=np.repeat(np.eye(2)[None] * 0.25, n, 0), vel=np.zeros((n, 2)),
+        vel_cov=np.repeat(np.eye(2)[None] * 0.1, n, 0), yaw=np.zeros(n), z=np.zeros(n),
+        dims=np.ones((n, 3)), sensors=np.ones(n, dtype=np.int64), existence=np.ones(n))
+    order = np.argsort(b.station, kind='stable')  # rows grouped by station, as the store has
+    b = b.take(order)
+    fast, ref = Fuser(), Fuser()
+    b = prepared(fast, b, 10.0)
+    i, j, d2 = fast._gated_pairs_grid(b)
+    assert sorted(np.round(d2, 1).tolist())[-2:] == [16.5, 17.0]
+    labels = fast._associate(len(b), i, j, d2, b.station)
+    assert (labels is not None) == a1_present
+    assert np.array_equal(fast._clusters(b), ref._clusters_tree_order(b))
 
 
 def test_dense_index_and_stable_argsort_edge_cases():

@@ -584,22 +584,24 @@ def _component_outcome(station, ei, ej, ed):
     return numbered(comp), numbered(final)
 
 
-def _ties_decide_nothing(labels, i, j, d2, best, tied, station_index, limit=64) -> bool:
+def _ties_decide_nothing(labels, i, j, d2, best, tied, station_index,
+                         max_work=50000) -> bool:
     """True if every way of breaking the ``tied`` groups' ties (:func:`_mutual_best_untied`)
-    gives the same association of their components, so the edge order cannot matter."""
+    gives the same association of their components, so the edge order cannot matter. False
+    too when that would take more than ``max_work`` edge visits (the caller falls back)."""
     m = len(i)
     both_i = np.r_[i, j]
     by_comp: Dict[int, list] = {}
     for t in tied:
         by_comp.setdefault(int(labels[both_i[t[0]]]), []).append(t)
     for comp, groups in by_comp.items():
-        if math.prod(len(t) for t in groups) > limit:
-            return False
         rows = np.flatnonzero(labels == comp)
         edges = np.flatnonzero(labels[i] == comp)
+        if math.prod(len(t) for t in groups) * len(edges) > max_work:
+            return False
         ei, ej = np.searchsorted(rows, i[edges]).tolist(), np.searchsorted(rows, j[edges]).tolist()
-        ed, st = d2[edges].tolist(), np.unique(station_index[rows], return_inverse=True)[1]
-        st = st.tolist()
+        ed = d2[edges].tolist()
+        st = np.unique(station_index[rows], return_inverse=True)[1].tolist()
         outcomes = set()
         for picks in itertools.product(*groups):
             b = best.copy()
