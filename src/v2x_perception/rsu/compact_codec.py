@@ -6,7 +6,7 @@ verifications. The link carries ``msg/V2XCompactObjectList.msg`` instead: the sa
 (what :class:`~.batch.ObjectBatch` holds) in fixed 146-byte records, with the source ids as two
 flat uint32 arrays after the objects, so 200 objects fit one datagram and a list is written and
 read with a few numpy copies. The bytes are the ROS 1 serialization of that message (genpy
-reads and writes the same, ``test/python/test_rsu_codec.py`` checks it).
+reads and writes the same, ``test/python/test_rsu_compact_codec.py`` checks it).
 
 Layout (little-endian): Header, station_id, station_type, the ego state (8 float64), the object
 count, N records (:data:`RECORD_DTYPE`), then ``source_station_ids`` and ``source_object_ids``
@@ -20,7 +20,7 @@ rospy or genpy here.
 import dataclasses
 import math
 import struct
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -81,7 +81,7 @@ class Sources:
                    np.append(np.asarray(starts, dtype=np.int64), len(order)))
 
     @classmethod
-    def from_strings(cls, ids: Sequence[Sequence[str]]) -> ('Sources', int):
+    def from_strings(cls, ids: Sequence[Sequence[str]]) -> Tuple['Sources', int]:
         """Parse ``"station:object"`` / ``"station:ego"`` strings; returns the sources and the
         number of strings that are neither (left out)."""
         stations, objects, counts, bad = [], [], [], 0
@@ -260,7 +260,7 @@ class ParsedList:
     sources: Optional[Sources]
 
 
-def parse_lists(payloads: Sequence) -> (ParsedList, np.ndarray):
+def parse_lists(payloads: Sequence) -> Tuple[ParsedList, np.ndarray]:
     """Check the segments of one list (or a single payload): the list with the head of the
     first segment, and the records of all segments.
 
@@ -354,7 +354,7 @@ def decode_lists(payloads: Sequence, station: Optional[int] = None) -> DecodedLi
                           None if station is None else [station])[0]
 
 
-def from_v2x_list(data: bytes, max_payload_bytes: Optional[int]) -> (List[bytes], int):
+def from_v2x_list(data: bytes, max_payload_bytes: Optional[int]) -> Tuple[List[bytes], int]:
     """A serialised V2XObjectList as compact payloads; returns them and the number of
     ``source_ids`` strings that are not "station:object" / "station:ego" (left out)."""
     d = list_codec.decode_list(data)
