@@ -153,6 +153,12 @@ def test_dead_child_is_restarted(keys):
                                        c.get('unsigned'))
         assert counters['garbage'] == 1 and counters['unsigned'] == 1
         assert receiver.proc.poll() is None
+        # Closed (node shutdown): no restart any more.
+        receiver.close()
+        receiver.request()
+        with pytest.raises(RuntimeError, match='closed'):
+            receiver.collect()
+        assert receiver.restarts == 1 and receiver.proc.poll() is not None
     finally:
         receiver.close()
         a.endpoint.close()

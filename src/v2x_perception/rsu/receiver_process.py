@@ -66,6 +66,7 @@ class ReceiverProcess:
                        'list_types': {str(int(k)): int(v) for k, v in list_types.items()}}
         self.restarts = 0
         self.proc = None
+        self.closed = False
         self._pending = 0  # requests not answered yet
         self._start()
 
@@ -92,7 +93,7 @@ class ReceiverProcess:
             self.proc.stdin.write(b'?')
             self.proc.stdin.flush()
             self._pending += 1
-        except OSError:  # a dead child: collect() restarts it
+        except (OSError, ValueError):  # a dead child (collect() restarts it) or closed
             pass
 
     def collect(self, timeout_s: float = 5.0) -> List[Tuple[List, Dict, Dict[str, int], List]]:
@@ -100,8 +101,10 @@ class ReceiverProcess:
         each ``(items, columns, counters, rejects)`` (see the module doc).
 
         :raises RuntimeError: if the child died or did not answer (it is restarted; the lists
-            it held are lost).
+            it held are lost), or after :meth:`close`.
         """
+        if self.closed:
+            raise RuntimeError('receiver process closed')
         try:
             self.proc.stdin.write(b'?')
             self.proc.stdin.flush()
@@ -116,7 +119,7 @@ class ReceiverProcess:
             return answers
         except (OSError, EOFError, ValueError, pickle.UnpicklingError, RuntimeError) as e:
             code = self.proc.poll()
-            self.close()
+            self._stop()
             self.restarts += 1
             self._start()
             raise RuntimeError('receiver process %s (%s); restarted' % (
@@ -139,6 +142,11 @@ class ReceiverProcess:
         return read(_LENGTH.unpack(read(_LENGTH.size))[0])
 
     def close(self):
+        """Stop the child for good (later calls of :meth:`collect` raise)."""
+        self.closed = True
+        self._stop()
+
+    def _stop(self):
         if self.proc is None:
             return
         for pipe in (self.proc.stdin, self.proc.stdout):

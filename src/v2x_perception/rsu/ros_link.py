@@ -143,6 +143,8 @@ class LinkNode:
         try:
             answers = self.receiver.collect()
         except RuntimeError as e:
+            if self.receiver.closed:  # shutting down
+                return
             self.count('receive_errors')
             rospy.logerr_throttle(5.0, '%s: %s' % (self.name, e))
             return
