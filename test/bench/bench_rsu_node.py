@@ -149,6 +149,24 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
+def children_cpu_seconds(pid):
+    """CPU of ``pid``'s running child processes (rsu_node's receiver process)."""
+    total = 0.0
+    for tid in os.listdir('/proc/%d/task' % pid):
+        try:
+            with open('/proc/%d/task/%s/children' % (pid, tid)) as f:
+                total += sum(cpu_seconds(int(c)) for c in f.read().split())
+        except OSError:
+            pass
+    return total
+
+
+def process_cpu(rsu_pid, sender_pid):
+    """[rsu_node, its receiver process, OBU senders, this receiver] CPU seconds + wall."""
+    return [cpu_seconds(rsu_pid), children_cpu_seconds(rsu_pid), cpu_seconds(sender_pid),
+            cpu_seconds(os.getpid()), time.time()]
+
+
 def v1_segments(head, records, tails, rows, limit):
     """Version 1 of the link: a list as V2XObjectList segments (equal runs of objects, as few
     as fit ``limit``), from list_codec records and source-id tails."""
@@ -371,7 +389,7 @@ def measure(args, n_obus, n_objects):
         cpu0 = None
         while time.time() < t_end + 1.0:
             if cpu0 is None and time.time() >= t_measure:
-                cpu0 = [cpu_seconds(p) for p in (rsu.pid, snd.pid, os.getpid())] + [time.time()]
+                cpu0 = process_cpu(rsu.pid, snd.pid)
             ready, _, _ = select.select(list(socks), [], [], 0.2)
             for s in ready:
                 while True:
@@ -389,7 +407,7 @@ def measure(args, n_obus, n_objects):
                     c[1].add(sid)
                     for n in markers(data, sid):
                         back.setdefault((sid, n), t)
-        cpu1 = [cpu_seconds(p) for p in (rsu.pid, snd.pid, os.getpid())] + [time.time()]
+        cpu1 = process_cpu(rsu.pid, snd.pid)
         snd.wait(timeout=60)
         with open(out) as f:
             sender_report = json.load(f)
@@ -446,13 +464,15 @@ def report(args, r):
           '  (cycle stamp -> last vehicle list received)')
     print('end-to-end lat. [ms] ' + fmt(r['latency_ms']) +
           '  (OBU list stamp -> its marker back at the OBU)')
-    print('node compute    [ms] ' + fmt(r['node_ms']) + '  (rsu_node last_cycle_ms: fusion to '
-          'the last list handed to the sender thread; sampled at 1 Hz)')
+    print('node compute    [ms] ' + fmt(r['node_ms']) + '  (rsu_node last_cycle_ms: taking over '
+          'the lists, fusion, ... to the last list handed to the sender thread; sampled at 1 Hz)')
     v = r['values']
-    print('CPU [%% of a core]: rsu_node %.0f, OBU senders %.0f, receiver %.0f; load average %.1f '
-          '-> %.1f; sender lateness p99 %.1f ms' % (*r['cpu'], *r['load'], r['late_p99_ms']))
+    print('CPU [%% of a core]: rsu_node %.0f + its receiver process %.0f, OBU senders %.0f, this '
+          'receiver %.0f; load average %.1f -> %.1f; sender lateness p99 %.1f ms' % (
+              *r['cpu'], *r['load'], r['late_p99_ms']))
     print('rsu_node counters: ' + ', '.join('%s %s' % (k, v.get(k, 0)) for k in (
-        'accepted', 'stale', 'replayed', 'incomplete_lists', 'bad_payload', 'missed_cycles')))
+        'accepted', 'stale', 'replayed', 'incomplete_lists', 'bad_payload', 'superseded_lists',
+        'missed_cycles')))
     p99 = np.percentile(r['cycle_ms'], 99) if len(r['cycle_ms']) else float('inf')
     keeps = r['missed'] == 0 and p99 < budget and r['cycles'] > 0
     print('keeps up: %s (%d cycles missed, p99 cycle %.1f ms vs budget %.1f ms; %d of %d OBU '
