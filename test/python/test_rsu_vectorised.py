@@ -97,7 +97,8 @@ def ref_components(n, i, j, station):
 
 
 def ref_split(labels, bad, i, j, d2, station):
-    """The previous greedy constrained linkage (union-find object, numpy scalars)."""
+    """The greedy constrained linkage written plainly (union-find, station sets); edges by
+    (d2, smaller row, larger row)."""
     labels = labels.copy()
     next_label = labels.max() + 1
     in_bad = np.isin(labels[i], bad)
@@ -112,7 +113,8 @@ def ref_split(labels, bad, i, j, d2, station):
         return k
 
     stations = [{int(station[r])} for r in rows]
-    for e in np.argsort(ed, kind='stable'):
+    for _, _, _, e in sorted((d, min(a, c), max(a, c), e) for e, (d, a, c) in
+                             enumerate(zip(ed.tolist(), ei.tolist(), ej.tolist()))):
         a, c = find(local[int(ei[e])]), find(local[int(ej[e])])
         if a != c and not (stations[a] & stations[c]):
             parent[c] = a
@@ -125,6 +127,18 @@ def ref_split(labels, bad, i, j, d2, station):
             next_label += 1
         labels[r] = roots[root]
     return labels
+
+
+def ref_mutual_best(i, j, d2, station):
+    """Per (object, other station) the partner with the smallest (d2, row); an edge stays if
+    each end is the other's pick."""
+    pick = {}
+    for a, c, d in zip(i.tolist(), j.tolist(), d2.tolist()):
+        for x, y in ((a, c), (c, a)):
+            key = (x, int(station[y]))
+            pick[key] = min(pick.get(key, (math.inf, -1)), (d, y))
+    return np.array([pick[(a, int(station[c]))][1] == c and pick[(c, int(station[a]))][1] == a
+                     for a, c in zip(i.tolist(), j.tolist())], dtype=bool)
 
 
 def ref_fuse_clusters(b, labels, crit):
@@ -240,8 +254,9 @@ def test_components_and_split_equal_reference(seed, n, stations, spread, same_pl
 
 
 def tie_prone_batch(rng, mode):
-    """Random batches, some built so that distances tie (quantised positions, one covariance)
-    or many pairs lie beyond d2 = 15.9, where _mutual_best's clipped keys tie."""
+    """Random batches, some built so that distances tie (quantised positions, one covariance,
+    all in one place) or many pairs lie beyond d2 = 15.9 (where the previous sort keys were
+    clipped)."""
     n = int(rng.integers(2, 300))
     stations = tuple(int(s) for s in rng.choice(np.arange(1, 40), int(rng.integers(1, 10)),
                                                 replace=False))
@@ -274,65 +289,95 @@ def test_grid_pairs_equal_tree_pairs(seed, n, stations, spread, same_place):
     assert f._gated_pairs_grid(b) is None
 
 
+def shuffled(rng, i, j, d2):
+    """The same pairs in random order, each with a random orientation."""
+    o = rng.permutation(len(i))
+    i, j, d2 = i[o], j[o], d2[o]
+    flip = rng.random(len(i)) < 0.5
+    return np.where(flip, j, i), np.where(flip, i, j), d2
+
+
 @pytest.mark.parametrize('seed', range(4))
-def test_clusters_equal_tree_order(seed):
-    """The grid + untied mutual-best path gives _clusters_tree_order's labels (the previous
-    algorithm on the KD-tree's pair order); tie-prone inputs reach both the cases where ties
-    provably decide nothing and the fallback to the tree order."""
+def test_labels_independent_of_pair_order(seed):
+    """Grid pairs and KD-tree pairs in random order and orientation give the same labels on
+    tie-prone scenes (many equal distances, many beyond 15.9); the mutual-best mask follows the
+    documented rule (smallest (d2, row)) and no cluster holds a station twice."""
     rng = np.random.default_rng(seed)
-    calls = {'tree': 0, 'ties_irrelevant': 0}
-    tree, decide = Fuser._clusters_tree_order, F._ties_decide_nothing
+    seen = {'tied': 0, 'beyond': 0, 'split': 0}
+    for t in range(60):
+        cfg = FusionConfig(gate_probability=float(rng.choice([0.99, 0.9999, 0.999999])),
+                           max_gate_distance_m=float(rng.choice([1.0, 10.0])))
+        f = Fuser(cfg)
+        b = prepared(f, tie_prone_batch(rng, t % 5), 10.0)
+        n = len(b)
+        grid = f._gated_pairs_grid(b)
+        want = f._associate(n, *grid, b.station)
+        split = f.last_split_components
+        assert np.array_equal(f._clusters(b), want)
+        tree = f._gated_pairs(b)
+        for _ in range(3):
+            for pairs in (shuffled(rng, *grid), shuffled(rng, *tree)):
+                assert np.array_equal(f._associate(n, *pairs, b.station), want)
+                assert f.last_split_components == split
+            si, sj, sd = shuffled(rng, *tree)
+            assert np.array_equal(Fuser._mutual_best(si, sj, sd, b.station),
+                                  ref_mutual_best(si, sj, sd, b.station))
+        assert np.unique(np.stack([want, b.station]), axis=1).shape[1] == n
+        d2 = grid[2]
+        seen['tied'] += len(np.unique(d2)) < len(d2)
+        seen['beyond'] += bool((d2 > 15.9).any())
+        seen['split'] += split > 0
+    assert min(seen.values()) > 0, seen
 
-    def counted_tree(self, b):
-        calls['tree'] += 1
-        return tree(self, b)
 
-    def counted_decide(*args):
-        out = decide(*args)
-        calls['ties_irrelevant'] += out
-        return out
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(Fuser, '_clusters_tree_order', counted_tree)
-        mp.setattr(F, '_ties_decide_nothing', counted_decide)
-        trials = 60
-        for t in range(trials):
-            cfg = FusionConfig(gate_probability=float(rng.choice([0.99, 0.9999, 0.999999])),
-                               max_gate_distance_m=float(rng.choice([1.0, 10.0])))
-            fast, ref = Fuser(cfg), Fuser(cfg)
-            b = prepared(fast, tie_prone_batch(rng, t % 5), 10.0)
-            assert np.array_equal(fast._clusters(b), tree(ref, b))
-            assert fast.last_split_components == ref.last_split_components
-    assert 0 < calls['tree'] < trials // 2
-
-
-@pytest.mark.parametrize('a1_present', [True, False])
-def test_clipped_tie_in_mutual_best(a1_present):
-    """Two objects of station 2 at d2 16.5 and 17 from one of station 1: _mutual_best's keys
-    clip both to 15.9, so their order decides which is 1:0's closest. If both have a closer
-    object of station 1, that cannot matter (fast path); else the tree order decides."""
-    pos = [(0.0, 0.0), (-2.915 - 0.3, 0.0), (2.872, 0.0), (-2.915, 0.0)]
-    station, oid = [1, 1, 2, 2], [0, 2, 0, 1]
-    if a1_present:
-        pos.append((2.872 + 0.3, 0.0))
-        station.append(1)
-        oid.append(1)
-    n = len(pos)
+def line_batch(xs, stations, order=None):
+    """Objects of class 1 on the x axis, covariance 0.25 I (d2 = dx^2 / 0.5), one stamp."""
+    n = len(xs)
     b = ObjectBatch(
-        station=np.array(station, dtype=np.int64), object_id=np.array(oid, dtype=np.int64),
+        station=np.array(stations, dtype=np.int64), object_id=np.arange(n, dtype=np.int64),
         stamp=np.full(n, 10.0), cls=np.ones(n, dtype=np.int64), cls_conf=np.ones(n),
-        pos=np.array(pos), pos_cov=np.repeat(np.eye(2)[None] * 0.25, n, 0), vel=np.zeros((n, 2)),
+        pos=np.c_[np.array(xs, float), np.zeros(n)],
+        pos_cov=np.repeat(np.eye(2)[None] * 0.25, n, 0), vel=np.zeros((n, 2)),
         vel_cov=np.repeat(np.eye(2)[None] * 0.1, n, 0), yaw=np.zeros(n), z=np.zeros(n),
         dims=np.ones((n, 3)), sensors=np.ones(n, dtype=np.int64), existence=np.ones(n))
-    order = np.argsort(b.station, kind='stable')  # rows grouped by station, as the store has
-    b = b.take(order)
-    fast, ref = Fuser(), Fuser()
-    b = prepared(fast, b, 10.0)
-    i, j, d2 = fast._gated_pairs_grid(b)
-    assert sorted(np.round(d2, 1).tolist())[-2:] == [16.5, 17.0]
-    labels = fast._associate(len(b), i, j, d2, b.station)
-    assert (labels is not None) == a1_present
-    assert np.array_equal(fast._clusters(b), ref._clusters_tree_order(b))
+    return b if order is None else b.take(np.asarray(order))
+
+
+@pytest.mark.parametrize('flip', [False, True])
+def test_mutual_best_tie_taken_by_smaller_row(flip):
+    """1:0 at x = 0 has two station-2 objects at d2 = 18 (beyond the old 15.9 clip): the one in
+    the smaller row is its partner, the other stays alone, whatever the pair order."""
+    b = line_batch([0.0, 3.0, -3.0], [1, 2, 2], [0, 2, 1] if flip else None)
+    f = Fuser()
+    b = prepared(f, b, 10.0)
+    i, j, d2 = f._gated_pairs(b)
+    assert d2.tolist() == [18.0, 18.0]
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        labels = f._associate(len(b), *shuffled(rng, i, j, d2), b.station)
+        assert labels.tolist() == [0, 0, 1]  # rows 0 and 1 together, row 2 alone
+    fused = f.fuse(b, 10.0)
+    assert sorted(sorted(s) for s in fused.source_ids()) == [['1:0', '2:2' if flip else '2:1'],
+                                                             ['2:1' if flip else '2:2']]
+
+
+@pytest.mark.parametrize('swap', [False, True])
+def test_split_tie_taken_by_smaller_row(swap):
+    """A(1) x=0, B(2) x=3, C(3) x=4, D(1) x=7: the mutual-best edges A-B, B-C, C-D form a chain
+    with station 1 twice; _split takes B-C (d2 2) first, then the tie A-B / C-D (d2 18) by the
+    smaller row, which blocks the other."""
+    xs, st = [0.0, 7.0, 3.0, 4.0], [1, 1, 2, 3]  # rows: A, D, B, C
+    if swap:  # rows: D, A, B, C
+        xs[0], xs[1] = xs[1], xs[0]
+    f = Fuser()
+    b = prepared(f, line_batch(xs, st), 10.0)
+    i, j, d2 = f._gated_pairs(b)
+    rng = np.random.default_rng(1)
+    for _ in range(4):
+        labels = f._associate(len(b), *shuffled(rng, i, j, d2), b.station)
+        assert f.last_split_components == 1
+        # Row 0 (A, or D when swapped) joins B and C; row 1 stays alone.
+        assert labels[0] == labels[2] == labels[3] != labels[1]
 
 
 def test_dense_index_and_stable_argsort_edge_cases():

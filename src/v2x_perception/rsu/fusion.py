@@ -11,9 +11,12 @@ One cycle (:meth:`Fuser.fuse`):
    ``d^T (P_i + P_j)^-1 d`` is below the chi-square quantile (2 dof, ``gate_probability``).
 3. **Association.** Gated pairs form a graph; each connected component is one object, unless
    it holds two objects of one station (a station's own tracks are distinct objects, so they
-   must never merge): such components are split greedily, closest pairs first, never joining
-   two clusters that share a station. One pedestrian seen by two cars thus becomes one fused
-   object, and no duplicate tracks arise (carma-platform's pain point #2266).
+   must never merge): there only mutual nearest neighbours per station pair stay linked, and
+   what still holds a station twice is split greedily, closest pairs first, never joining
+   two clusters that share a station. Equal distances are decided by the input rows (smaller
+   row first), never by the order in which pairs were found. One pedestrian seen by two cars
+   thus becomes one fused object, and no duplicate tracks arise (carma-platform's pain point
+   #2266).
 4. **Covariance Intersection.** The vehicles' errors are correlated (shared maps, GNSS, the
    same object seen from similar places), so their estimates are combined with CI,
    ``P^-1 = w P_a^-1 + (1-w) P_b^-1``, which is consistent for any unknown cross-correlation.
@@ -30,7 +33,6 @@ One cycle (:meth:`Fuser.fuse`):
 """
 
 import dataclasses
-import itertools
 import math
 from typing import Dict, List, Optional, Tuple
 
@@ -509,117 +511,6 @@ def _grid_pairs(x: np.ndarray, y: np.ndarray, cls: np.ndarray, r: float):
     return o, np.take(p, near), np.take(q, near), np.take(dx, near), np.take(dy, near)
 
 
-def _mutual_best_untied(i, j, d2, station_index, n_st):
-    """:meth:`Fuser._mutual_best` (same float sort keys, bit for bit) without its float sort:
-    each object's closest neighbour per station as the minimum of its group.
-
-    Returns ``(best, tied)``: per directed edge (``i -> j`` then ``j -> i``) whether it is its
-    group's closest, and the groups whose minimum is tied (each an array of its tied directed
-    edges; ``best`` holds the first of them), where the unstable sort's pick depends on the
-    edge order.
-    """
-    m = len(i)
-    if m == 0:
-        return np.zeros(0, dtype=bool), []
-    both_i, to_st = np.r_[i, j], station_index[np.r_[j, i]]
-    key = (both_i * n_st + to_st) * 16.0 + np.minimum(np.r_[d2, d2], 15.9)
-    order = argsort_pairs(both_i, to_st)
-    g_i, g_st, k = both_i[order], to_st[order], key[order]
-    new_group = np.r_[True, (g_i[1:] != g_i[:-1]) | (g_st[1:] != g_st[:-1])]
-    group = np.cumsum(new_group) - 1
-    is_low = k == np.minimum.reduceat(k, np.flatnonzero(new_group))[group]
-    tied = []
-    if np.count_nonzero(is_low) != int(group[-1]) + 1:
-        lows = np.flatnonzero(is_low)
-        again = group[lows[1:]] == group[lows[:-1]]
-        is_low[lows[1:][again]] = False  # all but the first low of a group
-        shared = lows[np.r_[again, False] | np.r_[False, again]]
-        tied = np.split(order[shared], np.flatnonzero(np.diff(group[shared])) + 1)
-    best = np.empty(2 * m, dtype=bool)
-    best[order] = is_low
-    return best, tied
-
-
-def _component_outcome(station, ei, ej, ed):
-    """Association inside one component (stations of its k rows, edges as local row pairs):
-    (components, final labels), both numbered by first appearance, as ``Fuser._components``
-    and ``Fuser._split`` would give them; None if _split's pair order would decide."""
-    k = len(station)
-    parent = list(range(k))
-
-    def find(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    for a, c in zip(ei, ej):
-        a, c = find(a), find(c)
-        if a != c:
-            parent[c] = a
-    comp = [find(a) for a in range(k)]
-    seen, bad = set(), set()
-    for a in range(k):
-        if (comp[a], station[a]) in seen:
-            bad.add(comp[a])
-        seen.add((comp[a], station[a]))
-    final = list(comp)
-    if bad:
-        edges = sorted((d, a, c) for d, a, c in zip(ed, ei, ej) if comp[a] in bad)
-        if any(x[0] == y[0] for x, y in zip(edges, edges[1:])):
-            return None
-        parent = list(range(k))
-        mask = [1 << s for s in station]
-        for _, a, c in edges:
-            a, c = find(a), find(c)
-            if a != c and not mask[a] & mask[c]:
-                parent[c] = a
-                mask[a] |= mask[c]
-        final = [(1, find(a)) if comp[a] in bad else (0, comp[a]) for a in range(k)]
-
-    def numbered(labels):
-        first = {}
-        return tuple(first.setdefault(v, len(first)) for v in labels)
-
-    return numbered(comp), numbered(final)
-
-
-def _ties_decide_nothing(labels, i, j, d2, best, tied, station_index,
-                         max_work=50000) -> bool:
-    """True if every way of breaking the ``tied`` groups' ties (:func:`_mutual_best_untied`)
-    gives the same association of their components, so the edge order cannot matter. False
-    too when that would take more than ``max_work`` edge visits (the caller falls back)."""
-    m = len(i)
-    both_i = np.r_[i, j]
-    by_comp: Dict[int, list] = {}
-    for t in tied:
-        by_comp.setdefault(int(labels[both_i[t[0]]]), []).append(t)
-    for comp, groups in by_comp.items():
-        rows = np.flatnonzero(labels == comp)
-        edges = np.flatnonzero(labels[i] == comp)
-        if math.prod(len(t) for t in groups) * len(edges) > max_work:
-            return False
-        ei, ej = np.searchsorted(rows, i[edges]).tolist(), np.searchsorted(rows, j[edges]).tolist()
-        ed = d2[edges].tolist()
-        st = np.unique(station_index[rows], return_inverse=True)[1].tolist()
-        outcomes = set()
-        for picks in itertools.product(*groups):
-            b = best.copy()
-            for t, pick in zip(groups, picks):
-                b[t] = False
-                b[pick] = True
-            keep = (b[edges] & b[m + edges]).tolist()
-            outcome = _component_outcome(st, [a for a, kk in zip(ei, keep) if kk],
-                                         [c for c, kk in zip(ej, keep) if kk],
-                                         [d for d, kk in zip(ed, keep) if kk])
-            if outcome is None:
-                return False
-            outcomes.add(outcome)
-            if len(outcomes) > 1:
-                return False
-    return True
-
-
 def _first_labels(labels: np.ndarray) -> np.ndarray:
     """Row of the first occurrence of each label, for labels numbered in order of first
     occurrence (connected_components numbers them so)."""
@@ -675,9 +566,8 @@ class Fuser:
                    math.sqrt(self.gate * 2.0 * float(_max_eig2(b.pos_cov).max())))
 
     def _gated_pairs(self, b: ObjectBatch):
-        """Candidate pairs (i, j, d2) of different stations, same class, inside the gate, in
-        the order of one KD-tree per class (the order :meth:`_clusters_tree_order` breaks ties
-        by)."""
+        """Candidate pairs (i, j, d2) of different stations, same class, inside the gate, from
+        one KD-tree per class (used where :meth:`_gated_pairs_grid` does not apply)."""
         from scipy.spatial import cKDTree
 
         radius = self._gate_radius(b)
@@ -715,16 +605,31 @@ class Fuser:
     def _mutual_best(i, j, d2, station, station_index=None) -> np.ndarray:
         """Mask of the edges (i, j) where j is i's closest object of j's station and vice versa:
         an object matches at most one object of any other station (a one-to-one assignment per
-        station pair, vectorised); this removes nearly all chains through one station."""
-        both_i, both_j, both_d = np.r_[i, j], np.r_[j, i], np.r_[d2, d2]
+        station pair, vectorised); this removes nearly all chains through one station.
+
+        Closest by d2, equal d2 by the smaller partner row: the mask depends neither on the
+        order of the edges nor on which end of an edge is ``i``."""
+        m = len(i)
+        if m == 0:
+            return np.zeros(0, dtype=bool)
         if station_index is None:
             station_index = _dense_index(station)
-        group = both_i * (int(station_index.max()) + 1) + station_index[both_j]
-        # One float sort key: d2 <= gate < 16, so group * 16 + d2 orders by group, then d2.
-        order = np.argsort(group * 16.0 + np.minimum(both_d, 15.9))
-        is_best = np.zeros(len(both_i), dtype=bool)
-        is_best[_first_per_group(group, order)] = True
-        return is_best[:len(i)] & is_best[len(i):]
+        both_i, both_j = np.r_[i, j], np.r_[j, i]
+        to_st = station_index[both_j]
+        order = argsort_pairs(both_i, to_st)  # grouped by (object, other station), radix
+        g_i, g_st = both_i[order], to_st[order]
+        new_group = np.r_[True, (g_i[1:] != g_i[:-1]) | (g_st[1:] != g_st[:-1])]
+        starts = np.flatnonzero(new_group)
+        group = np.cumsum(new_group) - 1
+        d = np.r_[d2, d2][order]
+        best = d == np.minimum.reduceat(d, starts)[group]
+        if np.count_nonzero(best) != len(starts):
+            # Tied minima: the smallest partner row (a group's partners are distinct rows).
+            partner = np.where(best, both_j[order], np.iinfo(np.int64).max)
+            best = partner == np.minimum.reduceat(partner, starts)[group]
+        is_best = np.empty(2 * m, dtype=bool)
+        is_best[order] = best
+        return is_best[:m] & is_best[m:]
 
     @staticmethod
     def _components(n, i, j, station, station_index=None, by_station=None):
@@ -779,77 +684,42 @@ class Fuser:
         return np.take(o, np.take(p, keep)), np.take(o, np.take(q, keep)), np.take(d2, keep)
 
     def _clusters(self, b: ObjectBatch) -> np.ndarray:
-        """Cluster label per row of ``b`` (already predicted and regularised).
-
-        Labels equal :meth:`_clusters_tree_order`'s. Its decisions depend on the order of the
-        pairs only where sort keys tie (its unstable sort picks among equal keys, and keys clip
-        d2 at 15.9); the fast path finds its pairs in another order, so where such a tie could
-        change the result it leaves the cycle to the tree-order path.
-        """
+        """Cluster label per row of ``b`` (already predicted and regularised): grid pairs, or
+        KD-tree pairs where the grid does not apply (same pairs, same labels)."""
         n = len(b)
         if n < 2:
             return np.arange(n)
         pairs = self._gated_pairs_grid(b)
-        labels = None if pairs is None else self._associate(n, *pairs, b.station)
-        return self._clusters_tree_order(b) if labels is None else labels
+        if pairs is None:
+            pairs = self._gated_pairs(b)
+        return self._associate(n, *pairs, b.station)
 
-    def _associate(self, n, i, j, d2, station) -> Optional[np.ndarray]:
-        """Labels from the gated pairs in any order, or None if a tie makes them depend on it
-        (the steps of :meth:`_clusters_tree_order`; its second components pass only on the
-        components that held a station twice)."""
+    def _associate(self, n, i, j, d2, station) -> np.ndarray:
+        """Labels from the gated pairs (each pair once, in any order and orientation; the
+        labels do not depend on either). Components; in those holding a station twice only the
+        mutual-best edges stay (one more components pass, on those components alone), and
+        what still holds a station twice is split by :meth:`_split`."""
         station_index = _dense_index(station)
-        n_st = int(station_index.max()) + 1
-        if n * n_st * 16.0 >= 2.0 ** 48:  # keys of neighbouring groups could round together
-            return None
         by_station = _stable_argsort_small(station_index)
         labels, bad = self._components(n, i, j, station, station_index, by_station)
         if len(bad):
             in_bad = np.zeros(int(labels.max()) + 1, dtype=bool)
             in_bad[bad] = True
+            # Only the conflicting components (typically < 20 % of the edges) are refined.
             conflict = np.flatnonzero(in_bad[labels[i]])
             i, j, d2 = i[conflict], j[conflict], d2[conflict]
-            best, tied = _mutual_best_untied(i, j, d2, station_index, n_st)
-            if tied and not _ties_decide_nothing(labels, i, j, d2, best, tied, station_index):
-                return None
-            keep = best[:len(i)] & best[len(i):]
+            keep = self._mutual_best(i, j, d2, station, station_index)
             i, j, d2 = i[keep], j[keep], d2[keep]
             labels, bad = _recomponent(labels, in_bad, i, j, station_index)
-            if len(bad):
-                in_bad = np.zeros(int(labels.max()) + 1, dtype=bool)
-                in_bad[bad] = True
-                ed = np.sort(d2[in_bad[labels[i]]])
-                if np.any(ed[1:] == ed[:-1]):
-                    return None  # _split takes equal distances in pair order
         self.last_split_components = len(bad)
         if len(bad):
             labels = self._split(labels, bad, i, j, d2, station)
         return labels
 
-    def _clusters_tree_order(self, b: ObjectBatch) -> np.ndarray:
-        """:meth:`_clusters` on the KD-tree pair order (the reference the fast path equals)."""
-        n = len(b)
-        if n < 2:
-            return np.arange(n)
-        i, j, d2 = self._gated_pairs(b)
-        station_index = _dense_index(b.station)
-        by_station = _stable_argsort_small(station_index)
-        labels, bad = self._components(n, i, j, b.station, station_index, by_station)
-        if len(bad):
-            # Only the conflicting components (typically < 20 % of the edges) are refined.
-            conflict = np.isin(labels[i], bad)
-            keep = ~conflict
-            keep[conflict] = self._mutual_best(i[conflict], j[conflict], d2[conflict], b.station,
-                                               station_index)
-            i, j, d2 = i[keep], j[keep], d2[keep]
-            labels, bad = self._components(n, i, j, b.station, station_index, by_station)
-        self.last_split_components = len(bad)
-        if len(bad):
-            labels = self._split(labels, bad, i, j, d2, b.station)
-        return labels
-
     @staticmethod
     def _split(labels, bad, i, j, d2, station):
-        """Greedy constrained linkage inside the components ``bad`` (closest pairs first)."""
+        """Greedy constrained linkage inside the components ``bad`` (closest pairs first, ties
+        by the rows: see below)."""
         labels = labels.copy()
         next_label = labels.max() + 1
         is_bad = np.zeros(int(next_label), dtype=bool)  # np.isin(label, bad) as a lookup
@@ -870,7 +740,8 @@ class Fuser:
         # Station set of each cluster as a bit mask (Python int) over the stations involved.
         _, bit = np.unique(station[rows], return_inverse=True)
         masks = [1 << b for b in bit.tolist()]
-        by_distance = np.argsort(ed, kind='stable')
+        # Closest first; equal d2 by (smaller row, larger row), so the edge order never matters.
+        by_distance = np.lexsort((np.maximum(ei, ej), np.minimum(ei, ej), ed))
         for a, c in zip(ei[by_distance].tolist(), ej[by_distance].tolist()):
             while parent[a] != a:  # find(a), find(c) inlined: path halving
                 parent[a] = parent[parent[a]]
