@@ -265,6 +265,9 @@ def serve(config: Dict, requests, answers):
 
 def main(argv: Optional[List[str]] = None):
     argv = sys.argv[1:] if argv is None else argv
+    # The answer writer needs the interpreter lock back after every pipe write (1 MB): 0.5 ms
+    # instead of the default 5 ms switch interval keeps a 4 MB answer from taking 15 ms.
+    sys.setswitchinterval(0.0005)
     try:
         serve(json.loads(argv[0]), sys.stdin.fileno(), sys.stdout.buffer)
     except (BrokenPipeError, KeyboardInterrupt):
