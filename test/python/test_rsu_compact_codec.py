@@ -16,6 +16,7 @@ import pytest
 from v2x_perception.rsu import compact_codec, list_codec
 from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
 from v2x_perception.rsu.compact_codec import Sources
+from v2x_perception.testing.fuzz import corruptions, truncations
 from v2x_perception.v2x.objects import EgoState, StationType
 
 msg = pytest.importorskip('v2x_perception.msg', reason='needs the built workspace (make build)')
@@ -238,19 +239,11 @@ def test_bad_payloads_raise_value_error_only():
     rng = np.random.default_rng(11)
     for with_ids in (False, True):
         data = serialize(random_message(rng, 4, with_ids))
-        for cut in range(len(data)):  # every truncation
+        for bad in truncations(data):
             with pytest.raises(ValueError):
-                compact_codec.decode_lists([data[:cut]])
-        with pytest.raises(ValueError):
-            compact_codec.decode_lists([data + b'\0'])
-    good = serialize(random_message(rng, 3, True))
-    for k in range(2000):
-        if k % 2:
-            data = bytes(rng.integers(0, 256, rng.integers(0, 3000), dtype=np.uint8))
-        else:
-            arr = np.frombuffer(good, dtype=np.uint8).copy()
-            arr[rng.integers(0, len(arr), 3)] = rng.integers(0, 256, 3)
-            data = arr.tobytes()
+                compact_codec.decode_lists([bad])
+    # Random bytes and random corruptions of a valid list: parsed or ValueError, nothing else.
+    for data in corruptions(serialize(random_message(rng, 3, True)), rng):
         try:
             compact_codec.decode_lists([data])
         except ValueError:

@@ -215,12 +215,7 @@ def _parse(payload):
     data = payload if isinstance(payload, bytes) else bytes(payload)
     end = len(data)
     try:
-        _, secs, nsecs = _STAMP.unpack_from(data, 0)
-        (flen,) = _U32.unpack_from(data, 12)
-        p = 16 + flen
-        if p > end:
-            raise ValueError('frame_id runs past the payload')
-        frame_id = data[16:p].decode('utf-8', 'replace')  # as genpy's 'rosmsg' handler
+        secs, nsecs, frame_id, p = list_codec.parse_header(data)
         station = _STATION_EGO.unpack_from(data, p)
         p += _STATION_EGO.size
         (n,) = _U32.unpack_from(data, p)

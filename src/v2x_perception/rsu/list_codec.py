@@ -22,7 +22,7 @@ import dataclasses
 import itertools
 import math
 import struct
-from typing import Dict, Optional, Sequence
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -245,17 +245,26 @@ def _yaw(q: np.ndarray) -> np.ndarray:
     return np.fromiter(map(math.atan2, num, den), dtype=float, count=len(num))
 
 
+def parse_header(data) -> Tuple[int, int, str, int]:
+    """A serialised std_msgs/Header at the start of ``data``: (stamp secs, nsecs, frame_id,
+    offset after it).
+
+    :raises struct.error: if ``data`` is too short; ValueError if frame_id runs past it.
+    """
+    _, secs, nsecs = _STAMP.unpack_from(data, 0)
+    (flen,) = _U32.unpack_from(data, 12)
+    p = 16 + flen
+    if p > len(data):
+        raise ValueError('frame_id runs past the payload')
+    return secs, nsecs, _text(data[16:p]), p
+
+
 def _parse(payload):
     """(head fields, records, source ids or None) of one payload; ValueError if malformed."""
     data = memoryview(payload).cast('B') if not isinstance(payload, bytes) else payload
     end = len(data)
     try:
-        _, secs, nsecs = _STAMP.unpack_from(data, 0)
-        (flen,) = _U32.unpack_from(data, 12)
-        p = 16 + flen
-        if p > end:
-            raise ValueError('frame_id runs past the payload')
-        frame_id = _text(data[16:p])
+        secs, nsecs, frame_id, p = parse_header(data)
         ego_fields = _EGO.unpack_from(data, p)
         p += _EGO.size
         (n,) = _U32.unpack_from(data, p)
