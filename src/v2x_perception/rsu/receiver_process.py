@@ -4,8 +4,8 @@ A Python thread cannot take the RSU's receive load: every datagram needs the int
 a few times (select, recvfrom, hashing, verification), and while the fusion cycle runs it gets
 it back only every switch interval (5 ms), so a hundred lists per cycle fall behind. The child
 process receives, authenticates, reassembles and checks the object lists on the other core and
-hands them over when the parent asks (once per cycle), the objects of all lists as one set of
-columns (:func:`~.compact_codec.record_columns`) the parent only slices
+hands them over when the parent asks (once per cycle), the objects of all lists converted in
+one pass to one set of columns (:func:`~.compact_codec.record_columns`) the parent only slices
 (:func:`~.compact_codec.decode_columns`).
 
 Parent side: :class:`ReceiverProcess` (no rospy). Child: ``python3 -m
@@ -172,7 +172,7 @@ def serve(config: Dict, requests, answers):
     endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
     link = SecureLink(endpoint, 0, None, policy, config['max_bytes'])
     list_types = {int(k): v for k, v in config['list_types'].items()}
-    # (station, type) -> (envelopes, addr, parsed, columns) of the newest list
+    # (station, type) -> (envelopes, addr, parsed, records) of the newest list
     held: Dict[Tuple[int, int], Tuple] = {}
     others: List[Tuple] = []
     rejects: Dict[str, Tuple[str, str, Tuple]] = {}
@@ -185,7 +185,7 @@ def serve(config: Dict, requests, answers):
         rejects[reason.value] = (reason.value, detail, addr)
 
     def take(envelopes, addr):
-        parsed = columns = None
+        parsed = rec = None
         msg_type = int(envelopes[0].msg_type)
         if msg_type in list_types:
             try:
@@ -198,12 +198,11 @@ def serve(config: Dict, requests, answers):
                 on_reject(Reason.BAD_PAYLOAD, 'station %d: %s' % (envelopes[0].station_id, e),
                           addr)
                 return
-            columns = compact_codec.record_columns(rec)  # now, not when the parent waits
         for e in envelopes:  # checked; only the metadata travels on
             e.signed_bytes = e.signature = b''
             if parsed is not None:
                 e.payload = b''
-        return envelopes, addr, parsed, columns
+        return envelopes, addr, parsed, rec
 
     # Answers are written by a thread: while the parent is not reading, the pipe fills and the
     # write blocks, and receiving must go on meanwhile.
@@ -251,9 +250,11 @@ def serve(config: Dict, requests, answers):
             counters = policy.snapshot()
             counters['incomplete_lists'] = link.assembler.incomplete
             counters['superseded_lists'] = superseded
-            parts = [item[3] for item in items if item[3] is not None] or [
-                compact_codec.record_columns(np.zeros(0, compact_codec.RECORD_DTYPE))]
-            columns = {k: np.concatenate([c[k] for c in parts]) for k in parts[0]}
+            # One column pass over all lists' records (per list, numpy's call overhead would
+            # cost more than the conversion).
+            records = [item[3] for item in items if item[3] is not None]
+            columns = compact_codec.record_columns(
+                np.concatenate(records) if records else np.zeros(0, compact_codec.RECORD_DTYPE))
             data = pickle.dumps(([item[:3] for item in items], columns, counters,
                                  list(rejects.values())), protocol=pickle.HIGHEST_PROTOCOL)
             rejects = {}
