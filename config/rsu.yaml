@@ -20,6 +20,8 @@ vehicle_frame_id: base_link # frame_id of the lists/advisories sent to vehicles 
 include_ego_objects: true   # fuse each OBU's own ego state as a VEHICLE object ("<id>:ego")
 exclude_self: true          # do not send a vehicle the fused object that is itself
 send_signal_state: true     # also send the signal state to every OBU
+advisory_refresh_s: 1.0     # an unchanged PROCEED advisory is repeated this often [s] (SLOW_DOWN and
+                            # STOP go out every cycle); 0 = every advisory every cycle
 
 fusion:
   gate_probability: 0.9999  # chi-square gate (2 dof) of the Mahalanobis association test: at 0.99 one

@@ -176,3 +176,25 @@ def test_advise_many_equals_advise_and_cached_crossing_prediction():
     assert {a.action for a in many} >= {Action.PROCEED, Action.STOP}
     assert sum(a.reason.startswith('pedestrian') for a in many) > 0
     assert Recommender(CROSSING).advise_many(np.zeros((0, 2)), [], [], signal, objects) == []
+
+
+def test_advisory_repetition():
+    """STOP / SLOW_DOWN every cycle; PROCEED on change and every refresh period."""
+    from v2x_perception.rsu.recommender import Advice, AdvisoryRepetition
+
+    def advice(action, speed=0.0):
+        return Advice(action=action, target_speed_mps=speed, distance_to_stop_line_m=-1.0,
+                      time_to_arrival_s=-1.0, reason='', stop_point=(0.0, 0.0))
+
+    rep = AdvisoryRepetition(refresh_s=1.0)
+    sent = [rep.due(1, advice(Action.PROCEED, 10.0), t / 10.0) for t in range(25)]
+    assert [t for t, s in enumerate(sent) if s] == [0, 10, 20]
+    assert rep.due(1, advice(Action.PROCEED, 8.0), 2.5)  # target speed changed
+    assert not rep.due(1, advice(Action.PROCEED, 8.04), 2.6)  # same to 0.1 m/s
+    assert all(rep.due(1, advice(Action.STOP), 2.7 + t / 10.0) for t in range(5))
+    assert rep.due(1, advice(Action.PROCEED, 8.0), 3.2)  # back to PROCEED: a change
+    assert rep.due(2, advice(Action.PROCEED, 8.0), 3.2)  # per vehicle
+    rep.forget_all_but([2])
+    assert rep.due(1, advice(Action.PROCEED, 8.0), 3.3)  # forgotten: sent again
+    every = AdvisoryRepetition(refresh_s=0.0)
+    assert all(every.due(1, advice(Action.PROCEED, 10.0), t / 10.0) for t in range(5))

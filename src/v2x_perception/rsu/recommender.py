@@ -23,7 +23,7 @@ arrival in 3.2 s".
 import dataclasses
 import enum
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -216,3 +216,33 @@ class Recommender:
         return Advice(Action.STOP, 0.0, d_stop, tta,
                       'signal %s, vehicle green in %.1f s at the earliest: stop before the stop '
                       'line' % (signal.phase.name.lower(), green_in), stop_point)
+
+
+class AdvisoryRepetition:
+    """Which advisories to send this cycle: SLOW_DOWN and STOP every cycle (a lost one must not
+    wait for its repetition); PROCEED when a vehicle's action or target speed (to 0.1 m/s)
+    changed, and repeated every ``refresh_s`` (as event-driven V2X messages are), since 100
+    vehicles x 10 Hz would otherwise be 1000 signed datagrams per second of the same advice.
+
+    :param refresh_s: repetition period of an unchanged PROCEED [s]; 0 = every cycle.
+    """
+
+    def __init__(self, refresh_s: float = 1.0):
+        self.refresh_s = refresh_s
+        self._last: Dict[int, Tuple[Tuple[int, int], float]] = {}
+
+    def due(self, station_id: int, advisory: Advice, now_s: float) -> bool:
+        """True if ``advisory`` is to be sent to ``station_id`` now (and records it)."""
+        key = (int(advisory.action), int(round(advisory.target_speed_mps * 10.0)))
+        last = self._last.get(station_id)
+        if advisory.action != Action.PROCEED or last is None or last[0] != key or \
+                now_s - last[1] >= self.refresh_s:
+            self._last[station_id] = (key, now_s)
+            return True
+        return False
+
+    def forget_all_but(self, station_ids):
+        """Drop the memory of vehicles not in ``station_ids`` (fell silent)."""
+        if len(self._last) > len(station_ids):
+            live = set(station_ids)
+            self._last = {k: v for k, v in self._last.items() if k in live}

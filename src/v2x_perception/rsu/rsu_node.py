@@ -19,7 +19,8 @@ from v2x_perception.rsu.batch import EGO_OBJECT_ID
 from v2x_perception.rsu.envelope import MsgType
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
 from v2x_perception.rsu.polar_filter import RangeModel, localise_flat, select_flat
-from v2x_perception.rsu.recommender import Recommender, RecommenderConfig
+from v2x_perception.rsu.recommender import (AdvisoryRepetition, Recommender,
+                                            RecommenderConfig)
 from v2x_perception.rsu.ros_link import LinkNode, preserialised
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
 from v2x_perception.v2x.objects import StationType
@@ -54,6 +55,8 @@ class RsuNode:
         self.include_ego = bool(rospy.get_param('~include_ego_objects', True))
         self.exclude_self = bool(rospy.get_param('~exclude_self', True))
         self.send_signal = bool(rospy.get_param('~send_signal_state', True))
+        self.advisories_due = AdvisoryRepetition(float(rospy.get_param('~advisory_refresh_s',
+                                                                         1.0)))
         self.store = StationStore(float(rospy.get_param('~expiry_s', 1.0)))
         self.fuser = Fuser(_dataclass_from_params(FusionConfig, '~fusion'))
         default = rospy.get_param('~range/default', {}) or {}
@@ -197,10 +200,13 @@ class RsuNode:
                 sending.append((True, self._sender.submit(
                     self.link.send_payloads, MsgType.OBJECT_LIST_DOWN, payloads, addr,
                     e.station_id)))
-            adv = self._advisory_msg(now, e.station_id, advice[k], vehicles[k][0], e.ego.yaw)
-            self.advisory_pub.publish(adv)
-            sending.append((False, self._sender.submit(self.link.send, MsgType.ADVISORY, adv,
-                                                       addr, e.station_id)))
+            if self.advisories_due.due(e.station_id, advice[k], t):
+                adv = self._advisory_msg(now, e.station_id, advice[k], vehicles[k][0],
+                                         e.ego.yaw)
+                self.advisory_pub.publish(adv)
+                sending.append((False, self._sender.submit(self.link.send, MsgType.ADVISORY,
+                                                           adv, addr, e.station_id)))
+        self.advisories_due.forget_all_but([e.station_id for e in entries])
         if self.send_signal and addrs:
             # The same state for everyone: one signed datagram (destination 0) sent to all.
             sending.append((False, self._sender.submit(self.link.broadcast, MsgType.SIGNAL_STATE,
