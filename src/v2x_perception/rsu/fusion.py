@@ -50,20 +50,6 @@ def chi2_quantile_2dof(probability: float) -> float:
     return -2.0 * math.log(1.0 - probability)
 
 
-def _det2(m):
-    return m[..., 0, 0] * m[..., 1, 1] - m[..., 0, 1] * m[..., 1, 0]
-
-
-def _inv2(m):
-    det = _det2(m)
-    inv = np.empty_like(m)
-    inv[..., 0, 0] = m[..., 1, 1]
-    inv[..., 1, 1] = m[..., 0, 0]
-    inv[..., 0, 1] = -m[..., 0, 1]
-    inv[..., 1, 0] = -m[..., 1, 0]
-    return inv / det[..., None, None]
-
-
 def _max_eig2(m):
     a, d, b = m[..., 0, 0], m[..., 1, 1], 0.5 * (m[..., 0, 1] + m[..., 1, 0])
     return 0.5 * (a + d) + np.sqrt(0.25 * (a - d) ** 2 + b * b)
