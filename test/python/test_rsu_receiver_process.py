@@ -138,8 +138,17 @@ def test_dead_child_is_restarted(keys):
     try:
         receiver.proc.kill()
         receiver.proc.wait()
-        with pytest.raises(RuntimeError, match='restarted'):
+        with pytest.raises(RuntimeError, match='restarting'):
             receiver.collect()
+        with pytest.raises(RuntimeError, match='down'):  # not respawned at once
+            receiver.collect()
+        assert receiver.restarts == 0
+        deadline = time.monotonic() + 30.0
+        while receiver.restarts == 0 and time.monotonic() < deadline:
+            try:
+                receiver.collect()
+            except RuntimeError:
+                time.sleep(0.05)
         assert receiver.restarts == 1
         send_list(a, to, batch(4, 1, 0), 7)
         items, _, counters = collect_until(receiver, lambda items, c: len(items) >= 1)

@@ -35,6 +35,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 from typing import Dict, List, Optional, Tuple
 
 from v2x_perception.rsu.envelope import Reason, SecurityPolicy
@@ -42,6 +43,8 @@ from v2x_perception.rsu.security import TrustStore
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 
 _LENGTH = struct.Struct('<Q')
+#: A dead child is started again after this long [s].
+RESTART_DELAY_S = 1.0
 _F_SETPIPE_SZ = 1031  # fcntl.F_SETPIPE_SZ (Python >= 3.10), spelled out for older ones
 #: Pipe buffer asked for: a cycle's objects (~3 MB at 100 x 200) in few copies.
 PIPE_BYTES = 1 << 20
@@ -68,6 +71,7 @@ class ReceiverProcess:
         self.proc = None
         self.closed = False
         self._pending = 0  # requests not answered yet
+        self._down_since = None  # monotonic time the child was found dead, None while up
         self._start()
 
     def _start(self):
@@ -105,6 +109,14 @@ class ReceiverProcess:
         """
         if self.closed:
             raise RuntimeError('receiver process closed')
+        if self._down_since is not None:
+            # A child that cannot start (broken install) must not be respawned every cycle.
+            if time.monotonic() - self._down_since < RESTART_DELAY_S:
+                raise RuntimeError('receiver process down; restarting in %.1f s' % (
+                    RESTART_DELAY_S - (time.monotonic() - self._down_since)))
+            self._down_since = None
+            self.restarts += 1
+            self._start()
         try:
             self.proc.stdin.write(b'?')
             self.proc.stdin.flush()
@@ -120,10 +132,10 @@ class ReceiverProcess:
         except (OSError, EOFError, ValueError, pickle.UnpicklingError, RuntimeError) as e:
             code = self.proc.poll()
             self._stop()
-            self.restarts += 1
-            self._start()
-            raise RuntimeError('receiver process %s (%s); restarted' % (
-                'exited with %s' % code if code is not None else 'failed', e))
+            self._down_since = time.monotonic()
+            raise RuntimeError('receiver process %s (%s); restarting in %.1f s' % (
+                'exited with %s' % code if code is not None else 'failed', e,
+                RESTART_DELAY_S))
 
     def _frame(self) -> bytes:
         # os.read, not the buffered pipe: read-ahead would hide a next answer from select().
