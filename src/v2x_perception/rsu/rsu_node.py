@@ -143,6 +143,9 @@ class RsuNode:
             entries = [self.store.entries[s] for s in sorted(self.store.entries)]
             objects = self.store.all_objects(include_ego=self.include_ego)
         fused = self.fuser.fuse(objects, t)
+        # Ask the receiver now and at the end of the cycle: each answer is prepared while this
+        # cycle still works, so the next drain only waits for the last few ms.
+        self.link.prefetch()
         signal = self.optimizer.step(t, fused.batch)
         signal_msg = self._signal_msg(now, signal)
         self.signal_pub.publish(signal_msg)
@@ -212,7 +215,7 @@ class RsuNode:
             sending.append((False, self._sender.submit(self.link.broadcast, MsgType.SIGNAL_STATE,
                                                        signal_msg, addrs)))
         self._sending = sending
-        self.link.prefetch()  # the next cycle's lists get ready while this one is sent
+        self.link.prefetch()
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
 
