@@ -15,7 +15,8 @@ import pytest
 
 from v2x_perception.rsu import list_codec
 from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
-from v2x_perception.testing.fuzz import corruptions, truncations
+from v2x_perception.testing.codec_cases import (assert_batches_equal, corruptions,
+                                                list_head_case, truncations)
 from v2x_perception.v2x.objects import EgoState, ObjectList, StationType
 
 msg = pytest.importorskip('v2x_perception.msg', reason='needs the built workspace (make build)')
@@ -76,11 +77,8 @@ def test_encode_byte_identical_to_genpy(seed):
     rng = np.random.default_rng(seed)
     n = [0, 1, 2, 37, 200][seed % 5]
     batch = random_batch(rng, n, with_ids=seed % 2 == 1)
-    ego = EgoState(position=rng.normal(0, 100, 2), yaw=float(rng.uniform(-4, 4)),
-                   velocity=rng.normal(0, 5, 2), position_cov=rng.normal(0, 1, (2, 2)))
-    frame = ['map', 'base_link', 'ünï/frame', 'f' * 500, ''][seed % 5]
+    ego, frame, stype = list_head_case(rng, seed)
     stamp = float(rng.choice([0.0, 1.7e9 + 0.5, 12.000000001]))
-    stype = [StationType.ROADSIDE_UNIT, StationType.PASSENGER_CAR, StationType.UNKNOWN][seed % 3]
     ref = reference_payload(batch, stamp, frame, 4242, stype, ego)
     head = codec_head(stamp, frame, 4242, stype, ego)
     records, tails = codec_inputs(batch)
@@ -170,15 +168,6 @@ def random_message(rng, n, with_ids):
             o.source_ids = [IDS[j] for j in rng.integers(0, len(IDS), rng.integers(0, 3))]
         m.objects.append(o)
     return m
-
-
-def assert_batches_equal(got, ref):
-    for name in ('station', 'object_id', 'stamp', 'cls', 'cls_conf', 'pos', 'pos_cov', 'vel',
-                 'vel_cov', 'yaw', 'z', 'dims', 'sensors', 'existence'):
-        a, b = getattr(got, name), getattr(ref, name)
-        assert a.shape == b.shape and a.dtype == b.dtype, name
-        assert np.array_equal(a, b), name
-    assert got.source_ids == ref.source_ids
 
 
 @pytest.mark.parametrize('seed', range(10))

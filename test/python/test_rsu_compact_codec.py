@@ -16,8 +16,9 @@ import pytest
 from v2x_perception.rsu import compact_codec, list_codec
 from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
 from v2x_perception.rsu.compact_codec import Sources
-from v2x_perception.testing.fuzz import corruptions, truncations
-from v2x_perception.v2x.objects import EgoState, StationType
+from v2x_perception.testing.codec_cases import (assert_batches_equal, corruptions,
+                                                list_head_case, truncations)
+from v2x_perception.v2x.objects import EgoState
 
 msg = pytest.importorskip('v2x_perception.msg', reason='needs the built workspace (make build)')
 conversions = pytest.importorskip('v2x_perception.v2x.conversions')
@@ -101,10 +102,7 @@ def test_encode_byte_identical_to_genpy(seed):
     rng = np.random.default_rng(seed)
     n = [0, 1, 2, 37, 200][seed % 5]
     batch = random_batch(rng, n, with_ids=seed % 2 == 1)
-    ego = EgoState(position=rng.normal(0, 100, 2), yaw=float(rng.uniform(-4, 4)),
-                   velocity=rng.normal(0, 5, 2), position_cov=rng.normal(0, 1, (2, 2)))
-    frame = ['map', 'base_link', 'ünï/frame', 'f' * 500, ''][seed % 5]
-    stype = [StationType.ROADSIDE_UNIT, StationType.PASSENGER_CAR, StationType.UNKNOWN][seed % 3]
+    ego, frame, stype = list_head_case(rng, seed)
     head = compact_codec.encode_head(1700000000, 123456789, frame, 4242, int(stype), ego)
     records, sources = codec_inputs(batch)
     ref = reference_message(batch, 1700000000, 123456789, frame, 4242, stype, ego)
@@ -139,15 +137,6 @@ def test_segments_fit_and_decode_alone(with_ids):
             assert_batches_equal(merged.objects, want)
     with pytest.raises(ValueError):  # one object per segment would need more than 255
         compact_codec.encode_segments(head, records, sources, len(head) + 12 + 146 + 50)
-
-
-def assert_batches_equal(got, ref):
-    for name in ('station', 'object_id', 'stamp', 'cls', 'cls_conf', 'pos', 'pos_cov', 'vel',
-                 'vel_cov', 'yaw', 'z', 'dims', 'sensors', 'existence'):
-        a, b = getattr(got, name), getattr(ref, name)
-        assert a.shape == b.shape and a.dtype == b.dtype, name
-        assert np.array_equal(a, b), name
-    assert got.source_ids == ref.source_ids
 
 
 def random_message(rng, n, with_ids):
