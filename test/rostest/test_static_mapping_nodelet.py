@@ -72,7 +72,9 @@ class TestStaticMappingNodelet(unittest.TestCase):
         self.cloud_pub = rospy.Publisher("points", PointCloud2, queue_size=10)
         self.tf = tf2_ros.TransformBroadcaster()
         self.clock_pub.publish(Clock(clock=rospy.Time.from_sec(self.t)))
-        self.assertTrue(wait_for(lambda: self.cloud_pub.get_num_connections() > 0, timeout_s=60))
+        # /tf is not latched: a transform sent before the manager's listener connects is lost.
+        self.assertTrue(wait_for(lambda: self.cloud_pub.get_num_connections() > 0
+                                 and self.tf.pub_tf.get_num_connections() > 0, timeout_s=60))
         for name in ("save_map", "load_map"):
             rospy.wait_for_service("static_mapping/" + name, timeout=60)
         self.save = rospy.ServiceProxy("static_mapping/save_map", MapFile)
