@@ -17,7 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from v2x_perception.rsu import compact_codec, security
 from v2x_perception.rsu.envelope import MsgType, Reason, SecurityPolicy
-from v2x_perception.rsu.receiver_process import ReceiverProcess
+from v2x_perception.rsu.link_process import LinkProcess
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 
 
@@ -72,7 +72,8 @@ def _param(name, default, kind):
 
 
 class LinkNode:
-    """The secure UDP link of a bridge node: parameters, receive thread, diagnostics.
+    """The secure UDP link of a bridge node: parameters, receive thread (or the link process),
+    diagnostics.
 
     Private parameters (see README): ``station_id``, ``bind_address``, ``port``,
     ``private_key``, ``trust_store``, ``require_signature``, ``max_age_s``, ``max_future_s``,
@@ -82,13 +83,13 @@ class LinkNode:
     :param handler: called as ``handler(msg_type, msg, envelopes, addr)`` for every complete,
         authenticated, decoded message: object lists (all segments) as one
         :class:`~.list_codec.DecodedList`, the other types as genpy messages. Called from the
-        receive thread, or with ``receive_in_process`` from :meth:`drain`.
-    :param receive_in_process: receive and authenticate in a child process
-        (:mod:`.receiver_process`) instead of a thread; the owner calls :meth:`drain`.
+        receive thread, or with ``link_process`` from :meth:`drain`.
+    :param link_process: receive, authenticate and sign and send in a child process
+        (:mod:`.link_process`) instead of a thread; the owner calls :meth:`drain`.
     """
 
     def __init__(self, name: str, handler, default_port: int = 0,
-                 receive_in_process: bool = False):
+                 link_process: bool = False):
         self.name = name
         self.handler = handler
         self.station_id = _param('~station_id', 0, int)
@@ -117,12 +118,13 @@ class LinkNode:
         self.link = SecureLink(self.endpoint, self.station_id, signer, self.policy, max_bytes)
         self.classes = message_classes()
         self.hashes = {t: type_hash(c) for t, c in self.classes.items()}
-        self.receiver = None
+        self.process = None
         self._remote_counters = {}
-        if receive_in_process:
-            self.receiver = ReceiverProcess(self.endpoint, trust_path, policy, max_bytes,
-                                            {t: self.hashes[t] for t in LIST_TYPES})
-            rospy.on_shutdown(self.receiver.close)
+        if link_process:
+            self.process = LinkProcess(self.endpoint, trust_path, policy, max_bytes,
+                                       {t: self.hashes[t] for t in LIST_TYPES},
+                                       self.station_id, key_path)
+            rospy.on_shutdown(self.process.close)
         self.extra_counters = {}
         self._lock = threading.Lock()
         self._last_counters = {}
@@ -135,41 +137,45 @@ class LinkNode:
                       self.station_id, *self.endpoint.address, len(trust))
 
     def start(self):
-        if self.receiver is None:
+        if self.process is None:
             self._thread.start()
 
     def drain(self):
-        """With ``receive_in_process``: deliver everything received up to now."""
+        """With ``link_process``: deliver everything received up to now."""
         try:
-            answers = self.receiver.collect()
+            # Each answer is delivered as it is read: the older ones (asked for during the
+            # last cycle) while the child still builds the newest.
+            for items, columns, counters, rejects in self.process.answers():
+                self._remote_counters = counters
+                for reason, detail, addr in rejects:
+                    if reason == 'send_failure':
+                        rospy.logwarn_throttle(5.0, '%s: cannot send to %s: %s' % (
+                            self.name, addr, detail))
+                    else:
+                        self._on_reject(Reason(reason), detail, addr)
+                lists = [(e, p) for e, _, p in items if p is not None]
+                try:  # the station column is the authenticated sender of each list
+                    decoded = iter(compact_codec.decode_columns(
+                        [p for _, p in lists], columns, [e[0].station_id for e, _ in lists]))
+                except ValueError as e:
+                    self.count('receive_errors')
+                    rospy.logerr_throttle(5.0, '%s: %s' % (self.name, e))
+                    continue
+                for envelopes, addr, p in items:
+                    if p is None:
+                        self._dispatch(envelopes, addr)
+                    else:
+                        self._deliver(envelopes[0].msg_type, next(decoded), envelopes, addr)
         except RuntimeError as e:
-            if self.receiver.closed:  # shutting down
+            if self.process.closed:  # shutting down
                 return
             self.count('receive_errors')
             rospy.logerr_throttle(5.0, '%s: %s' % (self.name, e))
-            return
-        for items, columns, counters, rejects in answers:
-            self._remote_counters = counters
-            for reason, detail, addr in rejects:
-                self._on_reject(Reason(reason), detail, addr)
-            lists = [(e, p) for e, _, p in items if p is not None]
-            try:  # the station column is the authenticated sender of each list
-                decoded = iter(compact_codec.decode_columns(
-                    [p for _, p in lists], columns, [e[0].station_id for e, _ in lists]))
-            except ValueError as e:
-                self.count('receive_errors')
-                rospy.logerr_throttle(5.0, '%s: %s' % (self.name, e))
-                continue
-            for envelopes, addr, p in items:
-                if p is None:
-                    self._dispatch(envelopes, addr)
-                else:
-                    self._deliver(envelopes[0].msg_type, next(decoded), envelopes, addr)
 
     def prefetch(self):
-        """With ``receive_in_process``: have the lists received up to now ready for the next
-        :meth:`drain` (the receiver prepares them meanwhile)."""
-        self.receiver.request()
+        """With ``link_process``: have the lists received up to now ready for the next
+        :meth:`drain` (the child prepares them meanwhile)."""
+        self.process.request()
 
     def count(self, key: str, n: int = 1):
         with self._lock:
@@ -194,10 +200,16 @@ class LinkNode:
         return self.send_payloads(msg_type, payloads, addr, destination_id)
 
     def send_payloads(self, msg_type: MsgType, payloads, addr, destination_id: int = 0) -> bool:
-        """Send already serialised payloads (the segments of one message); never raises."""
+        """Send already serialised payloads (the segments of one message); never raises.
+        With ``link_process`` True means handed to the child (which counts its failures)."""
         try:
             if len(payloads) > 1:
                 self.count('segmented_lists')
+            if self.process is not None:
+                if not self.process.send(msg_type, payloads, addr, destination_id,
+                                         self.hashes[msg_type]):
+                    raise OSError('link process down')
+                return True
             return self.link.send(msg_type, payloads, addr, destination_id, self.hashes[msg_type])
         except Exception as e:  # a socket error must not kill the node
             self.send_failed(msg_type, addr, e)
@@ -207,6 +219,11 @@ class LinkNode:
         """Send one message to every address as one signed datagram (destination 0); never
         raises; returns the number of successful sends."""
         try:
+            if self.process is not None:
+                if not self.process.broadcast(msg_type, serialize(msg), addrs,
+                                              self.hashes[msg_type]):
+                    raise OSError('link process down')
+                return len(addrs)
             return self.link.broadcast(msg_type, serialize(msg), addrs, self.hashes[msg_type])
         except Exception as e:
             self.send_failed(msg_type, addrs, e)
@@ -263,14 +280,14 @@ class LinkNode:
 
     def counters(self):
         c = self.policy.snapshot()
-        c['incomplete_lists'] = self.link.assembler.incomplete
-        for k, v in self._remote_counters.items():  # the receiver process's checks
-            c[k] = c.get(k, 0) + v
+        c.update(incomplete_lists=self.link.assembler.incomplete,
+                 sent_datagrams=self.link.sent_datagrams, sent_bytes=self.link.sent_bytes,
+                 send_errors=self.link.send_errors)
         with self._lock:
-            c.update(self.extra_counters)
-        c['sent_datagrams'] = self.link.sent_datagrams
-        c['sent_bytes'] = self.link.sent_bytes
-        c['send_errors'] = self.link.send_errors
+            extra = dict(self.extra_counters)
+        for counts in (self._remote_counters, extra):  # the link process's, this process's
+            for k, v in counts.items():
+                c[k] = c.get(k, 0) + v
         return c
 
     def _publish_diagnostics(self, _event=None, extra=None):

@@ -4,10 +4,10 @@ the crossing's signal. See the README section "rsu_node" for topics and paramete
 """
 
 import dataclasses
+import gc
 import math
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
 
 # Before numpy loads: idle BLAS threads spinning on the second core slow the fusion down.
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
@@ -93,17 +93,15 @@ class RsuNode:
         self.missed_cycles = 0
         self.period_s = 1.0 / float(rospy.get_param('~cycle_hz', 10.0))
         self.source_ids = list_codec.SourceIdTails()
-        # Signing and sending (hashlib, OpenSSL and sendto release the GIL) overlap with
-        # serialising the next vehicle's list and with the next cycle's fusion; one thread
-        # keeps the order of everything sent.
-        self._sender = ThreadPoolExecutor(1, thread_name_prefix='rsu-send')
-        self._sending = []  # the previous cycle's sends: (is an object list, future)
-        # Receiving and verifying a hundred lists per cycle needs a core of its own.
-        self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT,
-                             receive_in_process=True)
+        # Receiving, verifying, signing and sending a hundred lists per cycle each way needs
+        # a core of its own: the link runs in a child process.
+        self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT, link_process=True)
         self.link.status_values = self._status_values
         self.timer = rospy.Timer(rospy.Duration(self.period_s), self._cycle)
         self.link.start()
+        # The modules and messages loaded so far live as long as the node: kept out of the
+        # collector, a full collection scans only what the cycles allocate (30 ms -> ~1 ms).
+        gc.freeze()
 
     def _on_receive(self, msg_type, olist, envelopes, addr):
         if msg_type != MsgType.OBJECT_LIST_UP:
@@ -181,9 +179,7 @@ class RsuNode:
         head = compact_codec.encode_head(now.secs, now.nsecs, self.vehicle_frame_id,
                                          self.link.station_id, int(StationType.ROADSIDE_UNIT))
         max_payload = self.link.link.max_payload_bytes
-        # At most one cycle's sends in flight: wait for the previous cycle's.
-        self._finish_sending()
-        addrs, sending = [], []
+        addrs = []
         advice = self.recommender.advise_many([v[0] for v in vehicles],
                                               [e.ego.yaw for e in entries],
                                               [e.ego.speed_mps for e in entries], signal,
@@ -199,31 +195,22 @@ class RsuNode:
             except ValueError as exc:
                 self.link.send_failed(MsgType.OBJECT_LIST_DOWN, addr, exc)
                 payloads = None
-            if payloads:
-                sending.append((True, self._sender.submit(
-                    self.link.send_payloads, MsgType.OBJECT_LIST_DOWN, payloads, addr,
-                    e.station_id)))
+            # Handed to the link process, which signs and sends while this loop goes on.
+            if payloads and self.link.send_payloads(MsgType.OBJECT_LIST_DOWN, payloads, addr,
+                                                    e.station_id):
+                self.sent_lists += 1
             if self.advisories_due.due(e.station_id, advice[k], t):
                 adv = self._advisory_msg(now, e.station_id, advice[k], vehicles[k][0],
                                          e.ego.yaw)
                 self.advisory_pub.publish(adv)
-                sending.append((False, self._sender.submit(self.link.send, MsgType.ADVISORY,
-                                                           adv, addr, e.station_id)))
+                self.link.send(MsgType.ADVISORY, adv, addr, e.station_id)
         self.advisories_due.forget_all_but([e.station_id for e in entries])
         if self.send_signal and addrs:
             # The same state for everyone: one signed datagram (destination 0) sent to all.
-            sending.append((False, self._sender.submit(self.link.broadcast, MsgType.SIGNAL_STATE,
-                                                       signal_msg, addrs)))
-        self._sending = sending
+            self.link.broadcast(MsgType.SIGNAL_STATE, signal_msg, addrs)
         self.link.prefetch()
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
-
-    def _finish_sending(self):
-        for is_list, f in self._sending:
-            if f.result() and is_list:
-                self.sent_lists += 1
-        self._sending = []
 
     def _signal_msg(self, stamp, s):
         msg = self.SignalState(phase=int(s.phase), remaining=s.remaining_s,

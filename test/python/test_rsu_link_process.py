@@ -1,6 +1,7 @@
-"""The RSU's receiver child process on real UDP sockets (127.0.0.1): what it hands over equals
-what the senders sent, in order per station, with every rejection counted; a dead child is
-restarted and the link goes on."""
+"""The RSU's link child process on real UDP sockets (127.0.0.1): what it hands over equals
+what the senders sent, in order per station, with every rejection counted; what it is handed it
+signs and sends in order, under one sequence counter; a dead child is restarted and the link
+goes on."""
 
 import time
 
@@ -10,7 +11,7 @@ import pytest
 from v2x_perception.rsu import compact_codec, security
 from v2x_perception.rsu.batch import ObjectBatch
 from v2x_perception.rsu.envelope import Envelope, MsgType, SecurityPolicy, encode
-from v2x_perception.rsu.receiver_process import ReceiverProcess
+from v2x_perception.rsu.link_process import LinkProcess
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 from v2x_perception.v2x.objects import EgoState
 
@@ -67,7 +68,7 @@ def collect_until(receiver, done, timeout_s=30.0):
 def test_lists_handed_over_in_order_and_rejections_counted(keys):
     endpoint = UdpEndpoint('127.0.0.1', 0)
     to = endpoint.address
-    receiver = ReceiverProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+    receiver = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
                                {MsgType.OBJECT_LIST_UP: LIST_HASH})
     a, b, forger = obu(keys[0], 1), obu(keys[0], 2), obu(keys[1], 2)
     try:
@@ -132,7 +133,7 @@ def test_lists_handed_over_in_order_and_rejections_counted(keys):
 def test_dead_child_is_restarted(keys):
     endpoint = UdpEndpoint('127.0.0.1', 0)
     to = endpoint.address
-    receiver = ReceiverProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+    receiver = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
                                {MsgType.OBJECT_LIST_UP: LIST_HASH})
     a = obu(keys[0], 1)
     try:
@@ -178,7 +179,7 @@ def test_asked_ahead_and_again_gives_two_answers_each_time(keys):
     """The RSU's pattern: request() at the end of a cycle, collect() at the start of the next;
     both answers can be in the pipe at once."""
     endpoint = UdpEndpoint('127.0.0.1', 0)
-    receiver = ReceiverProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+    receiver = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
                                {MsgType.OBJECT_LIST_UP: LIST_HASH})
     try:
         for _ in range(20):
@@ -187,4 +188,96 @@ def test_asked_ahead_and_again_gives_two_answers_each_time(keys):
         assert receiver.restarts == 0
     finally:
         receiver.close()
+        endpoint.close()
+
+
+def receive_all(link, count, timeout_s=30.0):
+    """Envelopes received by ``link`` until ``count`` messages are complete."""
+    got = []
+    deadline = time.monotonic() + timeout_s
+    while len(got) < count and time.monotonic() < deadline:
+        got += [envelopes for envelopes, _ in link.poll(0.1)]
+    return got
+
+
+def test_sends_are_signed_by_the_child_in_order(keys):
+    trusted = security.TrustStore.load(keys[0])
+    endpoint = UdpEndpoint('127.0.0.1', 0)
+    process = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                          {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
+                          private_key=security.private_key_path(keys[0], RSU))
+    vehicles = [SecureLink(UdpEndpoint('127.0.0.1', 0), sid, None,
+                           SecurityPolicy(trusted, own_station_id=sid)) for sid in (1, 2)]
+    try:
+        to = [v.endpoint.address for v in vehicles]
+        for k in range(5):  # two segments each, then an advisory
+            assert process.send(MsgType.OBJECT_LIST_DOWN, [b'list %d a' % k, b'list %d b' % k],
+                                to[0], 1, LIST_HASH)
+            assert process.send(MsgType.ADVISORY, [b'advice %d' % k], to[0], 1, 7)
+        assert process.broadcast(MsgType.SIGNAL_STATE, b'signal', to, 9)
+        first = receive_all(vehicles[0], 11)
+        second = receive_all(vehicles[1], 1)
+        # Accepted by the vehicles' policies: signed with the RSU's trusted key.
+        assert [[e.payload for e in m] for m in first] == [
+            p for k in range(5) for p in ([b'list %d a' % k, b'list %d b' % k],
+                                          [b'advice %d' % k])] + [[b'signal']]
+        assert all(e.station_id == RSU for m in first for e in m)
+        sequences = [e.sequence for m in first for e in m]
+        assert sequences == sorted(set(sequences))  # one counter, in the order handed over
+        assert [m[0].payload for m in second] == [b'signal']
+        assert second[0][0].sequence == first[-1][0].sequence  # one datagram for both
+        assert first[0][0].destination_id == 1 and first[-1][0].destination_id == 0
+        # A bad job (no segments) is counted and reported; the child goes on sending.
+        assert process.send(MsgType.ADVISORY, [], to[0], 1, 7)
+        assert process.send(MsgType.ADVISORY, [b'after'], to[0], 1, 7)
+        assert [m[0].payload for m in receive_all(vehicles[0], 1)] == [b'after']
+        (_, _, counters, rejects), = process.collect()
+        assert counters['sent_datagrams'] == 5 * 3 + 2 + 1 and counters['sent_bytes'] > 0
+        assert counters['send_failures'] == 1 and counters['send_errors'] == 0
+        assert [r[0] for r in rejects] == ['send_failure'] and 'segments' in rejects[0][1]
+        # Down (killed, found by the next collect): sends fail at once instead of blocking.
+        process.proc.kill()
+        process.proc.wait()
+        with pytest.raises(RuntimeError, match='restarting'):
+            process.collect()
+        assert not process.send(MsgType.ADVISORY, [b'lost'], to[0], 1, 7)
+        assert not process.broadcast(MsgType.SIGNAL_STATE, b'lost', to, 9)
+    finally:
+        process.close()
+        for v in vehicles:
+            v.endpoint.close()
+        endpoint.close()
+    assert not process.send(MsgType.ADVISORY, [b'closed'], to[0], 1, 7)
+
+
+def test_sends_survive_a_restart(keys):
+    """A restarted child counts its sequence from the clock again: above every number the old
+    child used, so the vehicles do not take its datagrams for replays."""
+    trusted = security.TrustStore.load(keys[0])
+    endpoint = UdpEndpoint('127.0.0.1', 0)
+    process = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                          {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
+                          private_key=security.private_key_path(keys[0], RSU))
+    vehicle = SecureLink(UdpEndpoint('127.0.0.1', 0), 1, None,
+                         SecurityPolicy(trusted, own_station_id=1))
+    try:
+        to = vehicle.endpoint.address
+        for k in range(3):
+            process.send(MsgType.ADVISORY, [b'before %d' % k], to, 1, 7)
+        assert len(receive_all(vehicle, 3)) == 3
+        process.proc.kill()
+        process.proc.wait()
+        deadline = time.monotonic() + 30.0
+        while process.restarts == 0 and time.monotonic() < deadline:
+            try:
+                process.collect()
+            except RuntimeError:
+                time.sleep(0.05)
+        assert process.restarts == 1
+        process.send(MsgType.ADVISORY, [b'after'], to, 1, 7)
+        assert [m[0].payload for m in receive_all(vehicle, 1)] == [b'after']
+        assert vehicle.policy.snapshot().get('replayed', 0) == 0
+    finally:
+        process.close()
+        vehicle.endpoint.close()
         endpoint.close()

@@ -1,0 +1,399 @@
+"""The receive side and the signed sends of a :class:`~.transport.SecureLink` in a child process.
+
+A Python thread cannot take the RSU's link load: every datagram needs the interpreter lock a few
+times (select, recvfrom, hashing, signing or verifying), and while the fusion cycle runs it gets it
+back only every switch interval (5 ms), so a hundred lists per cycle fall behind and the cycle
+itself is slowed by the thread. The child process receives, authenticates, reassembles and checks
+the object lists on the other core and hands them over when the parent asks (once per cycle), the
+objects of all lists converted in one pass to one set of columns
+(:func:`~.compact_codec.record_columns`) the parent only slices
+(:func:`~.compact_codec.decode_columns`). It also signs and sends what the parent hands it, in
+that order: all of the station's datagrams then come from one sequence counter, the child's (a
+receiver's replay window would reject the numbers of a second counter).
+
+Parent side: :class:`LinkProcess` (no rospy). Child: ``python3 -m
+v2x_perception.rsu.link_process CONFIG`` with the bound socket inherited as a file descriptor;
+the child exits when its stdin closes (the parent ended).
+
+Protocol, parent to child (stdin): ``b'?'`` asks for everything received; ``b'S'``, a 4-byte
+little-endian length and a pickle of a send job, ``('send', msg_type, payloads, addr,
+destination_id, type_hash)`` or ``('broadcast', msg_type, payload, addrs, type_hash)``, is signed
+and sent at once (the child reads its stdin before its socket). Child to parent (stdout): each
+``?`` is answered with an 8-byte little-endian length and a pickle of ``(items, columns,
+counters, rejects)``: ``items`` are the messages completed since the last answer as
+``(envelopes, address, parsed)``, of the object lists only the newest per station (by list stamp;
+the others count as ``superseded_lists``): ``parsed`` is the :class:`~.compact_codec.ParsedList`
+of an object list, whose rows follow the previous lists' in ``columns``, None for other types,
+whose payloads stay in the envelopes; then the child's counters (security checks, and the sends:
+``sent_datagrams``, ``sent_bytes``, ``send_errors``, ``send_failures``) and up to one ``(reason,
+detail, address)`` per rejection reason and one ``('send_failure', detail, address)`` since the
+last answer.
+"""
+
+import fcntl
+import json
+import os
+import pickle
+import queue
+import select
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+from typing import Dict, List, Optional, Tuple
+
+from v2x_perception.rsu.envelope import Reason, SecurityPolicy
+from v2x_perception.rsu.security import Signer, TrustStore
+from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+
+_LENGTH = struct.Struct('<Q')
+_JOB_LENGTH = struct.Struct('<I')
+#: A dead child is started again after this long [s].
+RESTART_DELAY_S = 1.0
+#: A child that takes no input for this long is taken for hung and killed [s].
+WRITE_TIMEOUT_S = 2.0
+_F_SETPIPE_SZ = 1031  # fcntl.F_SETPIPE_SZ (Python >= 3.10), spelled out for older ones
+#: Pipe buffer asked for (each way): a cycle's objects (~3 MB at 100 x 200) in few copies.
+PIPE_BYTES = 1 << 20
+
+
+class LinkProcess:
+    """Runs the receive side and the sends of a link in a child process.
+
+    :param endpoint: the bound socket (shared with the child, which receives and sends on it).
+    :param trust_store: path the child loads the trust store from ('' = empty).
+    :param policy: keyword arguments of :class:`~.envelope.SecurityPolicy` besides the store.
+    :param max_bytes: largest datagram accepted or sent.
+    :param list_types: ``{msg_type: payload type hash}`` of the object-list types the child
+        parses (V2XCompactObjectList payloads).
+    :param station_id: the envelope ``station_id`` of everything sent (0: receive only).
+    :param private_key: PEM key the child signs with ('' = unsigned).
+    """
+
+    def __init__(self, endpoint: UdpEndpoint, trust_store: str, policy: Dict, max_bytes: int,
+                 list_types: Dict[int, int], station_id: int = 0, private_key: str = ''):
+        self.endpoint = endpoint
+        self.config = {'fd': endpoint.sock.fileno(), 'trust_store': trust_store,
+                       'policy': dict(policy), 'max_bytes': max_bytes,
+                       'list_types': {str(int(k)): int(v) for k, v in list_types.items()},
+                       'station_id': int(station_id), 'private_key': private_key}
+        self.restarts = 0
+        self.proc = None
+        self.closed = False
+        self._pending = 0  # requests not answered yet
+        self._down_since = None  # monotonic time the child was found dead, None while up
+        self._write_lock = threading.Lock()  # whole commands, from any thread
+        self._start()
+
+    def _start(self):
+        self._pending = 0
+        package_root = os.path.dirname(os.path.dirname(os.path.dirname(
+            os.path.abspath(__file__))))
+        env = dict(os.environ)
+        env['PYTHONPATH'] = os.pathsep.join(p for p in (package_root,
+                                                        env.get('PYTHONPATH', '')) if p)
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'v2x_perception.rsu.link_process',
+             json.dumps(self.config)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            pass_fds=(self.config['fd'],), env=env, bufsize=0)
+        # Written without blocking: a child that stops reading must not stop the RSU's cycle.
+        os.set_blocking(self.proc.stdin.fileno(), False)
+        for pipe in (self.proc.stdin, self.proc.stdout):
+            try:
+                fcntl.fcntl(pipe.fileno(), _F_SETPIPE_SZ, PIPE_BYTES)
+            except OSError:  # above /proc/sys/fs/pipe-max-size: the default buffer works too
+                pass
+
+    def _write(self, *parts: bytes) -> bool:
+        with self._write_lock:
+            proc = self.proc
+            if self.closed or self._down_since is not None or proc is None:
+                return False
+            fd = proc.stdin.fileno() if not proc.stdin.closed else -1
+            deadline = time.monotonic() + WRITE_TIMEOUT_S
+            try:
+                for part in parts:
+                    view = memoryview(part)
+                    while view:
+                        try:
+                            view = view[os.write(fd, view):]
+                        except BlockingIOError:  # the pipe is full: the child is busy
+                            remaining = deadline - time.monotonic()
+                            if remaining <= 0:
+                                raise TimeoutError('link process took no input for %.1f s'
+                                                   % WRITE_TIMEOUT_S)
+                            select.select([], [fd], [], remaining)
+                return True
+            except TimeoutError:  # hung: answers() restarts it
+                self._down_since = time.monotonic()
+                proc.kill()
+                return False
+            except (OSError, ValueError):  # a dead child (answers() restarts it) or closed
+                return False
+
+    def request(self):
+        """Ask for everything received up to now; the child builds the answer in the
+        background (the RSU asks at the end of a cycle) and :meth:`collect` reads it."""
+        if self._write(b'?'):
+            self._pending += 1
+
+    def send(self, msg_type: int, payloads: List[bytes], addr, destination_id: int = 0,
+             type_hash: int = 0) -> bool:
+        """Hand the segments of one message to the child, which signs and sends them
+        (:meth:`.SecureLink.send`); False if the child is down. Failures in the child are
+        counted in its counters (``send_errors``, ``send_failures``)."""
+        return self._job(('send', int(msg_type), list(payloads), tuple(addr),
+                          int(destination_id), int(type_hash)))
+
+    def broadcast(self, msg_type: int, payload: bytes, addrs, type_hash: int = 0) -> bool:
+        """Hand one message to the child, which sends it as one signed datagram to every
+        address (:meth:`.SecureLink.broadcast`); False if the child is down."""
+        return self._job(('broadcast', int(msg_type), payload, [tuple(a) for a in addrs],
+                          int(type_hash)))
+
+    def _job(self, job) -> bool:
+        data = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
+        return self._write(b'S' + _JOB_LENGTH.pack(len(data)), data)
+
+    def collect(self, timeout_s: float = 5.0) -> List[Tuple[List, Dict, Dict[str, int], List]]:
+        """Ask once more and return the answers to every request outstanding, oldest first:
+        each ``(items, columns, counters, rejects)`` (see the module doc).
+
+        :raises RuntimeError: if the child died or did not answer (it is restarted; the lists
+            it held are lost), or after :meth:`close`.
+        """
+        return list(self.answers(timeout_s))
+
+    def answers(self, timeout_s: float = 5.0):
+        """:meth:`collect` as a generator: each answer is yielded as soon as it is read, so the
+        caller takes over the older ones while the child still builds the newest."""
+        if self.closed:
+            raise RuntimeError('link process closed')
+        if self._down_since is not None:
+            # A child that cannot start (broken install) must not be respawned every cycle.
+            if time.monotonic() - self._down_since < RESTART_DELAY_S:
+                raise RuntimeError('link process down; restarting in %.1f s' % (
+                    RESTART_DELAY_S - (time.monotonic() - self._down_since)))
+            with self._write_lock:
+                self._down_since = None
+                self.restarts += 1
+                self._start()
+        try:
+            if not self._write(b'?'):
+                raise OSError('cannot write to the link process')
+            self._pending += 1
+            while self._pending:
+                ready, _, _ = select.select([self.proc.stdout.fileno()], [], [], timeout_s)
+                if not ready:
+                    raise RuntimeError('no answer within %.1f s' % timeout_s)
+                answer = pickle.loads(self._frame())
+                self._pending -= 1
+                yield answer
+        except (OSError, EOFError, ValueError, pickle.UnpicklingError, RuntimeError) as e:
+            code = self.proc.poll()
+            self._down_since = time.monotonic()  # sends fail from now on
+            self._stop(kill=True)
+            raise RuntimeError('link process %s (%s); restarting in %.1f s' % (
+                'exited with %s' % code if code is not None else 'failed', e,
+                RESTART_DELAY_S))
+
+    def _frame(self) -> bytes:
+        # os.read, not the buffered pipe: read-ahead would hide a next answer from select().
+        fd = self.proc.stdout.fileno()
+
+        def read(n):
+            parts, got = [], 0
+            while got < n:
+                part = os.read(fd, min(n - got, PIPE_BYTES))
+                if not part:
+                    raise EOFError('link process closed its output')
+                parts.append(part)
+                got += len(part)
+            return b''.join(parts)
+
+        return read(_LENGTH.unpack(read(_LENGTH.size))[0])
+
+    def close(self):
+        """Stop the child for good (later calls of :meth:`collect` raise, sends fail)."""
+        self.closed = True
+        self._stop()
+
+    def _stop(self, kill: bool = False):
+        """End the child: at once (``kill``, it failed), or by closing its stdin."""
+        if self.proc is None:
+            return
+        if kill:
+            self.proc.kill()
+        for pipe in (self.proc.stdin, self.proc.stdout):
+            try:
+                pipe.close()
+            except OSError:
+                pass
+        try:
+            self.proc.wait(timeout=2.0)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+
+
+def serve(config: Dict, requests, answers):
+    """The child: receive and send until ``requests`` closes; answer each ``?``, run each send
+    job."""
+    import numpy as np
+
+    from v2x_perception.rsu import compact_codec
+
+    store = TrustStore.load(config['trust_store']) if config['trust_store'] else TrustStore()
+    policy = SecurityPolicy(store, **config['policy'])
+    endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
+    signer = Signer.from_file(config['private_key']) if config.get('private_key') else None
+    link = SecureLink(endpoint, config.get('station_id', 0), signer, policy, config['max_bytes'])
+    list_types = {int(k): v for k, v in config['list_types'].items()}
+    # (station, type) -> (envelopes, addr, parsed, records) of the newest list
+    held: Dict[Tuple[int, int], Tuple] = {}
+    others: List[Tuple] = []
+    rejects: Dict[str, Tuple[str, str, Tuple]] = {}
+    superseded = 0
+    send_failures = 0
+
+    def stamp(parsed):
+        return parsed.head[0], parsed.head[1]  # (secs, nsecs) of the list
+
+    def on_reject(reason: Reason, detail: str, addr):
+        rejects[reason.value] = (reason.value, detail, addr)
+
+    def take(envelopes, addr):
+        parsed = rec = None
+        msg_type = int(envelopes[0].msg_type)
+        if msg_type in list_types:
+            try:
+                if any(e.type_hash not in (0, list_types[msg_type]) for e in envelopes):
+                    raise ValueError('message definition differs (type hash %08x, expected '
+                                     '%08x)' % (envelopes[0].type_hash, list_types[msg_type]))
+                parsed, rec = compact_codec.parse_lists([e.payload for e in envelopes])
+            except ValueError as e:
+                policy.count(Reason.BAD_PAYLOAD)
+                on_reject(Reason.BAD_PAYLOAD, 'station %d: %s' % (envelopes[0].station_id, e),
+                          addr)
+                return
+        for e in envelopes:  # checked; only the metadata travels on
+            e.signed_bytes = e.signature = b''
+            if parsed is not None:
+                e.payload = b''
+        return envelopes, addr, parsed, rec
+
+    # Answers are written by a thread: while the parent is not reading, the pipe fills and the
+    # write blocks, and receiving must go on meanwhile.
+    outbox: 'queue.Queue[Optional[bytes]]' = queue.Queue()
+
+    def write_answers():
+        while True:
+            data = outbox.get()
+            if data is None:
+                return
+            answers.write(_LENGTH.pack(len(data)))
+            answers.write(data)
+            answers.flush()
+
+    writer = threading.Thread(target=write_answers, name='answers', daemon=True)
+    writer.start()
+
+    def answer():
+        nonlocal held, others, rejects
+        items = others + list(held.values())
+        held, others = {}, []
+        counters = policy.snapshot()
+        counters.update(incomplete_lists=link.assembler.incomplete, superseded_lists=superseded,
+                        sent_datagrams=link.sent_datagrams, sent_bytes=link.sent_bytes,
+                        send_errors=link.send_errors, send_failures=send_failures)
+        # One column pass over all lists' records (per list, numpy's call overhead would
+        # cost more than the conversion).
+        records = [item[3] for item in items if item[3] is not None]
+        columns = compact_codec.record_columns(
+            np.concatenate(records) if records else np.zeros(0, compact_codec.RECORD_DTYPE))
+        outbox.put(pickle.dumps(([item[:3] for item in items], columns, counters,
+                                 list(rejects.values())), protocol=pickle.HIGHEST_PROTOCOL))
+        rejects = {}
+
+    def run(job):
+        nonlocal send_failures
+        try:
+            if job[0] == 'send':
+                _, msg_type, payloads, addr, destination, type_hash = job
+                link.send(msg_type, payloads, addr, destination, type_hash)
+            else:
+                _, msg_type, payload, addrs, type_hash = job
+                link.broadcast(msg_type, payload, addrs, type_hash)
+        except Exception as e:  # a bad job (too large, no segments) must not end the link
+            send_failures += 1
+            rejects['send_failure'] = ('send_failure', '%s: %s' % (type(e).__name__, e),
+                                       job[3] if job[0] == 'send' else ('*', 0))
+
+    def handle(buf: bytearray) -> int:
+        """Run the complete commands at the start of ``buf``; returns the bytes used."""
+        pos = 0
+        while pos < len(buf):
+            if buf[pos] == ord('?'):
+                answer()
+                pos += 1
+            elif buf[pos] == ord('S'):
+                head = pos + 1 + _JOB_LENGTH.size
+                if len(buf) < head:
+                    break
+                (n,) = _JOB_LENGTH.unpack_from(buf, pos + 1)
+                if len(buf) < head + n:
+                    break
+                run(pickle.loads(bytes(buf[head:head + n])))
+                pos = head + n
+            else:
+                raise ValueError('unknown command byte %r from the parent' % buf[pos])
+        return pos
+
+    commands = bytearray()
+    while True:
+        ready, _, _ = select.select([requests, endpoint.sock], [], [], 1.0)
+        # Commands first: the sends are part of the RSU's cycle, datagrams can wait in the
+        # socket's buffer (4 MB) until the parent has handed over all of a cycle's sends.
+        if requests in ready:
+            chunk = os.read(requests, PIPE_BYTES)
+            if not chunk:
+                outbox.put(None)
+                return
+            commands += chunk
+            del commands[:handle(commands)]
+        elif endpoint.sock in ready:
+            # A few datagrams at a time (~0.3 ms each), so a request is answered within ~1 ms.
+            for envelopes, addr in link.poll(0.0, on_reject, max_datagrams=4):
+                item = take(envelopes, addr)
+                if item is None:
+                    continue
+                # Of an object list only the newest per station matters to a cycle (the RSU
+                # keeps one list per station): an older one is superseded and not handed over.
+                key = (envelopes[0].station_id, int(envelopes[0].msg_type))
+                kept = held.get(key)
+                if item[2] is not None and kept is not None:
+                    superseded += 1
+                    if stamp(kept[2]) > stamp(item[2]):
+                        continue
+                    held[key] = item
+                elif item[2] is not None:
+                    held[key] = item
+                else:  # other messages are handed over one by one
+                    others.append(item)
+
+
+def main(argv: Optional[List[str]] = None):
+    argv = sys.argv[1:] if argv is None else argv
+    # The answer writer needs the interpreter lock back after every pipe write (1 MB): 0.5 ms
+    # instead of the default 5 ms switch interval keeps a 4 MB answer from taking 15 ms.
+    sys.setswitchinterval(0.0005)
+    try:
+        serve(json.loads(argv[0]), sys.stdin.fileno(), sys.stdout.buffer)
+    except (BrokenPipeError, KeyboardInterrupt):
+        pass
+
+
+if __name__ == '__main__':
+    main()
