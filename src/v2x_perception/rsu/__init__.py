@@ -9,7 +9,7 @@ ROS-free modules (importable and testable without a master or a built workspace)
 * :mod:`.list_codec` -- V2XObjectList payloads straight from/to batches (genpy's exact bytes).
 * :mod:`.compact_codec` -- V2XCompactObjectList, the link's object lists (one datagram per 200
   objects), from/to batches and from/to V2XObjectList.
-* :mod:`.receiver_process` -- the RSU's receive side (verify, reassemble, parse) in a child
+* :mod:`.link_process` -- the RSU's link (verify, reassemble, parse; sign and send) in a child
   process.
 * :mod:`.polar_filter` -- the paper's polar (r, theta) range filter and global<->local frames.
 * :mod:`.fusion` -- multi-vehicle fusion (chi-square gating, Covariance Intersection, stable ids).
