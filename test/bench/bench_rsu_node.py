@@ -90,7 +90,12 @@ def sender(args):
         link = SecureLink(UdpEndpoint('127.0.0.1', 0), sid, security.Signer.from_file(
             security.private_key_path(args.keys, sid)), SecurityPolicy(security.TrustStore()))
         ego = EgoState(position=obus[s], yaw=float(yaws[s]))
-        obu.append((sid, near, np.sqrt(var), records, link, ego))
+        # The head after the stamp never changes: packed once (the senders' CPU is taken from
+        # the RSU on this machine).
+        head_tail = compact_codec.encode_head(0, 0, 'map', sid, int(StationType.PASSENGER_CAR),
+                                              ego)[12:]
+        obu.append((sid, truth_pos[near], truth_vel[near], np.sqrt(var)[:, None], records, link,
+                    ego, head_tail))
     start, end = args.start, args.start + args.seconds
     sent = {sid: [] for sid in range(1, args.obus + 1)}
     late = []
@@ -99,21 +104,19 @@ def sender(args):
     for due, n, s in schedule:
         if due >= end:
             break
-        sid, near, std, records, link, ego = obu[s]
+        sid, p0, v0, std, records, link, ego, head_tail = obu[s]
         wait = due - time.time()
         if wait > 0:
             time.sleep(wait)
         now = time.time()
         late.append(now - due)
-        pos = truth_pos[near] + truth_vel[near] * (now - start) + \
-            rng.normal(0, 1, (len(near), 2)) * std[:, None]
+        pos = p0 + v0 * (now - start) + rng.normal(0, 1, p0.shape) * std
         records['x'][:-1], records['y'][:-1] = pos[:, 0], pos[:, 1]
         records['x'][-1], records['y'][-1] = ego.position + (1.0, 0.0)
         records['object_id'][-1] = MARKER_BASE + n
-        secs, nsecs = list_codec.time_from_sec([now])
-        records['secs'], records['nsecs'] = secs[0], nsecs[0]
-        head = compact_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', sid,
-                                         int(StationType.PASSENGER_CAR), ego)
+        secs, nsecs = divmod(int(round(now * 1e9)), 10 ** 9)
+        records['secs'], records['nsecs'] = secs, nsecs
+        head = struct.pack('<3I', 0, secs, nsecs) + head_tail
         payloads = compact_codec.encode_segments(head, records, None, link.max_payload_bytes)
         link.send(MsgType.OBJECT_LIST_UP, payloads, rsu, RSU_ID, type_hash)
         sent[sid].append(now)

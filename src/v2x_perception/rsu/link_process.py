@@ -19,8 +19,9 @@ Protocol, parent to child (stdin): ``b'?'`` asks for everything received; ``b'S'
 little-endian length and a pickle of a send job, ``('send', msg_type, payloads, addr,
 destination_id, type_hash)`` or ``('broadcast', msg_type, payload, addrs, type_hash)``, is signed
 and sent at once (the child reads its stdin before its socket). Child to parent (stdout): each
-``?`` is answered with an 8-byte little-endian length and a pickle of ``(items, columns,
-counters, rejects)``: ``items`` are the messages completed since the last answer as
+``?`` is answered with a pickle (protocol 5, the arrays' memory out of band: the pickle's
+length and the number of buffers, little-endian uint64 and uint32, the buffers' lengths as
+uint64, the pickle, the buffers) of ``(items, columns, counters, rejects)``: ``items`` are the messages completed since the last answer as
 ``(envelopes, address, parsed)``, of the object lists only the newest per station (by list stamp;
 the others count as ``superseded_lists``): ``parsed`` is the :class:`~.compact_codec.ParsedList`
 of an object list, whose rows follow the previous lists' in ``columns``, None for other types,
@@ -48,7 +49,7 @@ from v2x_perception.rsu.envelope import Reason, SecurityPolicy
 from v2x_perception.rsu.security import Signer, TrustStore
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 
-_LENGTH = struct.Struct('<Q')
+_ANSWER_HEAD = struct.Struct('<QI')  # pickle bytes, number of out-of-band buffers
 _JOB_LENGTH = struct.Struct('<I')
 #: A dead child is started again after this long [s].
 RESTART_DELAY_S = 1.0
@@ -188,7 +189,7 @@ class LinkProcess:
                 ready, _, _ = select.select([self.proc.stdout.fileno()], [], [], timeout_s)
                 if not ready:
                     raise RuntimeError('no answer within %.1f s' % timeout_s)
-                answer = pickle.loads(self._frame())
+                answer = self._answer()
                 self._pending -= 1
                 yield answer
         except (OSError, EOFError, ValueError, pickle.UnpicklingError, RuntimeError) as e:
@@ -199,21 +200,26 @@ class LinkProcess:
                 'exited with %s' % code if code is not None else 'failed', e,
                 RESTART_DELAY_S))
 
-    def _frame(self) -> bytes:
+    def _answer(self):
+        """Read one answer: the pickle and its out-of-band buffers, each straight into its own
+        bytearray (the arrays of the answer are made on them, not copied again)."""
         # os.read, not the buffered pipe: read-ahead would hide a next answer from select().
         fd = self.proc.stdout.fileno()
 
         def read(n):
-            parts, got = [], 0
+            buf = bytearray(n)
+            view, got = memoryview(buf), 0
             while got < n:
-                part = os.read(fd, min(n - got, PIPE_BYTES))
+                part = os.readv(fd, [view[got:got + PIPE_BYTES]])
                 if not part:
                     raise EOFError('link process closed its output')
-                parts.append(part)
-                got += len(part)
-            return b''.join(parts)
+                got += part
+            return buf
 
-        return read(_LENGTH.unpack(read(_LENGTH.size))[0])
+        head_bytes, count = _ANSWER_HEAD.unpack(read(_ANSWER_HEAD.size))
+        sizes = struct.unpack('<%dQ' % count, read(8 * count)) if count else ()
+        head = read(head_bytes)
+        return pickle.loads(head, buffers=[read(n) for n in sizes])
 
     def close(self):
         """Stop the child for good (later calls of :meth:`collect` raise, sends fail)."""
@@ -286,15 +292,20 @@ def serve(config: Dict, requests, answers):
 
     # Answers are written by a thread: while the parent is not reading, the pipe fills and the
     # write blocks, and receiving must go on meanwhile.
-    outbox: 'queue.Queue[Optional[bytes]]' = queue.Queue()
+    outbox: 'queue.Queue[Optional[Tuple[bytes, List]]]' = queue.Queue()
 
     def write_answers():
         while True:
-            data = outbox.get()
-            if data is None:
+            answer = outbox.get()
+            if answer is None:
                 return
-            answers.write(_LENGTH.pack(len(data)))
-            answers.write(data)
+            head, buffers = answer
+            raws = [b.raw() for b in buffers]
+            answers.write(_ANSWER_HEAD.pack(len(head), len(raws)) +
+                          struct.pack('<%dQ' % len(raws), *(r.nbytes for r in raws)))
+            answers.write(head)
+            for raw in raws:
+                answers.write(raw)
             answers.flush()
 
     writer = threading.Thread(target=write_answers, name='answers', daemon=True)
@@ -310,11 +321,15 @@ def serve(config: Dict, requests, answers):
                         send_errors=link.send_errors, send_failures=send_failures)
         # One column pass over all lists' records (per list, numpy's call overhead would
         # cost more than the conversion).
-        records = [item[3] for item in items if item[3] is not None]
-        columns = compact_codec.record_columns(
-            np.concatenate(records) if records else np.zeros(0, compact_codec.RECORD_DTYPE))
-        outbox.put(pickle.dumps(([item[:3] for item in items], columns, counters,
-                                 list(rejects.values())), protocol=pickle.HIGHEST_PROTOCOL))
+        # Joined as bytes: np.concatenate promotes structured dtypes pair by pair (~3 ms here).
+        records = np.frombuffer(b''.join(item[3].data for item in items if item[3] is not None),
+                                compact_codec.RECORD_DTYPE)
+        columns = compact_codec.record_columns(records)
+        # Protocol 5: the columns' memory goes to the pipe as it is (no copy into the pickle).
+        buffers = []
+        head = pickle.dumps(([item[:3] for item in items], columns, counters,
+                             list(rejects.values())), protocol=5, buffer_callback=buffers.append)
+        outbox.put((head, buffers))
         rejects = {}
 
     def run(job):
