@@ -1,16 +1,17 @@
 """The RSU's link child process on real UDP sockets (127.0.0.1): what it hands over equals
 what the senders sent, in order per station, with every rejection counted; what it is handed it
-signs and sends in order, under one sequence counter; a dead child is restarted and the link
-goes on."""
+signs and sends in order, under one sequence counter; a dead or hung child is restarted and the
+link goes on."""
 
+import signal
 import time
 
 import numpy as np
 import pytest
 
-from v2x_perception.rsu import compact_codec, security
+from v2x_perception.rsu import compact_codec, link_process, security
 from v2x_perception.rsu.batch import ObjectBatch
-from v2x_perception.rsu.envelope import Envelope, MsgType, SecurityPolicy, encode
+from v2x_perception.rsu.envelope import Envelope, MsgType, SecurityPolicy, decode, encode
 from v2x_perception.rsu.link_process import LinkProcess
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 from v2x_perception.v2x.objects import EgoState
@@ -280,4 +281,44 @@ def test_sends_survive_a_restart(keys):
     finally:
         process.close()
         vehicle.endpoint.close()
+        endpoint.close()
+
+
+def test_a_hung_child_does_not_block_the_sender(keys):
+    """A child that stops reading (SIGSTOP) fills its input pipe; the next write gives up after
+    WRITE_TIMEOUT_S instead of blocking the RSU's cycle, the child is killed and restarted."""
+    endpoint = UdpEndpoint('127.0.0.1', 0)
+    process = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                          {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
+                          private_key=security.private_key_path(keys[0], RSU))
+    sink = UdpEndpoint('127.0.0.1', 0)
+    try:
+        process.proc.send_signal(signal.SIGSTOP)
+        payload = b'x' * 60000
+        handed = 0
+        start = time.monotonic()
+        while process.send(MsgType.ADVISORY, [payload], sink.address, 1, 7):
+            handed += 1
+            assert time.monotonic() - start < 60.0
+        assert handed * len(payload) >= 64 * 1024  # at least a default pipe buffer went in
+        assert time.monotonic() - start >= link_process.WRITE_TIMEOUT_S
+        assert process.proc.wait(timeout=10.0) != 0  # killed
+        with pytest.raises(RuntimeError, match='restarting'):
+            process.collect()
+        deadline = time.monotonic() + 30.0
+        while process.restarts == 0 and time.monotonic() < deadline:
+            try:
+                process.collect()
+            except RuntimeError:
+                time.sleep(0.05)
+        assert process.restarts == 1
+        assert process.send(MsgType.ADVISORY, [b'again'], sink.address, 1, 7)
+        deadline = time.monotonic() + 30.0
+        got = None
+        while got is None and time.monotonic() < deadline:
+            got = sink.recv(0.1)
+        assert got is not None and decode(got[0]).payload == b'again'
+    finally:
+        process.close()
+        sink.close()
         endpoint.close()

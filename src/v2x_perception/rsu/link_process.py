@@ -231,12 +231,13 @@ class LinkProcess:
         if self.proc is None:
             return
         if kill:
-            self.proc.kill()
-        for pipe in (self.proc.stdin, self.proc.stdout):
-            try:
-                pipe.close()
-            except OSError:
-                pass
+            self.proc.kill()  # a write blocked on it fails now and releases the lock
+        with self._write_lock:  # no write may reach the fd number once it is closed
+            for pipe in (self.proc.stdin, self.proc.stdout):
+                try:
+                    pipe.close()
+                except OSError:
+                    pass
         try:
             self.proc.wait(timeout=2.0)
         except subprocess.TimeoutExpired:
