@@ -153,7 +153,7 @@ def cpu_seconds(pid):
 
 
 def children_cpu_seconds(pid):
-    """CPU of ``pid``'s running child processes (rsu_node's receiver process)."""
+    """CPU of ``pid``'s running child processes (rsu_node's link process)."""
     total = 0.0
     for tid in os.listdir('/proc/%d/task' % pid):
         try:
@@ -165,7 +165,7 @@ def children_cpu_seconds(pid):
 
 
 def process_cpu(rsu_pid, sender_pid):
-    """[rsu_node, its receiver process, OBU senders, this receiver] CPU seconds + wall."""
+    """[rsu_node, its link process, OBU senders, this receiver] CPU seconds + wall."""
     return [cpu_seconds(rsu_pid), children_cpu_seconds(rsu_pid), cpu_seconds(sender_pid),
             cpu_seconds(os.getpid()), time.time()]
 
@@ -468,9 +468,9 @@ def report(args, r):
     print('end-to-end lat. [ms] ' + fmt(r['latency_ms']) +
           '  (OBU list stamp -> its marker back at the OBU)')
     print('node compute    [ms] ' + fmt(r['node_ms']) + '  (rsu_node last_cycle_ms: taking over '
-          'the lists, fusion, ... to the last list handed to the sender thread; sampled at 1 Hz)')
+          'the lists, fusion, ... to the lists handed to the link process; sampled at 1 Hz)')
     v = r['values']
-    print('CPU [%% of a core]: rsu_node %.0f + its receiver process %.0f, OBU senders %.0f, this '
+    print('CPU [%% of a core]: rsu_node %.0f + its link process %.0f, OBU senders %.0f, this '
           'receiver %.0f; load average %.1f -> %.1f; sender lateness p99 %.1f ms' % (
               *r['cpu'], *r['load'], r['late_p99_ms']))
     print('rsu_node counters: ' + ', '.join('%s %s' % (k, v.get(k, 0)) for k in (

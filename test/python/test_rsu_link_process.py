@@ -322,3 +322,40 @@ def test_a_hung_child_does_not_block_the_sender(keys):
         process.close()
         sink.close()
         endpoint.close()
+
+
+def test_lists_of_many_receivers_in_one_job(keys):
+    """send_lists: the child cuts one records array into each receiver's list, segments what
+    does not fit one datagram, and a list that cannot be sent does not stop the others."""
+    trusted = security.TrustStore.load(keys[0])
+    endpoint = UdpEndpoint('127.0.0.1', 0)
+    process = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                          {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
+                          private_key=security.private_key_path(keys[0], RSU))
+    vehicles = [SecureLink(UdpEndpoint('127.0.0.1', 0), sid, None,
+                           SecurityPolicy(trusted, own_station_id=sid)) for sid in (1, 2)]
+    try:
+        objects = batch(600, 7, 3)
+        records = compact_codec.object_records(objects)
+        head = compact_codec.encode_head(5, 0, 'base_link', RSU, 15)
+        limit = 120 * compact_codec.RECORD_BYTES  # 400 objects take 4 datagrams
+        receivers = [(vehicles[0].endpoint.address, 1, (0, 400)),
+                     (('no such host', 1), 9, (400, 500)),
+                     (vehicles[1].endpoint.address, 2, (500, 600))]
+        assert process.send_lists(MsgType.OBJECT_LIST_DOWN, head, records, None, limit, receivers,
+                                  LIST_HASH)
+        for vehicle, rows in zip(vehicles, (slice(0, 400), slice(500, 600))):
+            (envelopes,) = receive_all(vehicle, 1)
+            assert envelopes[0].destination_id == vehicle.station_id
+            got = compact_codec.decode_lists([e.payload for e in envelopes], RSU)
+            np.testing.assert_array_equal(got.objects.pos, objects.pos[rows])
+        assert len(envelopes) == 1
+        (_, _, counters, rejects), = process.collect()
+        # The unresolvable address is a send error of that list only.
+        assert counters['segmented_lists'] == 1 and counters['send_errors'] == 1
+        assert counters['sent_datagrams'] == 4 + 1 and rejects == []
+    finally:
+        process.close()
+        for v in vehicles:
+            v.endpoint.close()
+        endpoint.close()

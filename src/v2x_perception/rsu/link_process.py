@@ -17,8 +17,8 @@ the child exits when its stdin closes (the parent ended).
 
 Protocol, parent to child (stdin): ``b'?'`` asks for everything received; ``b'S'``, a 4-byte
 little-endian length and a pickle of a send job, ``('send', msg_type, payloads, addr,
-destination_id, type_hash)`` or ``('broadcast', msg_type, payload, addrs, type_hash)``, is signed
-and sent at once (the child reads its stdin before its socket). Child to parent (stdout): each
+destination_id, type_hash)``, ``('broadcast', msg_type, payload, addrs, type_hash)`` or the
+object lists of many receivers (:meth:`LinkProcess.send_lists`), is encoded, signed and sent at once (the child reads its stdin before its socket). Child to parent (stdout): each
 ``?`` is answered with a pickle (protocol 5, the arrays' memory out of band: the pickle's
 length and the number of buffers, little-endian uint64 and uint32, the buffers' lengths as
 uint64, the pickle, the buffers) of ``(items, columns, counters, rejects)``: ``items`` are the messages completed since the last answer as
@@ -26,7 +26,7 @@ uint64, the pickle, the buffers) of ``(items, columns, counters, rejects)``: ``i
 the others count as ``superseded_lists``): ``parsed`` is the :class:`~.compact_codec.ParsedList`
 of an object list, whose rows follow the previous lists' in ``columns``, None for other types,
 whose payloads stay in the envelopes; then the child's counters (security checks, and the sends:
-``sent_datagrams``, ``sent_bytes``, ``send_errors``, ``send_failures``) and up to one ``(reason,
+``sent_datagrams``, ``sent_bytes``, ``send_errors``, ``send_failures``, ``segmented_lists``) and up to one ``(reason,
 detail, address)`` per rejection reason and one ``('send_failure', detail, address)`` since the
 last answer.
 """
@@ -154,6 +154,16 @@ class LinkProcess:
         return self._job(('broadcast', int(msg_type), payload, [tuple(a) for a in addrs],
                           int(type_hash)))
 
+    def send_lists(self, msg_type: int, head: bytes, records, sources, max_payload_bytes: int,
+                   receivers, type_hash: int = 0) -> bool:
+        """Hand over the object lists of several receivers in one job: receiver ``(addr,
+        destination_id, (a, b))`` gets ``records[a:b]`` with their ``sources`` after ``head``,
+        segmented to ``max_payload_bytes`` (:func:`~.compact_codec.encode_segments`); the child
+        encodes, signs and sends them. False if the child is down."""
+        return self._job(('lists', int(msg_type), head, records, sources, int(max_payload_bytes),
+                          [(tuple(addr), int(dest), (int(a), int(b)))
+                           for addr, dest, (a, b) in receivers], int(type_hash)))
+
     def _job(self, job) -> bool:
         data = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
         return self._write(b'S' + _JOB_LENGTH.pack(len(data)), data)
@@ -264,6 +274,7 @@ def serve(config: Dict, requests, answers):
     rejects: Dict[str, Tuple[str, str, Tuple]] = {}
     superseded = 0
     send_failures = 0
+    segmented = 0  # object lists sent in more than one datagram
 
     def stamp(parsed):
         return parsed.head[0], parsed.head[1]  # (secs, nsecs) of the list
@@ -319,7 +330,8 @@ def serve(config: Dict, requests, answers):
         counters = policy.snapshot()
         counters.update(incomplete_lists=link.assembler.incomplete, superseded_lists=superseded,
                         sent_datagrams=link.sent_datagrams, sent_bytes=link.sent_bytes,
-                        send_errors=link.send_errors, send_failures=send_failures)
+                        send_errors=link.send_errors, send_failures=send_failures,
+                        segmented_lists=segmented)
         # One column pass over all lists' records (per list, numpy's call overhead would
         # cost more than the conversion).
         # Joined as bytes: np.concatenate promotes structured dtypes pair by pair (~3 ms here).
@@ -333,19 +345,34 @@ def serve(config: Dict, requests, answers):
         outbox.put((head, buffers))
         rejects = {}
 
-    def run(job):
+    def failed(e: Exception, addr):
         nonlocal send_failures
+        send_failures += 1
+        rejects['send_failure'] = ('send_failure', '%s: %s' % (type(e).__name__, e), addr)
+
+    def run(job):
+        nonlocal segmented
+        kind, msg_type = job[:2]
+        if kind == 'lists':
+            _, _, head, records, sources, max_payload, receivers, type_hash = job
+            for addr, destination, (a, b) in receivers:
+                try:
+                    payloads = compact_codec.encode_segments(head, records, sources,
+                                                             max_payload, range(a, b))
+                    segmented += len(payloads) > 1
+                    link.send(msg_type, payloads, addr, destination, type_hash)
+                except Exception as e:  # one list that cannot go must not stop the others
+                    failed(e, addr)
+            return
         try:
-            if job[0] == 'send':
-                _, msg_type, payloads, addr, destination, type_hash = job
+            if kind == 'send':
+                _, _, payloads, addr, destination, type_hash = job
                 link.send(msg_type, payloads, addr, destination, type_hash)
             else:
-                _, msg_type, payload, addrs, type_hash = job
+                _, _, payload, addrs, type_hash = job
                 link.broadcast(msg_type, payload, addrs, type_hash)
         except Exception as e:  # a bad job (too large, no segments) must not end the link
-            send_failures += 1
-            rejects['send_failure'] = ('send_failure', '%s: %s' % (type(e).__name__, e),
-                                       job[3] if job[0] == 'send' else ('*', 0))
+            failed(e, job[3] if kind == 'send' else ('*', 0))
 
     def handle(buf: bytearray) -> int:
         """Run the complete commands at the start of ``buf``; returns the bytes used."""

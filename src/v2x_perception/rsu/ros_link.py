@@ -215,6 +215,32 @@ class LinkNode:
             self.send_failed(msg_type, addr, e)
             return False
 
+    def send_lists(self, msg_type: MsgType, head: bytes, records, sources, receivers) -> int:
+        """The compact object lists of several receivers at once: receiver ``(addr,
+        destination_id, (a, b))`` gets ``records[a:b]`` (:func:`~.compact_codec.encode_segments`
+        after ``head``). With ``link_process`` the child encodes, signs and sends them and
+        counts its failures. Returns the number of lists sent or handed over; never raises."""
+        max_payload = self.link.max_payload_bytes
+        if self.process is not None:
+            try:
+                if self.process.send_lists(msg_type, head, records, sources, max_payload,
+                                           receivers, self.hashes[msg_type]):
+                    return len(receivers)
+                raise OSError('link process down')
+            except Exception as e:
+                self.send_failed(msg_type, [r[0] for r in receivers], e)
+                return 0
+        sent = 0
+        for addr, destination, (a, b) in receivers:
+            try:
+                payloads = compact_codec.encode_segments(head, records, sources, max_payload,
+                                                         range(a, b))
+            except ValueError as e:
+                self.send_failed(msg_type, addr, e)
+                continue
+            sent += self.send_payloads(msg_type, payloads, addr, destination)
+        return sent
+
     def broadcast(self, msg_type: MsgType, msg, addrs) -> int:
         """Send one message to every address as one signed datagram (destination 0); never
         raises; returns the number of successful sends."""

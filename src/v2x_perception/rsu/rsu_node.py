@@ -178,8 +178,7 @@ class RsuNode:
         records = compact_codec.object_records(local, sources.count)
         head = compact_codec.encode_head(now.secs, now.nsecs, self.vehicle_frame_id,
                                          self.link.station_id, int(StationType.ROADSIDE_UNIT))
-        max_payload = self.link.link.max_payload_bytes
-        addrs = []
+        receivers = []  # (address, station id, rows of its list in records)
         advice = self.recommender.advise_many([v[0] for v in vehicles],
                                               [e.ego.yaw for e in entries],
                                               [e.ego.speed_mps for e in entries], signal,
@@ -188,26 +187,19 @@ class RsuNode:
             addr = self.static_addresses.get(e.station_id, e.address)
             if addr is None:
                 continue
-            addrs.append(addr)
-            try:
-                payloads = compact_codec.encode_segments(head, records, sources, max_payload,
-                                                         range(offsets[k], offsets[k + 1]))
-            except ValueError as exc:
-                self.link.send_failed(MsgType.OBJECT_LIST_DOWN, addr, exc)
-                payloads = None
-            # Handed to the link process, which signs and sends while this loop goes on.
-            if payloads and self.link.send_payloads(MsgType.OBJECT_LIST_DOWN, payloads, addr,
-                                                    e.station_id):
-                self.sent_lists += 1
+            receivers.append((addr, e.station_id, (offsets[k], offsets[k + 1])))
             if self.advisories_due.due(e.station_id, advice[k], t):
                 adv = self._advisory_msg(now, e.station_id, advice[k], vehicles[k][0],
                                          e.ego.yaw)
                 self.advisory_pub.publish(adv)
                 self.link.send(MsgType.ADVISORY, adv, addr, e.station_id)
+        # One job for the link process, which segments, signs and sends every vehicle's list.
+        self.sent_lists += self.link.send_lists(MsgType.OBJECT_LIST_DOWN, head, records,
+                                                sources, receivers)
         self.advisories_due.forget_all_but([e.station_id for e in entries])
-        if self.send_signal and addrs:
+        if self.send_signal and receivers:
             # The same state for everyone: one signed datagram (destination 0) sent to all.
-            self.link.broadcast(MsgType.SIGNAL_STATE, signal_msg, addrs)
+            self.link.broadcast(MsgType.SIGNAL_STATE, signal_msg, [r[0] for r in receivers])
         self.link.prefetch()
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
