@@ -94,8 +94,9 @@ def sender(args):
         # the RSU on this machine).
         head_tail = compact_codec.encode_head(0, 0, 'map', sid, int(StationType.PASSENGER_CAR),
                                               ego)[12:]
-        obu.append((sid, truth_pos[near], truth_vel[near], np.sqrt(var)[:, None], records, link,
-                    ego, head_tail))
+        records['x'][-1], records['y'][-1] = ego.position + (1.0, 0.0)  # the marker
+        obu.append((sid, truth_pos[near], truth_vel[near], np.sqrt(var)[:, None], records,
+                    records['x'][:-1], records['y'][:-1], link, head_tail))
     start, end = args.start, args.start + args.seconds
     sent = {sid: [] for sid in range(1, args.obus + 1)}
     late = []
@@ -104,15 +105,16 @@ def sender(args):
     for due, n, s in schedule:
         if due >= end:
             break
-        sid, p0, v0, std, records, link, ego, head_tail = obu[s]
+        if s == 0:  # the detection noise of a whole round in one draw
+            noise = rng.normal(0, 1, (args.obus, m, 2))
+        sid, p0, v0, std, records, xs, ys, link, head_tail = obu[s]
         wait = due - time.time()
         if wait > 0:
             time.sleep(wait)
         now = time.time()
         late.append(now - due)
-        pos = p0 + v0 * (now - start) + rng.normal(0, 1, p0.shape) * std
-        records['x'][:-1], records['y'][:-1] = pos[:, 0], pos[:, 1]
-        records['x'][-1], records['y'][-1] = ego.position + (1.0, 0.0)
+        pos = p0 + v0 * (now - start) + noise[s] * std
+        xs[:], ys[:] = pos[:, 0], pos[:, 1]
         records['object_id'][-1] = MARKER_BASE + n
         secs, nsecs = divmod(int(round(now * 1e9)), 10 ** 9)
         records['secs'], records['nsecs'] = secs, nsecs
