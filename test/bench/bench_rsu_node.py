@@ -3,9 +3,11 @@
 real signed UDP link on 127.0.0.1.
 
 Processes: a rosmaster and ``scripts/rsu_node`` (real parameters, ECDSA keys for every station,
-signatures required); one sender process playing the N OBUs (each signs and sends its list at
-its own phase within the period from its own socket, the list stamped when it is sent); this
-process receives what the RSU sends each vehicle (every OBU has a receive socket, given to the
+signatures required); one sender process playing the N OBUs (each sends its list at its own
+phase within the period from its own socket; the lists are built and signed before the run,
+stamped with the time they are due, so that the senders take almost no CPU from the RSU during
+the run: with ``--live-senders`` each is built and signed when due, which costs about a third of
+a core on this machine, ~1 GB of memory otherwise at the default length); this process receives what the RSU sends each vehicle (every OBU has a receive socket, given to the
 RSU as ``obu_addresses``). Every OBU list carries, besides its M - 1 detections (the
 ``bench_rsu.py`` world: the nearest true objects, with noise), one marker object whose id
 encodes the list's number; the marker comes back to the vehicle inside its RSU list (as a
@@ -18,18 +20,18 @@ Figures (over ``--duration`` s after ``--warmup`` s):
   verification, the wait for the next RSU cycle, the cycle, the downlink);
 - keeps up: RSU cycles missed (gaps between consecutive cycle stamps longer than 1.5 periods)
   and OBU lists whose marker never came back.
-All processes share this machine's cores: the senders and the receiver take CPU the RSU would
-have to itself in the field, so the figures are conservative.
+All processes share this machine's cores: the receiver (and with ``--live-senders`` the senders)
+take CPU the RSU would have to itself in the field, so the figures are conservative.
 
 Run:  cd /work/main && source build/ws/devel/setup.bash &&
       /usr/bin/python3 test/bench/bench_rsu_node.py
       (options: --loads 100x200,30x100 (OBUSxOBJECTS, each measured in turn) --rate 10
-       --duration 20 --warmup 8 --seed 1 --profile DIR)
+       --duration 20 --warmup 8 --seed 1 --live-senders --profile DIR)
 """
 
 import argparse
-import itertools
 import json
+import math
 import os
 import select
 import shutil
@@ -60,11 +62,14 @@ PCT = (50, 95, 99, 100)
 
 
 def sender(args):
-    """The N OBUs: one signed list per OBU and period, at evenly spread phases."""
+    """The N OBUs: one signed list per OBU and period, at evenly spread phases. Unless
+    ``--live-senders``, every list is built and signed before the first is sent (stamped with
+    the time it is due), so that during the run each costs one sendto; the start time, chosen
+    once they are ready, goes to stdout."""
     from bench_rsu import make_world
     from v2x_perception.rsu.batch import ObjectBatch
-    from v2x_perception.rsu.envelope import SecurityPolicy
-    from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+    from v2x_perception.rsu.envelope import Envelope
+    from v2x_perception.rsu.transport import UdpEndpoint
     from v2x_perception.v2x.objects import EgoState, StationType
 
     rng = np.random.default_rng(args.seed)
@@ -73,6 +78,7 @@ def sender(args):
     type_hash = int(compact_codec.MD5SUM[:8], 16)
     period = 1.0 / args.rate
     m = args.objects - 1
+    max_payload = envelope.UDP_MAX_BYTES - envelope.OVERHEAD_BYTES
     obu = []
     for s in range(args.obus):
         sid = s + 1
@@ -87,41 +93,64 @@ def sender(args):
             0.04, yaw=np.zeros(m + 1), z=np.zeros(m + 1), dims=np.ones((m + 1, 3)),
             sensors=np.full(m + 1, 4, dtype=np.int64), existence=np.full(m + 1, 0.9))
         records = compact_codec.object_records(template)
-        link = SecureLink(UdpEndpoint('127.0.0.1', 0), sid, security.Signer.from_file(
-            security.private_key_path(args.keys, sid)), SecurityPolicy(security.TrustStore()))
+        signer = security.Signer.from_file(security.private_key_path(args.keys, sid))
         ego = EgoState(position=obus[s], yaw=float(yaws[s]))
-        # The head after the stamp never changes: packed once (the senders' CPU is taken from
-        # the RSU on this machine).
+        # The head after the stamp never changes: packed once.
         head_tail = compact_codec.encode_head(0, 0, 'map', sid, int(StationType.PASSENGER_CAR),
                                               ego)[12:]
         records['x'][-1], records['y'][-1] = ego.position + (1.0, 0.0)  # the marker
         obu.append((sid, truth_pos[near], truth_vel[near], np.sqrt(var)[:, None], records,
-                    records['x'][:-1], records['y'][:-1], link, head_tail))
-    start, end = args.start, args.start + args.seconds
+                    records['x'][:-1], records['y'][:-1], signer, head_tail,
+                    UdpEndpoint('127.0.0.1', 0)))
+    rounds = int(math.ceil(args.seconds * args.rate))
+    noise = {}
+
+    def datagrams(n, s, start):
+        """OBU ``s``'s signed list number ``n`` (due at ``start + t``) and its due time."""
+        sid, p0, v0, std, records, xs, ys, signer, head_tail, _ = obu[s]
+        if n not in noise:  # the detection noise of a whole round in one draw
+            noise.clear()
+            noise[n] = rng.normal(0, 1, (args.obus, m, 2))
+        t = (n + s / float(args.obus)) * period
+        pos = p0 + v0 * t + noise[n][s] * std
+        xs[:], ys[:] = pos[:, 0], pos[:, 1]
+        records['object_id'][-1] = MARKER_BASE + n
+        stamp_ns = int(round((start + t) * 1e9))
+        secs, nsecs = divmod(stamp_ns, 10 ** 9)
+        records['secs'], records['nsecs'] = secs, nsecs
+        payloads = compact_codec.encode_segments(struct.pack('<3I', 0, secs, nsecs) + head_tail,
+                                                 records, None, max_payload)
+        return start + t, [envelope.encode(Envelope(
+            msg_type=MsgType.OBJECT_LIST_UP, station_id=sid, sequence=n * 256 + i + 1,
+            timestamp_ns=stamp_ns, payload=payload, destination_id=RSU_ID, segment=i,
+            segment_count=len(payloads), type_hash=type_hash), signer)
+            for i, payload in enumerate(payloads)]
+
+    schedule = [(n, s) for n in range(rounds) for s in range(args.obus)]
+    if args.live_senders:
+        start = time.time() + 2.0
+    else:
+        t0 = time.perf_counter()  # the cost of one round, to know when all can be ready
+        for s in range(args.obus):
+            datagrams(0, s, 0.0)
+        cost = time.perf_counter() - t0
+        start = time.time() + 2.0 + 1.5 * cost * rounds
+        ready = [datagrams(n, s, start) for n, s in schedule]
+    print('start %r' % start, flush=True)
     sent = {sid: [] for sid in range(1, args.obus + 1)}
     late = []
-    schedule = ((start + (n + s / float(args.obus)) * period, n, s)
-                for n in itertools.count() for s in range(args.obus))
-    for due, n, s in schedule:
-        if due >= end:
-            break
-        if s == 0:  # the detection noise of a whole round in one draw
-            noise = rng.normal(0, 1, (args.obus, m, 2))
-        sid, p0, v0, std, records, xs, ys, link, head_tail = obu[s]
+    for k, (n, s) in enumerate(schedule):
+        due, data = datagrams(n, s, start) if args.live_senders else ready[k]
         wait = due - time.time()
         if wait > 0:
             time.sleep(wait)
         now = time.time()
         late.append(now - due)
-        pos = p0 + v0 * (now - start) + noise[s] * std
-        xs[:], ys[:] = pos[:, 0], pos[:, 1]
-        records['object_id'][-1] = MARKER_BASE + n
-        secs, nsecs = divmod(int(round(now * 1e9)), 10 ** 9)
-        records['secs'], records['nsecs'] = secs, nsecs
-        head = struct.pack('<3I', 0, secs, nsecs) + head_tail
-        payloads = compact_codec.encode_segments(head, records, None, link.max_payload_bytes)
-        link.send(MsgType.OBJECT_LIST_UP, payloads, rsu, RSU_ID, type_hash)
-        sent[sid].append(now)
+        for d in data:
+            obu[s][-1].send(d, rsu)
+        sent[s + 1].append(now)
+        if not args.live_senders:
+            ready[k] = None  # sent: free its memory
     with open(args.out, 'w') as f:
         json.dump({'sent': sent, 'late_ms': (np.percentile(late, PCT) * 1e3).tolist()}, f)
 
@@ -380,15 +409,20 @@ def measure(args, n_obus, n_objects):
         if not any(r['probe'] == 'rsu_probe' for r in h.records(60.0)):
             h.check_alive()
             raise RuntimeError('rsu_node never published diagnostics')
-        start = time.time() + 2.0
-        t_measure, t_end = start + args.warmup, start + args.warmup + args.duration
         out = os.path.join(tmp, 'sent.json')
         snd = subprocess.Popen([sys.executable, os.path.abspath(__file__), '--sender', '--keys',
-                                keys, '--rsu-port', str(rsu_port), '--start', repr(start),
-                                '--seconds', repr(t_end - start), '--out', out,
+                                keys, '--rsu-port', str(rsu_port),
+                                '--seconds', repr(args.warmup + args.duration), '--out', out,
                                 '--obus', str(n_obus), '--objects', str(n_objects),
-                                '--rate', str(args.rate), '--seed', str(args.seed)],
-                               env=dict(os.environ, OPENBLAS_NUM_THREADS='1'))
+                                '--rate', str(args.rate), '--seed', str(args.seed)] +
+                               (['--live-senders'] if args.live_senders else []),
+                               env=dict(os.environ, OPENBLAS_NUM_THREADS='1'),
+                               stdout=subprocess.PIPE, text=True)
+        line = snd.stdout.readline()  # the senders' start, once their lists are ready
+        if not line.startswith('start '):
+            raise RuntimeError('the OBU senders did not start (%r)' % line)
+        start = float(line.split()[1])
+        t_measure, t_end = start + args.warmup, start + args.warmup + args.duration
         cycle_done = {}  # cycle stamp -> [last list datagram arrival, vehicles reached]
         back = {}  # (station, list number) -> first arrival of its marker
         cpu0 = None
@@ -498,10 +532,12 @@ def main():
     ap.add_argument('--profile', metavar='DIR',
                     help='cProfile the RSU cycle (with the decoding of the received lists) '
                     'into DIR/rsu_cycle.prof')
+    ap.add_argument('--live-senders', action='store_true',
+                    help='build and sign each OBU list when it is due (the senders then take '
+                         'about a third of a core from the RSU) instead of before the run')
     ap.add_argument('--sender', action='store_true', help=argparse.SUPPRESS)
     ap.add_argument('--keys', help=argparse.SUPPRESS)
     ap.add_argument('--rsu-port', type=int, help=argparse.SUPPRESS)
-    ap.add_argument('--start', type=float, help=argparse.SUPPRESS)
     ap.add_argument('--seconds', type=float, help=argparse.SUPPRESS)
     ap.add_argument('--out', help=argparse.SUPPRESS)
     args = ap.parse_args()
