@@ -162,12 +162,14 @@ class SecureLink:
                                    destination_id=destination_id, segment=i,
                                    segment_count=len(payloads), type_hash=type_hash),
                           self.signer, self.max_bytes)
-            if self.endpoint.send(data, addr):
-                self.sent_datagrams += 1
-                self.sent_bytes += len(data)
-            else:
-                self.send_errors += 1
-                ok = False
+            sent = self.endpoint.send(data, addr)
+            with self._lock:  # counted from several sending threads
+                if sent:
+                    self.sent_datagrams += 1
+                    self.sent_bytes += len(data)
+                else:
+                    self.send_errors += 1
+            ok = ok and sent
         return ok
 
     def broadcast(self, msg_type: int, payload: bytes, addrs: List[Address],
@@ -180,12 +182,14 @@ class SecureLink:
                                payload=payload, type_hash=type_hash), self.signer, self.max_bytes)
         ok = 0
         for addr in addrs:
-            if self.endpoint.send(data, addr):
-                self.sent_datagrams += 1
-                self.sent_bytes += len(data)
-                ok += 1
-            else:
-                self.send_errors += 1
+            sent = self.endpoint.send(data, addr)
+            with self._lock:
+                if sent:
+                    self.sent_datagrams += 1
+                    self.sent_bytes += len(data)
+                else:
+                    self.send_errors += 1
+            ok += sent
         return ok
 
     def poll(self, timeout_s: float,
