@@ -3,15 +3,16 @@
 real signed UDP link on 127.0.0.1.
 
 Processes: a rosmaster and ``scripts/rsu_node`` (real parameters, ECDSA keys for every station,
-signatures required); one sender process playing the N OBUs (each sends its list at its own
-phase within the period from its own socket; the lists are built and signed before the run,
-stamped with the time they are due, so that the senders take almost no CPU from the RSU during
-the run: with ``--live-senders`` each is built and signed when due, which costs about a third of
-a core on this machine, ~1 GB of memory otherwise at the default length); this process receives what the RSU sends each vehicle (every OBU has a receive socket, given to the
-RSU as ``obu_addresses``). Every OBU list carries, besides its M - 1 detections (the
-``bench_rsu.py`` world: the nearest true objects, with noise), one marker object whose id
-encodes the list's number; the marker comes back to the vehicle inside its RSU list (as a
-source id: station, marker id).
+signatures required); one sender process playing the N OBUs, each sending its list at its own
+phase within the period from its own socket. The lists are built and signed before the run
+(about 1 GB of datagrams at the default length), stamped with the time they are due, so that the
+senders take almost no CPU from the RSU during the run; with ``--live-senders`` each is built
+and signed when due, which takes about a third of a core on this machine. This process receives
+what the RSU sends each vehicle (every OBU has a receive socket, given to the RSU as
+``obu_addresses``). Every OBU list carries, besides its M - 1 detections (the ``bench_rsu.py``
+world: the nearest true objects, with noise), one marker object whose id encodes the list's
+number; the marker comes back to the vehicle inside its RSU list (as a source id: station,
+marker id).
 
 Figures (over ``--duration`` s after ``--warmup`` s):
 - cycle time: RSU cycle stamp -> the last vehicle's list of that cycle received (fusion,

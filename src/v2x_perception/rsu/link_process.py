@@ -15,20 +15,21 @@ Parent side: :class:`LinkProcess` (no rospy). Child: ``python3 -m
 v2x_perception.rsu.link_process CONFIG`` with the bound socket inherited as a file descriptor;
 the child exits when its stdin closes (the parent ended).
 
-Protocol, parent to child (stdin): ``b'?'`` asks for everything received; ``b'S'``, a 4-byte
-little-endian length and a pickle of a send job, ``('send', msg_type, payloads, addr,
-destination_id, type_hash)``, ``('broadcast', msg_type, payload, addrs, type_hash)`` or the
-object lists of many receivers (:meth:`LinkProcess.send_lists`), is encoded, signed and sent at once (the child reads its stdin before its socket). Child to parent (stdout): each
-``?`` is answered with a pickle (protocol 5, the arrays' memory out of band: the pickle's
-length and the number of buffers, little-endian uint64 and uint32, the buffers' lengths as
-uint64, the pickle, the buffers) of ``(items, columns, counters, rejects)``: ``items`` are the messages completed since the last answer as
-``(envelopes, address, parsed)``, of the object lists only the newest per station (by list stamp;
-the others count as ``superseded_lists``): ``parsed`` is the :class:`~.compact_codec.ParsedList`
-of an object list, whose rows follow the previous lists' in ``columns``, None for other types,
-whose payloads stay in the envelopes; then the child's counters (security checks, and the sends:
-``sent_datagrams``, ``sent_bytes``, ``send_errors``, ``send_failures``, ``segmented_lists``) and up to one ``(reason,
-detail, address)`` per rejection reason and one ``('send_failure', detail, address)`` since the
-last answer.
+Protocol. Pickles are protocol 5 with the arrays' memory out of band, framed as: the pickle's
+length and the number of buffers, the buffers' lengths (uint64 each), the pickle, the buffers
+(little-endian). Parent to child (stdin): ``b'?'`` asks for everything received; ``b'S'`` and a
+framed send job (uint32 lengths), ``('send', msg_type, payloads, addr, destination_id,
+type_hash)``, ``('broadcast', msg_type, payload, addrs, type_hash)`` or the object lists of many
+receivers (:meth:`LinkProcess.send_lists`), is encoded, signed and sent at once (the child reads
+its stdin before its socket). Child to parent (stdout): each ``?`` is answered with a framed pickle
+(uint64 and uint32 lengths) of ``(items, columns, counters, rejects)``: ``items`` are the messages
+completed since the last answer as ``(envelopes, address, parsed)``, of the object lists only the
+newest per station (by list stamp; the others count as ``superseded_lists``): ``parsed`` is the
+:class:`~.compact_codec.ParsedList` of an object list, whose rows follow the previous lists' in
+``columns``, None for other types, whose payloads stay in the envelopes; then the child's counters
+(security checks, and the sends: ``sent_datagrams``, ``sent_bytes``, ``send_errors``,
+``send_failures``, ``segmented_lists``) and up to one ``(reason, detail, address)`` per rejection
+reason and one ``('send_failure', detail, address)`` since the last answer.
 """
 
 import fcntl
@@ -50,7 +51,7 @@ from v2x_perception.rsu.security import Signer, TrustStore
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 
 _ANSWER_HEAD = struct.Struct('<QI')  # pickle bytes, number of out-of-band buffers
-_JOB_LENGTH = struct.Struct('<I')
+_JOB_HEAD = struct.Struct('<II')  # pickle bytes, number of out-of-band buffers
 #: A dead child is started again after this long [s].
 RESTART_DELAY_S = 1.0
 #: A child that takes no input for this long is taken for hung and killed [s].
@@ -165,8 +166,13 @@ class LinkProcess:
                            for addr, dest, (a, b) in receivers], int(type_hash)))
 
     def _job(self, job) -> bool:
-        data = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
-        return self._write(b'S' + _JOB_LENGTH.pack(len(data)), data)
+        # Protocol 5: arrays (a cycle's records, ~3 MB) go to the pipe as they are.
+        buffers = []
+        data = pickle.dumps(job, protocol=5, buffer_callback=buffers.append)
+        raws = [b.raw() for b in buffers]
+        return self._write(b'S' + _JOB_HEAD.pack(len(data), len(raws)) +
+                           struct.pack('<%dQ' % len(raws), *(r.nbytes for r in raws)), data,
+                           *raws)
 
     def collect(self, timeout_s: float = 5.0) -> List[Tuple[List, Dict, Dict[str, int], List]]:
         """Ask once more and return the answers to every request outstanding, oldest first:
@@ -382,14 +388,24 @@ def serve(config: Dict, requests, answers):
                 answer()
                 pos += 1
             elif buf[pos] == ord('S'):
-                head = pos + 1 + _JOB_LENGTH.size
-                if len(buf) < head:
+                p = pos + 1 + _JOB_HEAD.size
+                if len(buf) < p:
                     break
-                (n,) = _JOB_LENGTH.unpack_from(buf, pos + 1)
-                if len(buf) < head + n:
+                n, count = _JOB_HEAD.unpack_from(buf, pos + 1)
+                if len(buf) < p + 8 * count:
                     break
-                run(pickle.loads(bytes(buf[head:head + n])))
-                pos = head + n
+                sizes = struct.unpack_from('<%dQ' % count, buf, p)
+                p += 8 * count
+                if len(buf) < p + n + sum(sizes):
+                    break
+                with memoryview(buf) as view:  # released before buf is trimmed
+                    buffers, q = [], p + n
+                    for size in sizes:  # copied out: buf is trimmed after
+                        buffers.append(bytearray(view[q:q + size]))
+                        q += size
+                    job = pickle.loads(view[p:p + n], buffers=buffers)
+                run(job)
+                pos = q
             else:
                 raise ValueError('unknown command byte %r from the parent' % buf[pos])
         return pos
