@@ -66,6 +66,17 @@ def collect_until(receiver, done, timeout_s=30.0):
     return items, {k: np.concatenate([c[k] for c in columns]) for k in columns[0]}, counters
 
 
+def wait_for_restart(process, timeout_s=30.0):
+    """Collect (as the RSU does every cycle) until the child has been restarted once."""
+    deadline = time.monotonic() + timeout_s
+    while process.restarts == 0 and time.monotonic() < deadline:
+        try:
+            process.collect()
+        except RuntimeError:
+            time.sleep(0.05)
+    assert process.restarts == 1
+
+
 def test_lists_handed_over_in_order_and_rejections_counted(keys):
     endpoint = UdpEndpoint('127.0.0.1', 0)
     to = endpoint.address
@@ -145,13 +156,7 @@ def test_dead_child_is_restarted(keys):
         with pytest.raises(RuntimeError, match='down'):  # not respawned at once
             receiver.collect()
         assert receiver.restarts == 0
-        deadline = time.monotonic() + 30.0
-        while receiver.restarts == 0 and time.monotonic() < deadline:
-            try:
-                receiver.collect()
-            except RuntimeError:
-                time.sleep(0.05)
-        assert receiver.restarts == 1
+        wait_for_restart(receiver)
         send_list(a, to, batch(4, 1, 0), 7)
         items, _, counters = collect_until(receiver, lambda items, c: len(items) >= 1)
         assert len(items) == 1 and items[0][2].count == 4
@@ -201,14 +206,23 @@ def receive_all(link, count, timeout_s=30.0):
     return got
 
 
-def test_sends_are_signed_by_the_child_in_order(keys):
-    trusted = security.TrustStore.load(keys[0])
+def rsu_link(keys):
+    """The RSU's bound socket and a link process that signs with the RSU's key."""
     endpoint = UdpEndpoint('127.0.0.1', 0)
-    process = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
-                          {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
-                          private_key=security.private_key_path(keys[0], RSU))
-    vehicles = [SecureLink(UdpEndpoint('127.0.0.1', 0), sid, None,
-                           SecurityPolicy(trusted, own_station_id=sid)) for sid in (1, 2)]
+    return endpoint, LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                                 {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
+                                 private_key=security.private_key_path(keys[0], RSU))
+
+
+def vehicle(keys, sid):
+    """A vehicle's side of the link, trusting the RSU."""
+    return SecureLink(UdpEndpoint('127.0.0.1', 0), sid, None,
+                      SecurityPolicy(security.TrustStore.load(keys[0]), own_station_id=sid))
+
+
+def test_sends_are_signed_by_the_child_in_order(keys):
+    endpoint, process = rsu_link(keys)
+    vehicles = [vehicle(keys, sid) for sid in (1, 2)]
     try:
         to = [v.endpoint.address for v in vehicles]
         for k in range(5):  # two segments each, then an advisory
@@ -254,43 +268,29 @@ def test_sends_are_signed_by_the_child_in_order(keys):
 def test_sends_survive_a_restart(keys):
     """A restarted child counts its sequence from the clock again: above every number the old
     child used, so the vehicles do not take its datagrams for replays."""
-    trusted = security.TrustStore.load(keys[0])
-    endpoint = UdpEndpoint('127.0.0.1', 0)
-    process = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
-                          {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
-                          private_key=security.private_key_path(keys[0], RSU))
-    vehicle = SecureLink(UdpEndpoint('127.0.0.1', 0), 1, None,
-                         SecurityPolicy(trusted, own_station_id=1))
+    endpoint, process = rsu_link(keys)
+    obu_side = vehicle(keys, 1)
     try:
-        to = vehicle.endpoint.address
+        to = obu_side.endpoint.address
         for k in range(3):
             process.send(MsgType.ADVISORY, [b'before %d' % k], to, 1, 7)
-        assert len(receive_all(vehicle, 3)) == 3
+        assert len(receive_all(obu_side, 3)) == 3
         process.proc.kill()
         process.proc.wait()
-        deadline = time.monotonic() + 30.0
-        while process.restarts == 0 and time.monotonic() < deadline:
-            try:
-                process.collect()
-            except RuntimeError:
-                time.sleep(0.05)
-        assert process.restarts == 1
+        wait_for_restart(process)
         process.send(MsgType.ADVISORY, [b'after'], to, 1, 7)
-        assert [m[0].payload for m in receive_all(vehicle, 1)] == [b'after']
-        assert vehicle.policy.snapshot().get('replayed', 0) == 0
+        assert [m[0].payload for m in receive_all(obu_side, 1)] == [b'after']
+        assert obu_side.policy.snapshot().get('replayed', 0) == 0
     finally:
         process.close()
-        vehicle.endpoint.close()
+        obu_side.endpoint.close()
         endpoint.close()
 
 
 def test_a_hung_child_does_not_block_the_sender(keys):
     """A child that stops reading (SIGSTOP) fills its input pipe; the next write gives up after
     WRITE_TIMEOUT_S instead of blocking the RSU's cycle, the child is killed and restarted."""
-    endpoint = UdpEndpoint('127.0.0.1', 0)
-    process = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
-                          {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
-                          private_key=security.private_key_path(keys[0], RSU))
+    endpoint, process = rsu_link(keys)
     sink = UdpEndpoint('127.0.0.1', 0)
     try:
         process.proc.send_signal(signal.SIGSTOP)
@@ -305,13 +305,7 @@ def test_a_hung_child_does_not_block_the_sender(keys):
         assert process.proc.wait(timeout=10.0) != 0  # killed
         with pytest.raises(RuntimeError, match='restarting'):
             process.collect()
-        deadline = time.monotonic() + 30.0
-        while process.restarts == 0 and time.monotonic() < deadline:
-            try:
-                process.collect()
-            except RuntimeError:
-                time.sleep(0.05)
-        assert process.restarts == 1
+        wait_for_restart(process)
         assert process.send(MsgType.ADVISORY, [b'again'], sink.address, 1, 7)
         deadline = time.monotonic() + 30.0
         got = None
@@ -327,13 +321,8 @@ def test_a_hung_child_does_not_block_the_sender(keys):
 def test_lists_of_many_receivers_in_one_job(keys):
     """send_lists: the child cuts one records array into each receiver's list, segments what
     does not fit one datagram, and a list that cannot be sent does not stop the others."""
-    trusted = security.TrustStore.load(keys[0])
-    endpoint = UdpEndpoint('127.0.0.1', 0)
-    process = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
-                          {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
-                          private_key=security.private_key_path(keys[0], RSU))
-    vehicles = [SecureLink(UdpEndpoint('127.0.0.1', 0), sid, None,
-                           SecurityPolicy(trusted, own_station_id=sid)) for sid in (1, 2)]
+    endpoint, process = rsu_link(keys)
+    vehicles = [vehicle(keys, sid) for sid in (1, 2)]
     try:
         objects = batch(600, 7, 3)
         records = compact_codec.object_records(objects)
@@ -344,9 +333,9 @@ def test_lists_of_many_receivers_in_one_job(keys):
                      (vehicles[1].endpoint.address, 2, (500, 600))]
         assert process.send_lists(MsgType.OBJECT_LIST_DOWN, head, records, None, limit, receivers,
                                   LIST_HASH)
-        for vehicle, rows in zip(vehicles, (slice(0, 400), slice(500, 600))):
-            (envelopes,) = receive_all(vehicle, 1)
-            assert envelopes[0].destination_id == vehicle.station_id
+        for obu_side, rows in zip(vehicles, (slice(0, 400), slice(500, 600))):
+            (envelopes,) = receive_all(obu_side, 1)
+            assert envelopes[0].destination_id == obu_side.station_id
             got = compact_codec.decode_lists([e.payload for e in envelopes], RSU)
             np.testing.assert_array_equal(got.objects.pos, objects.pos[rows])
         assert len(envelopes) == 1
