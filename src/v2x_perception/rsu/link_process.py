@@ -15,21 +15,21 @@ Parent side: :class:`LinkProcess` (no rospy). Child: ``python3 -m
 v2x_perception.rsu.link_process CONFIG`` with the bound socket inherited as a file descriptor;
 the child exits when its stdin closes (the parent ended).
 
-Protocol. Pickles are protocol 5 with the arrays' memory out of band, framed as: the pickle's
-length and the number of buffers, the buffers' lengths (uint64 each), the pickle, the buffers
-(little-endian). Parent to child (stdin): ``b'?'`` asks for everything received; ``b'S'`` and a
-framed send job (uint32 lengths), ``('send', msg_type, payloads, addr, destination_id,
-type_hash)``, ``('broadcast', msg_type, payload, addrs, type_hash)`` or the object lists of many
-receivers (:meth:`LinkProcess.send_lists`), is encoded, signed and sent at once (the child reads
-its stdin before its socket). Child to parent (stdout): each ``?`` is answered with a framed pickle
-(uint64 and uint32 lengths) of ``(items, columns, counters, rejects)``: ``items`` are the messages
-completed since the last answer as ``(envelopes, address, parsed)``, of the object lists only the
-newest per station (by list stamp; the others count as ``superseded_lists``): ``parsed`` is the
-:class:`~.compact_codec.ParsedList` of an object list, whose rows follow the previous lists' in
-``columns``, None for other types, whose payloads stay in the envelopes; then the child's counters
-(security checks, and the sends: ``sent_datagrams``, ``sent_bytes``, ``send_errors``,
-``send_failures``, ``segmented_lists``) and up to one ``(reason, detail, address)`` per rejection
-reason and one ``('send_failure', detail, address)`` since the last answer.
+Protocol. Messages are framed pickles (protocol 5, the arrays' memory out of band): the pickle's
+length (uint64) and the number of buffers (uint32), the buffers' lengths (uint64 each), the pickle,
+the buffers, all little-endian. Parent to child (stdin): ``b'?'`` asks for everything received;
+``b'S'`` and a framed send job, ``('send', msg_type, payloads, addr, destination_id, type_hash)``,
+``('broadcast', msg_type, payload, addrs, type_hash)`` or the object lists of many receivers
+(:meth:`LinkProcess.send_lists`), is encoded, signed and sent at once (the child reads its stdin
+before its socket). Child to parent (stdout): each ``?`` is answered with a frame of ``(items,
+columns, counters, rejects)``: ``items`` are the messages completed since the last answer as
+``(envelopes, address, parsed)``, of the object lists only the newest per station (by list stamp;
+the others count as ``superseded_lists``): ``parsed`` is the :class:`~.compact_codec.ParsedList` of
+an object list, whose rows follow the previous lists' in ``columns``, None for other types, whose
+payloads stay in the envelopes; then the child's counters (security checks, and the sends:
+``sent_datagrams``, ``sent_bytes``, ``send_errors``, ``send_failures``, ``segmented_lists``) and up
+to one ``(reason, detail, address)`` per rejection reason and one ``('send_failure', detail,
+address)`` since the last answer.
 """
 
 import fcntl
@@ -50,8 +50,7 @@ from v2x_perception.rsu.envelope import Reason, SecurityPolicy
 from v2x_perception.rsu.security import Signer, TrustStore
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
 
-_ANSWER_HEAD = struct.Struct('<QI')  # pickle bytes, number of out-of-band buffers
-_JOB_HEAD = struct.Struct('<II')  # pickle bytes, number of out-of-band buffers
+_FRAME_HEAD = struct.Struct('<QI')  # pickle bytes, number of out-of-band buffers
 #: A dead child is started again after this long [s].
 RESTART_DELAY_S = 1.0
 #: A child that takes no input for this long is taken for hung and killed [s].
@@ -59,6 +58,16 @@ WRITE_TIMEOUT_S = 2.0
 _F_SETPIPE_SZ = 1031  # fcntl.F_SETPIPE_SZ (Python >= 3.10), spelled out for older ones
 #: Pipe buffer asked for (each way): a cycle's objects (~3 MB at 100 x 200) in few copies.
 PIPE_BYTES = 1 << 20
+
+
+def _framed(obj) -> List:
+    """``obj`` as the parts of one frame: lengths, pickle (protocol 5), its out-of-band
+    buffers (the arrays' memory as it is, not copied into the pickle)."""
+    buffers = []
+    data = pickle.dumps(obj, protocol=5, buffer_callback=buffers.append)
+    raws = [b.raw() for b in buffers]
+    return [_FRAME_HEAD.pack(len(data), len(raws)) +
+            struct.pack('<%dQ' % len(raws), *(r.nbytes for r in raws)), data] + raws
 
 
 class LinkProcess:
@@ -166,13 +175,7 @@ class LinkProcess:
                            for addr, dest, (a, b) in receivers], int(type_hash)))
 
     def _job(self, job) -> bool:
-        # Protocol 5: arrays (a cycle's records, ~3 MB) go to the pipe as they are.
-        buffers = []
-        data = pickle.dumps(job, protocol=5, buffer_callback=buffers.append)
-        raws = [b.raw() for b in buffers]
-        return self._write(b'S' + _JOB_HEAD.pack(len(data), len(raws)) +
-                           struct.pack('<%dQ' % len(raws), *(r.nbytes for r in raws)), data,
-                           *raws)
+        return self._write(b'S', *_framed(job))  # a cycle's records (~3 MB) not copied
 
     def collect(self, timeout_s: float = 5.0) -> List[Tuple[List, Dict, Dict[str, int], List]]:
         """Ask once more and return the answers to every request outstanding, oldest first:
@@ -232,7 +235,7 @@ class LinkProcess:
                 got += part
             return buf
 
-        head_bytes, count = _ANSWER_HEAD.unpack(read(_ANSWER_HEAD.size))
+        head_bytes, count = _FRAME_HEAD.unpack(read(_FRAME_HEAD.size))
         sizes = struct.unpack('<%dQ' % count, read(8 * count)) if count else ()
         head = read(head_bytes)
         return pickle.loads(head, buffers=[read(n) for n in sizes])
@@ -310,20 +313,15 @@ def serve(config: Dict, requests, answers):
 
     # Answers are written by a thread: while the parent is not reading, the pipe fills and the
     # write blocks, and receiving must go on meanwhile.
-    outbox: 'queue.Queue[Optional[Tuple[bytes, List]]]' = queue.Queue()
+    outbox: 'queue.Queue[Optional[List]]' = queue.Queue()
 
     def write_answers():
         while True:
-            answer = outbox.get()
-            if answer is None:
+            parts = outbox.get()
+            if parts is None:
                 return
-            head, buffers = answer
-            raws = [b.raw() for b in buffers]
-            answers.write(_ANSWER_HEAD.pack(len(head), len(raws)) +
-                          struct.pack('<%dQ' % len(raws), *(r.nbytes for r in raws)))
-            answers.write(head)
-            for raw in raws:
-                answers.write(raw)
+            for part in parts:
+                answers.write(part)
             answers.flush()
 
     writer = threading.Thread(target=write_answers, name='answers', daemon=True)
@@ -339,16 +337,13 @@ def serve(config: Dict, requests, answers):
                         send_errors=link.send_errors, send_failures=send_failures,
                         segmented_lists=segmented)
         # One column pass over all lists' records (per list, numpy's call overhead would
-        # cost more than the conversion).
-        # Joined as bytes: np.concatenate promotes structured dtypes pair by pair (~3 ms here).
+        # cost more than the conversion), joined as bytes: np.concatenate would promote the
+        # structured dtypes pair by pair (~3 ms here).
         records = np.frombuffer(b''.join(item[3].data for item in items if item[3] is not None),
                                 compact_codec.RECORD_DTYPE)
         columns = compact_codec.record_columns(records)
-        # Protocol 5: the columns' memory goes to the pipe as it is (no copy into the pickle).
-        buffers = []
-        head = pickle.dumps(([item[:3] for item in items], columns, counters,
-                             list(rejects.values())), protocol=5, buffer_callback=buffers.append)
-        outbox.put((head, buffers))
+        outbox.put(_framed(([item[:3] for item in items], columns, counters,
+                            list(rejects.values()))))
         rejects = {}
 
     def failed(e: Exception, addr):
@@ -388,10 +383,10 @@ def serve(config: Dict, requests, answers):
                 answer()
                 pos += 1
             elif buf[pos] == ord('S'):
-                p = pos + 1 + _JOB_HEAD.size
+                p = pos + 1 + _FRAME_HEAD.size
                 if len(buf) < p:
                     break
-                n, count = _JOB_HEAD.unpack_from(buf, pos + 1)
+                n, count = _FRAME_HEAD.unpack_from(buf, pos + 1)
                 if len(buf) < p + 8 * count:
                     break
                 sizes = struct.unpack_from('<%dQ' % count, buf, p)

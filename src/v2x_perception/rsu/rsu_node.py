@@ -100,7 +100,7 @@ class RsuNode:
         self.timer = rospy.Timer(rospy.Duration(self.period_s), self._cycle)
         self.link.start()
         # The modules and messages loaded so far live as long as the node: kept out of the
-        # collector, a full collection scans only what the cycles allocate (30 ms -> ~1 ms).
+        # collector, a full collection scans only what the cycles allocate (up to 30 ms -> 5 ms).
         gc.freeze()
 
     def _on_receive(self, msg_type, olist, envelopes, addr):
