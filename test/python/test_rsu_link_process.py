@@ -4,6 +4,7 @@ signs and sends in order, under one sequence counter; a dead or hung child is re
 link goes on."""
 
 import signal
+import threading
 import time
 
 import numpy as np
@@ -347,4 +348,37 @@ def test_lists_of_many_receivers_in_one_job(keys):
         process.close()
         for v in vehicles:
             v.endpoint.close()
+        endpoint.close()
+
+
+def test_received_lists_are_not_starved_by_sends(keys):
+    """The child serves the parent's commands before its socket, but a parent that never stops
+    sending does not keep it from receiving for longer than MAX_COMMANDS_FIRST_S."""
+    endpoint, process = rsu_link(keys)
+    sink = UdpEndpoint('127.0.0.1', 0)
+    a = obu(keys[0], 1)
+    stop, handed = threading.Event(), [0]
+
+    def flood():  # faster than the child can sign and send: its input pipe stays full
+        while not stop.is_set() and process.send(MsgType.ADVISORY, [b'x' * 60000],
+                                                 sink.address, 1, 7):
+            handed[0] += 1
+
+    flooder = threading.Thread(target=flood, daemon=True)
+    flooder.start()
+    try:
+        deadline = time.monotonic() + 30.0
+        while handed[0] < 100 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert handed[0] >= 100
+        send_list(a, endpoint.address, batch(4, 1, 0), 7)
+        items, _, _ = collect_until(process, lambda items, c: len(items) >= 1)
+        assert len(items) == 1 and items[0][2].count == 4
+        assert flooder.is_alive()  # received while the sends went on
+    finally:
+        stop.set()
+        flooder.join(timeout=10.0)
+        process.close()
+        a.endpoint.close()
+        sink.close()
         endpoint.close()

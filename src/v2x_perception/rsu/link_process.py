@@ -55,6 +55,8 @@ _FRAME_HEAD = struct.Struct('<QI')  # pickle bytes, number of out-of-band buffer
 RESTART_DELAY_S = 1.0
 #: A child that takes no input for this long is taken for hung and killed [s].
 WRITE_TIMEOUT_S = 2.0
+#: The child serves the parent's commands before its socket for at most this long [s].
+MAX_COMMANDS_FIRST_S = 0.05
 _F_SETPIPE_SZ = 1031  # fcntl.F_SETPIPE_SZ (Python >= 3.10), spelled out for older ones
 #: Pipe buffer asked for (each way): a cycle's objects (~3 MB at 100 x 200) in few copies.
 PIPE_BYTES = 1 << 20
@@ -406,10 +408,12 @@ def serve(config: Dict, requests, answers):
         return pos
 
     commands = bytearray()
+    polled = time.monotonic()
     while True:
         ready, _, _ = select.select([requests, endpoint.sock], [], [], 1.0)
         # Commands first: the sends are part of the RSU's cycle, datagrams can wait in the
-        # socket's buffer (4 MB) until the parent has handed over all of a cycle's sends.
+        # socket's buffer (4 MB) until the parent has handed over all of a cycle's sends; but
+        # never for longer than MAX_COMMANDS_FIRST_S, whatever the parent sends.
         if requests in ready:
             chunk = os.read(requests, PIPE_BYTES)
             if not chunk:
@@ -417,7 +421,9 @@ def serve(config: Dict, requests, answers):
                 return
             commands += chunk
             del commands[:handle(commands)]
-        elif endpoint.sock in ready:
+        if endpoint.sock in ready and (requests not in ready or
+                                       time.monotonic() - polled > MAX_COMMANDS_FIRST_S):
+            polled = time.monotonic()
             # A few datagrams at a time (~0.3 ms each), so a request is answered within ~1 ms.
             for envelopes, addr in link.poll(0.0, on_reject, max_datagrams=4):
                 item = take(envelopes, addr)
