@@ -7,7 +7,6 @@ limits, non-canonical nanoseconds; truncated and random payloads only ever raise
 Needs the built workspace (generated message classes); skipped with a message otherwise.
 """
 
-import io
 import math
 
 import numpy as np
@@ -16,19 +15,15 @@ import pytest
 from v2x_perception.rsu import list_codec
 from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
 from v2x_perception.testing.codec_cases import (assert_batches_equal, corruptions,
-                                                list_head_case, truncations)
+                                                fill_random_head, fill_random_object_head,
+                                                list_head_case, serialize, shared_scene_part,
+                                                truncations)
 from v2x_perception.v2x.objects import EgoState, ObjectList, StationType
 
 msg = pytest.importorskip('v2x_perception.msg', reason='needs the built workspace (make build)')
 conversions = pytest.importorskip('v2x_perception.v2x.conversions')
 
 IDS = ['1:2', '100:ego', 'ünïcødé:ß→✓', 'x' * 3000, '', '4294967295:4294967294']
-
-
-def serialize(m) -> bytes:
-    buf = io.BytesIO()
-    m.serialize(buf)
-    return buf.getvalue()
 
 
 def random_batch(rng, n, with_ids):
@@ -106,18 +101,9 @@ def test_source_id_tails_equal_fused_source_ids():
     parts = []
     for s in (1, 9, 10, 99, 12345, 2 ** 32 - 1):  # every digit count edge
         b = random_batch(rng, 30, False)
-        b.station[:] = s
-        b.object_id = rng.choice([0, 9, 10, 99, 100, 2 ** 32 - 2], 30).astype(np.int64)
-        b.object_id[:6] = [0, 1, 9, 10, 2 ** 32 - 2, EGO_OBJECT_ID]
-        b.object_id = np.unique(b.object_id)
-        n = len(b.object_id)
-        b = b.take(np.arange(n))
-        b.stamp[:] = 100.0
-        b.pos = rng.uniform(0, 40, (n, 2))
-        b.pos_cov = np.eye(2)[None].repeat(n, 0) * 0.2
-        b.vel_cov = b.pos_cov.copy()
-        b.cls[:] = 1
-        parts.append(b)
+        ids = rng.choice([0, 9, 10, 99, 100, 2 ** 32 - 2], 30).astype(np.int64)
+        ids[:6] = [0, 1, 9, 10, 2 ** 32 - 2, EGO_OBJECT_ID]
+        parts.append(shared_scene_part(b, s, np.unique(ids), rng))
     fused = Fuser().fuse(ObjectBatch.concat(parts), 100.0)
     expected = fused.source_ids()
     ref = list_codec.Tails.from_strings(expected)
@@ -136,11 +122,7 @@ def random_message(rng, n, with_ids):
     """A genpy list with arbitrary field values (also ones no encoder of ours writes)."""
     m = msg.V2XObjectList()
     m.header.seq = int(rng.integers(0, 2 ** 32))
-    m.header.stamp.secs = int(rng.integers(0, 2 ** 32))
-    m.header.stamp.nsecs = int(rng.integers(0, 2 ** 32))  # also non-canonical (>= 1e9)
-    m.header.frame_id = ['map', 'ünï', ''][n % 3]
-    m.station_id = int(rng.integers(0, 2 ** 32))
-    m.station_type = int(rng.choice([0, 5, 15, 99]))
+    fill_random_head(m, rng, n, nsecs_below=2 ** 32)  # also non-canonical (>= 1e9)
     m.ego_pose.pose.position.x, m.ego_pose.pose.position.y = rng.normal(0, 100, 2).tolist()
     q = rng.normal(0, 1, 4)
     (m.ego_pose.pose.orientation.x, m.ego_pose.pose.orientation.y,
@@ -149,11 +131,7 @@ def random_message(rng, n, with_ids):
     m.ego_velocity.twist.linear.x, m.ego_velocity.twist.linear.y = rng.normal(0, 5, 2).tolist()
     for i in range(n):
         o = msg.V2XObject()
-        o.object_id = int(rng.integers(0, 2 ** 32))
-        o.measurement_time.secs = int(rng.integers(0, 2 ** 32))
-        o.measurement_time.nsecs = int(rng.integers(0, 2 ** 32))
-        o.classification = int(rng.integers(0, 4))
-        o.classification_confidence = float(rng.uniform(0, 1))
+        fill_random_object_head(o, rng, nsecs_below=2 ** 32)
         o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = \
             rng.normal(0, 1e3, 3).tolist()
         (o.pose.pose.orientation.x, o.pose.pose.orientation.y, o.pose.pose.orientation.z,

@@ -7,7 +7,6 @@ holds, and bad payloads only ever raise ValueError.
 Needs the built workspace (generated message classes); skipped with a message otherwise.
 """
 
-import io
 import math
 
 import numpy as np
@@ -17,19 +16,15 @@ from v2x_perception.rsu import compact_codec, list_codec
 from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
 from v2x_perception.rsu.compact_codec import Sources
 from v2x_perception.testing.codec_cases import (assert_batches_equal, corruptions,
-                                                list_head_case, truncations)
+                                                fill_random_head, fill_random_object_head,
+                                                list_head_case, serialize, shared_scene_part,
+                                                truncations)
 from v2x_perception.v2x.objects import EgoState
 
 msg = pytest.importorskip('v2x_perception.msg', reason='needs the built workspace (make build)')
 conversions = pytest.importorskip('v2x_perception.v2x.conversions')
 
 GOOD_IDS = ['1:2', '100:ego', '4294967295:4294967294', '0:0']
-
-
-def serialize(m) -> bytes:
-    buf = io.BytesIO()
-    m.serialize(buf)
-    return buf.getvalue()
 
 
 def random_batch(rng, n, with_ids):
@@ -142,20 +137,12 @@ def test_segments_fit_and_decode_alone(with_ids):
 def random_message(rng, n, with_ids):
     """A genpy compact list with arbitrary field values."""
     m = msg.V2XCompactObjectList()
-    m.header.stamp.secs = int(rng.integers(0, 2 ** 32))
-    m.header.stamp.nsecs = int(rng.integers(0, 10 ** 9))
-    m.header.frame_id = ['map', 'ünï', ''][n % 3]
-    m.station_id = int(rng.integers(0, 2 ** 32))
-    m.station_type = int(rng.choice([0, 5, 15, 99]))
+    fill_random_head(m, rng, n)
     m.ego_x, m.ego_y, m.ego_yaw, m.ego_vx, m.ego_vy = rng.normal(0, 100, 5).tolist()
     m.ego_position_covariance = rng.normal(0, 1, 3).tolist()
     for _ in range(n):
         o = msg.V2XCompactObject()
-        o.object_id = int(rng.integers(0, 2 ** 32))
-        o.measurement_time.secs = int(rng.integers(0, 2 ** 32))
-        o.measurement_time.nsecs = int(rng.integers(0, 10 ** 9))
-        o.classification = int(rng.integers(0, 4))
-        o.classification_confidence = float(rng.uniform(0, 1))
+        fill_random_object_head(o, rng)
         o.x, o.y, o.z, o.yaw, o.vx, o.vy = rng.normal(0, 1e3, 6).tolist()
         o.position_covariance = rng.normal(0, 1, 3).tolist()
         o.velocity_covariance = rng.normal(0, 1, 3).tolist()
@@ -306,17 +293,9 @@ def test_sources_from_fusion_groups_equal_fused_source_ids():
     rng = np.random.default_rng(3)
     parts = []
     for s in (1, 9, 2 ** 32 - 1):
-        n = 30
-        b = random_batch(rng, n, False)
-        b.station[:] = s
-        b.object_id = np.arange(n, dtype=np.int64)
-        b.object_id[-1] = EGO_OBJECT_ID
-        b.stamp[:] = 100.0
-        b.pos = rng.uniform(0, 40, (n, 2))
-        b.pos_cov = np.eye(2)[None].repeat(n, 0) * 0.2
-        b.vel_cov = b.pos_cov.copy()
-        b.cls[:] = 1
-        parts.append(b)
+        ids = np.arange(30)
+        ids[-1] = EGO_OBJECT_ID
+        parts.append(shared_scene_part(random_batch(rng, 30, False), s, ids, rng))
     fused = Fuser().fuse(ObjectBatch.concat(parts), 100.0)
     sources = Sources.from_groups(fused.station, fused.object_id, fused.order, fused.starts)
     assert sources.strings() == fused.source_ids()

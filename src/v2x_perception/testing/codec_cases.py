@@ -1,6 +1,7 @@
 """Shared pieces of the list codec tests: edge cases, bad input (seeded, so a failure replays)
 and an exact comparison of object batches."""
 
+import io
 from typing import List, Tuple
 
 import numpy as np
@@ -46,3 +47,45 @@ def assert_batches_equal(got, ref):
         assert a.shape == b.shape and a.dtype == b.dtype, name
         assert np.array_equal(a, b), name
     assert got.source_ids == ref.source_ids
+
+
+def fill_random_head(m, rng: np.random.Generator, n: int, nsecs_below: int = 10 ** 9):
+    """Random header stamp, frame id and station of a genpy object list (V2XObjectList or
+    V2XCompactObjectList); ``nsecs_below`` 2**32 also gives non-canonical stamps."""
+    m.header.stamp.secs = int(rng.integers(0, 2 ** 32))
+    m.header.stamp.nsecs = int(rng.integers(0, nsecs_below))
+    m.header.frame_id = ['map', 'ünï', ''][n % 3]
+    m.station_id = int(rng.integers(0, 2 ** 32))
+    m.station_type = int(rng.choice([0, 5, 15, 99]))
+
+
+def fill_random_object_head(o, rng: np.random.Generator, nsecs_below: int = 10 ** 9):
+    """Random id, measurement time and class of a genpy V2XObject or V2XCompactObject."""
+    o.object_id = int(rng.integers(0, 2 ** 32))
+    o.measurement_time.secs = int(rng.integers(0, 2 ** 32))
+    o.measurement_time.nsecs = int(rng.integers(0, nsecs_below))
+    o.classification = int(rng.integers(0, 4))
+    o.classification_confidence = float(rng.uniform(0, 1))
+
+
+def shared_scene_part(batch, station: int, object_id, rng: np.random.Generator):
+    """The first ``len(object_id)`` rows of ``batch`` as station ``station``'s detections of
+    one 40 m square at t = 100 s (one class, tight covariances): fusing several such parts
+    gives objects with several sources."""
+    n = len(object_id)
+    b = batch.take(np.arange(n))
+    b.station[:] = station
+    b.object_id = np.asarray(object_id, dtype=np.int64)
+    b.stamp[:] = 100.0
+    b.pos = rng.uniform(0, 40, (n, 2))
+    b.pos_cov = np.eye(2)[None].repeat(n, 0) * 0.2
+    b.vel_cov = b.pos_cov.copy()
+    b.cls[:] = 1
+    return b
+
+
+def serialize(m) -> bytes:
+    """genpy's serialization of message ``m``."""
+    buf = io.BytesIO()
+    m.serialize(buf)
+    return buf.getvalue()
