@@ -219,6 +219,17 @@ def test_udp_oversized_datagram(keys):
         b.endpoint.close()
 
 
+def test_udp_port_in_use_is_an_error_not_a_shared_port():
+    """A second endpoint on a bound port fails with EADDRINUSE: with SO_REUSEADDR Linux would
+    bind it and hand it every datagram meant for the first."""
+    first = UdpEndpoint('127.0.0.1', 0)
+    try:
+        with pytest.raises(OSError, match='cannot bind udp 127.0.0.1:%d' % first.address[1]):
+            UdpEndpoint('127.0.0.1', first.address[1])
+    finally:
+        first.close()
+
+
 def test_lossy_relay_loss_duplication_reordering(keys):
     rsu = make_link(keys, 2)
     obu = make_link(keys, 1)

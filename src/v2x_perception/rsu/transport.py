@@ -31,13 +31,19 @@ class UdpEndpoint:
     def __init__(self, host: str = '127.0.0.1', port: int = 0, max_bytes: int = UDP_MAX_BYTES):
         self.max_bytes = max_bytes
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        # No SO_REUSEADDR: on Linux two UDP sockets with it share a port and the newer one
+        # silently gets every datagram (a second RSU, or an ephemeral bind that lands on the
+        # port); without it the bind fails with EADDRINUSE. UDP has no TIME_WAIT to wait out.
         # A larger kernel buffer absorbs bursts (many OBUs at one cycle boundary).
         try:
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 * 1024 * 1024)
         except OSError:
             pass
-        self.sock.bind((host, port))
+        try:
+            self.sock.bind((host, port))
+        except OSError as e:
+            self.sock.close()
+            raise OSError(e.errno, 'cannot bind udp %s:%d: %s' % (host, port, e.strerror))
         self.sock.setblocking(False)
 
     @classmethod
