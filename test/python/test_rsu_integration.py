@@ -34,6 +34,8 @@ EXPIRY_S = 1.0
 LATENCY_BOUND_S = 0.5
 #: The first fused pedestrian must reach vehicle 1 this soon after its OBU link is up.
 FIRST_DELIVERY_S = 15.0
+#: The RSU node's start-up (its first diagnostics) [s].
+STARTUP_S = 30.0
 
 
 def pedestrians(rec):
@@ -56,6 +58,11 @@ def test_three_obus_one_rsu_lossy_link(tmp_path):
             'private_key': security.private_key_path(keys, RSU_ID), 'trust_store': keys,
             'expiry_s': EXPIRY_S, 'cycle_hz': 10.0})
         h.probe('rsu_probe', rsu_master, [('/diagnostics', 'DiagnosticArray')])
+        # The RSU's diagnostics mean its socket is bound: only then the vehicles' sockets.
+        diag = next((rec for rec in h.records(STARTUP_S) if rec['probe'] == 'rsu_probe'), None)
+        h.check_alive()
+        assert diag is not None, 'no RSU diagnostics within %.0f s\n%s' % (STARTUP_S,
+                                                                          h.log_tails())
         captured = []
         t0 = time.time()
         for k, sid in enumerate((1, 2, 3)):
@@ -79,16 +86,25 @@ def test_three_obus_one_rsu_lossy_link(tmp_path):
         first = None
         start = time.monotonic()
         first_delivery = None
+        lists, sources = 0, set()  # what vehicle 1 got instead, for the failure message
         for rec in h.records(FIRST_DELIVERY_S):
-            if rec['probe'] == 'vehicle1_probe' and pedestrians(rec):
-                if first_delivery is None:
+            if rec['probe'] == 'rsu_probe':
+                diag = rec
+            elif rec['probe'] == 'vehicle1_probe' and rec['type'] == 'V2XObjectList':
+                lists += 1
+                sources.update(tuple(sorted(p['src'])) for p in pedestrians(rec))
+                if pedestrians(rec) and first_delivery is None:
                     first_delivery = time.monotonic() - start
                 # Once both seeing vehicles' lists are in: one object with both source ids.
-                if len(pedestrians(rec)[0]['src']) == 2:
+                if pedestrians(rec) and len(pedestrians(rec)[0]['src']) == 2:
                     first = rec
                     break
         h.check_alive()
-        assert first is not None, 'vehicle 1 never received the pedestrian fused from 2 and 3'
+        assert first is not None, (
+            'vehicle 1 never received the pedestrian fused from 2 and 3 within %.0f s: %d lists '
+            'at vehicle 1, pedestrian sources %s, first pedestrian after %s s; RSU %s\n%s' % (
+                FIRST_DELIVERY_S, lists, sorted(sources), first_delivery,
+                diag['status'][0]['values'], h.log_tails()))
         assert len(pedestrians(first)) == 1
         ped = pedestrians(first)[0]
         assert sorted(s for s in ped['src']) == ['2:1', '3:1'], ped  # vehicle 1 cannot see it

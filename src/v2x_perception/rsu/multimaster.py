@@ -54,7 +54,7 @@ class Harness:
     def master(self, timeout_s: float = 15.0) -> str:
         port = free_port()
         uri = 'http://127.0.0.1:%d/' % port
-        self._spawn(['rosmaster', '--core', '-p', str(port)], uri, 'master_%d' % port)
+        self._spawn(['rosmaster', '--core', '-p', str(port)], uri, 'master')
         proxy = xmlrpc.client.ServerProxy(uri)
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -91,7 +91,9 @@ class Harness:
 
     def _spawn(self, cmd, uri, name, probe=None):
         env = dict(self.env, ROS_MASTER_URI=uri)
-        log = open(os.path.join(self.log_dir, name + '.log'), 'w')
+        # One log per node and master: the stations' nodes share their names.
+        port = uri.rstrip('/').rsplit(':', 1)[-1]
+        log = open(os.path.join(self.log_dir, '%s@%s.log' % (name, port)), 'w')
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE if probe else log,
                                 stderr=log, start_new_session=True)
         self.procs.append((proc, log))
@@ -125,6 +127,22 @@ class Harness:
             if proc.poll() is not None:
                 raise RuntimeError('%s exited with %s (see %s)' % (proc.args, proc.returncode,
                                                                     log.name))
+
+    def log_tails(self, lines: int = 4) -> str:
+        """The last ``lines`` lines of every node's log, for a failing test's message."""
+        out = []
+        for proc, log in self.procs:
+            log.flush()
+            try:
+                with open(log.name, errors='replace') as f:
+                    tail = f.read().splitlines()[-lines:]
+            except OSError:
+                continue
+            if tail:
+                out.append('--- %s (%s)\n%s' % (os.path.basename(log.name), 'running' if
+                                                  proc.poll() is None else 'exit %s' %
+                                                  proc.returncode, '\n'.join(tail)))
+        return '\n'.join(out)
 
     def close(self):
         # Nodes first, masters last (reverse start order); each by its own pid.
