@@ -7,9 +7,16 @@ a compatible class) is fused into it: the radar's position and velocity (more pr
 and ego-compensated) with the camera's class (radars classify poorly), ``source_sensors`` =
 RADAR | CAMERA.
 
+Lidar tracks (the occupancy prediction nodelet's ``tracked_objects``) arrive in the grid frame
+and are moved to the global frame with ``T_global_grid`` (:func:`lidar_to_v2x`). A track within
+``gate_m`` of a radar or camera object (after the camera-radar fusion) is fused into that object
+(:func:`fuse_lidar`): it is sent once, with ``source_sensors`` OR-ed.
+
 Object ids in the list: radar objects keep their Obj_ID (0..255, stable while the radar tracks);
 camera-only objects get ids from ``CAMERA_ID_BASE`` up, kept across frames by nearest-neighbour
-association (:class:`CameraIdAssigner`), because the CPM pedestrian rule needs stable ids.
+association (:class:`CameraIdAssigner`), because the CPM pedestrian rule needs stable ids;
+lidar-only objects are ``LIDAR_ID_BASE`` + the track id (stable and never reused by the tracker).
+A fused object keeps the radar's (or camera's) id.
 Objects keep their own measurement time (CPM measurementDeltaTime): nothing is predicted.
 """
 
@@ -25,6 +32,13 @@ from v2x_perception.obu.geodesy import RigidTransform, rotate_covariance
 from v2x_perception.v2x.objects import EgoState, ObjectClass, ObjectList, Sensor, V2XObject
 
 CAMERA_ID_BASE = 1000
+#: Lidar-only objects: ``LIDAR_ID_BASE + track_id % LIDAR_ID_SPAN`` (above the camera ids'
+#: ``CAMERA_ID_BASE .. CAMERA_ID_BASE + 100000`` range, within V2XObject's uint32 object_id).
+LIDAR_ID_BASE = 1000000
+LIDAR_ID_SPAN = 2 ** 32 - LIDAR_ID_BASE
+#: Existence confidence of a coasting lidar track (confirmed, but not seen in this update); the
+#: tracker gives no probability, so a fixed, modest value like the radar's class confidence.
+COASTING_EXISTENCE = 0.5
 #: Velocity variance [(m/s)^2] of an object whose velocity is unknown (e.g. camera-only).
 UNKNOWN_VELOCITY_VAR = 100.0
 
@@ -148,11 +162,152 @@ def fuse(radar: Sequence[V2XObject], camera: Sequence[V2XObject],
     return out
 
 
+@dataclasses.dataclass
+class LidarTrack:
+    """A lidar track (``TrackedObject``) in the grid frame of its ``TrackedObjectArray``.
+
+    :param position: (x, y) [m] in the grid frame (the grid plane, z = 0).
+    :param position_cov: 2x2 [m^2], grid axes.
+    :param velocity: (vx, vy) over ground [m/s] in the grid frame.
+    :param velocity_cov: 2x2 [(m/s)^2], grid axes.
+    :param moving: the tracker's ``moving`` flag (the heading of the velocity means something).
+    :param footprint: (N, 2) centres [m] of the last associated detection's cells, grid frame.
+    :param coasting: confirmed but not associated in this update (position predicted).
+    """
+
+    track_id: int
+    stamp_s: float
+    position: Tuple[float, float]
+    position_cov: np.ndarray
+    velocity: Tuple[float, float]
+    velocity_cov: np.ndarray
+    moving: bool = False
+    footprint: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
+    coasting: bool = False
+
+
+def lidar_track_problem(track: LidarTrack) -> Optional[str]:
+    """Why ``track`` cannot be sent (non-finite state or covariance, negative variance), or None."""
+    for name in ("position", "velocity", "position_cov", "velocity_cov"):
+        v = np.asarray(getattr(track, name), dtype=float)
+        if v.size != (2 if name in ("position", "velocity") else 4):
+            return "%s has %d values" % (name, v.size)
+        if not np.all(np.isfinite(v)):
+            return "non-finite %s %s" % (name, v.ravel().tolist())
+        if name.endswith("_cov") and (v.reshape(2, 2)[0, 0] < 0 or v.reshape(2, 2)[1, 1] < 0):
+            return "negative variance in %s %s" % (name, v.ravel().tolist())
+    return None
+
+
+def _cell_pitch(cells: np.ndarray) -> Optional[float]:
+    """The grid's cell size [m] seen in a footprint: the smallest step between distinct cell
+    centre coordinates along a grid axis. Exact for a connected (4- or 8-) cluster of >= 2 cells,
+    which the nodelet's connected components are; None for a single cell."""
+    steps = [np.diff(np.unique(np.round(cells[:, k], 6))) for k in (0, 1)]
+    steps = np.concatenate(steps)
+    steps = steps[steps > 1e-6]
+    return float(steps.min()) if steps.size else None
+
+
+def footprint_dimensions(cells, axis_grid) -> Tuple[float, float]:
+    """(length along ``axis_grid``, width across it) [m] of the union of a footprint's cells.
+
+    ``cells``: (N, 2) cell centres in the grid frame; ``axis_grid``: unit 2-vector (grid frame).
+    This is what the lidar saw of the object (often one side only): a lower bound of its size.
+    (0, 0) = unknown when the cell size cannot be told (fewer than two cells).
+    """
+    cells = np.asarray(cells, dtype=float).reshape(-1, 2)
+    cells = cells[np.all(np.isfinite(cells), axis=1)]
+    pitch = _cell_pitch(cells) if len(cells) >= 2 else None
+    if pitch is None:
+        return 0.0, 0.0
+    u = np.asarray(axis_grid, dtype=float).reshape(2)
+    out = []
+    for a in (u, np.array([-u[1], u[0]])):
+        proj = cells @ a
+        # A cell square projects onto the axis a as an interval of pitch * (|a_x| + |a_y|).
+        out.append(float(np.ptp(proj) + pitch * (abs(a[0]) + abs(a[1]))))
+    return out[0], out[1]
+
+
+def lidar_to_v2x(track: LidarTrack, t_global_grid: RigidTransform) -> V2XObject:
+    """One lidar track moved into the global frame (call :func:`lidar_track_problem` first).
+
+    Yaw: the direction of motion when the tracker calls the track moving, else 0 (the global x
+    axis; unknown). Dimensions: the footprint's extent along and across that yaw, height 0
+    (unknown: the grid is planar). Class unknown: tracks carry none.
+    """
+    rot3 = t_global_grid.rotation
+    rot2 = rot3[:2, :2]
+    p = t_global_grid.apply([track.position[0], track.position[1], 0.0])
+    vel = t_global_grid.rotate([track.velocity[0], track.velocity[1], 0.0])[:2]
+    yaw = math.atan2(vel[1], vel[0]) if track.moving and np.any(vel != 0) else 0.0
+    axis_grid = (rot3.T @ np.array([math.cos(yaw), math.sin(yaw), 0.0]))[:2]
+    norm = float(np.linalg.norm(axis_grid))
+    length, width = (footprint_dimensions(track.footprint, axis_grid / norm) if norm > 1e-9
+                     else (0.0, 0.0))
+    return V2XObject(
+        object_id=LIDAR_ID_BASE + int(track.track_id) % LIDAR_ID_SPAN, stamp_s=track.stamp_s,
+        classification=ObjectClass.UNKNOWN, classification_confidence=0.0,
+        position=p[:2], position_cov=rotate_covariance(rot2, track.position_cov), z=float(p[2]),
+        velocity=vel, velocity_cov=rotate_covariance(rot2, track.velocity_cov), yaw=yaw,
+        dimensions=(length, width, 0.0), source_sensors=Sensor.LIDAR,
+        existence_confidence=COASTING_EXISTENCE if track.coasting else 1.0)
+
+
+def _merge_lidar(obj: V2XObject, lidar: V2XObject) -> V2XObject:
+    """``lidar`` fused into ``obj`` (a radar and/or camera object).
+
+    Kinematics: no covariance-weighted average. The two estimates have different measurement
+    times (nothing is predicted here) and tracks of one object are correlated (a weighted mean
+    that ignores that is overconfident, and the RSU fuses the lists again). So the position
+    estimate with the smaller covariance trace is kept whole, with its own measurement time;
+    the velocity (and its covariance) likewise from the one with the smaller velocity covariance
+    trace (a camera object's velocity is unknown). Id, class, z: ``obj``'s. Size: the lidar
+    footprint (with its yaw) only where ``obj`` has none.
+    """
+    o = dataclasses.replace(obj, source_ids=list(obj.source_ids))
+    if np.trace(lidar.position_cov) < np.trace(obj.position_cov):
+        o.stamp_s, o.position, o.position_cov = (lidar.stamp_s, lidar.position.copy(),
+                                                 lidar.position_cov.copy())
+    if np.trace(lidar.velocity_cov) < np.trace(obj.velocity_cov):
+        o.velocity, o.velocity_cov = lidar.velocity.copy(), lidar.velocity_cov.copy()
+    if obj.dimensions[0] == 0 and obj.dimensions[1] == 0 and lidar.dimensions[0] > 0:
+        o.dimensions = (lidar.dimensions[0], lidar.dimensions[1], obj.dimensions[2])
+        o.yaw = lidar.yaw
+    o.source_sensors = Sensor(int(obj.source_sensors) | int(lidar.source_sensors))
+    o.existence_confidence = max(obj.existence_confidence, lidar.existence_confidence)
+    return o
+
+
+def fuse_lidar(objects: Sequence[V2XObject], lidar: Sequence[V2XObject],
+               gate_m: float = 1.5) -> List[V2XObject]:
+    """Greedy nearest-neighbour fusion of lidar objects into radar/camera objects (global frame);
+    unmatched lidar objects are appended. Lidar objects are unclassified: any class matches."""
+    pairs = sorted((float(np.linalg.norm(o.position - l.position)), i, j)
+                   for i, o in enumerate(objects) for j, l in enumerate(lidar))
+    used_o, used_l, matches = set(), set(), {}
+    for d, i, j in pairs:
+        if d > gate_m:
+            break
+        if i in used_o or j in used_l:
+            continue
+        used_o.add(i)
+        used_l.add(j)
+        matches[i] = j
+    out = [_merge_lidar(o, lidar[matches[i]]) if i in matches
+           else dataclasses.replace(o, source_ids=list(o.source_ids))
+           for i, o in enumerate(objects)]
+    out.extend(dataclasses.replace(l, source_ids=list(l.source_ids))
+               for j, l in enumerate(lidar) if j not in used_l)
+    return out
+
+
 class ObjectListBuilder:
     """Keeps the latest output of each section and builds the list to send.
 
     :param max_age_s: a section's objects older than this at build time are left out [s].
-    :param gate_m: camera-radar fusion gate [m].
+    :param gate_m: camera-radar and lidar-(radar/camera) fusion gate [m].
     """
 
     def __init__(self, station_id: int, frame_id: str = "map", max_age_s: float = 0.5,
@@ -170,6 +325,10 @@ class ObjectListBuilder:
     def update_camera(self, stamp_s: float, objects: Sequence[V2XObject]) -> None:
         self._sections["camera"] = (stamp_s, self._camera_ids.assign(objects))
 
+    def update_lidar(self, stamp_s: float, objects: Sequence[V2XObject]) -> None:
+        """Lidar objects in the global frame (:func:`lidar_to_v2x`), ids already assigned."""
+        self._sections["lidar"] = (stamp_s, list(objects))
+
     def current(self, now_s: float, section: str) -> List[V2XObject]:
         stamp, objs = self._sections.get(section, (None, []))
         if stamp is None or now_s - stamp > self.max_age_s:
@@ -178,6 +337,7 @@ class ObjectListBuilder:
 
     def build(self, now_s: float, ego: EgoState) -> ObjectList:
         objects = fuse(self.current(now_s, "radar"), self.current(now_s, "camera"), self.gate_m)
+        objects = fuse_lidar(objects, self.current(now_s, "lidar"), self.gate_m)
         return ObjectList(station_id=self.station_id, stamp_s=now_s, frame_id=self.frame_id,
                           ego=ego, objects=objects)
 
