@@ -52,6 +52,7 @@
   <exec_depend>python3-cryptography</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>rviz</exec_depend>
+  <exec_depend>rosbash</exec_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
