@@ -93,28 +93,35 @@ class _Resolver:
         return names
 
 
-def check_launch(path, args: Optional[Dict[str, str]] = None, resolver=None) -> List[LaunchError]:
-    """Errors of ``path`` launched with ``args`` ([] = it would start)."""
+def load_config(path, args: Optional[Dict[str, str]] = None):
+    """``path`` loaded with ``args`` as ``roslaunch`` would (a ``ROSLaunchConfig``: ``.nodes``,
+    ``.tests``); raises ``rospkg.ResourceNotFound`` for a ``$(find pkg)`` of a missing package and
+    ``roslaunch.core.RLException`` (OSError, ValueError) for other load errors."""
     import roslaunch.config
-    import roslaunch.core
     import roslaunch.xmlloader
-    import roslib.packages
-    import rospkg
 
-    resolver = resolver or _Resolver()
     config = roslaunch.config.ROSLaunchConfig()
     loader = roslaunch.xmlloader.XmlLoader(resolve_anon=True)
     loader.ignore_unset_args = False   # as roslaunch.config.load_config_default sets it
     argv = ["%s:=%s" % kv for kv in sorted((args or {}).items())]
-    errors = []
+    loader.load(path, config, core=False, argv=argv, verbose=False)
+    return config
+
+
+def check_launch(path, args: Optional[Dict[str, str]] = None, resolver=None) -> List[LaunchError]:
+    """Errors of ``path`` launched with ``args`` ([] = it would start)."""
+    import roslaunch.core
+    import roslib.packages
+    import rospkg
+
+    resolver = resolver or _Resolver()
     try:
-        loader.load(path, config, core=False, argv=argv, verbose=False)
+        config = load_config(path, args)
     except rospkg.ResourceNotFound as exc:
         return [LaunchError(MISSING_PACKAGE, "$(find %s): package not found" % exc, str(exc))]
     except (roslaunch.core.RLException, OSError, ValueError) as exc:
         return [LaunchError(LOAD_ERROR, str(exc))]
-    for err in config.config_errors:
-        errors.append(LaunchError(CONFIG_ERROR, err))
+    errors = [LaunchError(CONFIG_ERROR, err) for err in config.config_errors]
     for node in list(config.nodes) + list(config.tests):
         where = "node %s (%s/%s)" % (node.name, node.package, node.type)
         if resolver.package_path(node.package) is None:
