@@ -64,8 +64,9 @@ obu:
   n_gen: 3                      # N_GenCam: timer sends before T_GenCam returns to the maximum
   pedestrian_max_unsent_s: 0.5  # CPM: send all pedestrians when one is unsent this long [s]
   max_object_age_s: 0.5         # a section's objects older than this [s] are not sent
-  fusion_gate_m: 1.5            # camera-radar association distance [m]
+  fusion_gate_m: 1.5            # camera-radar and lidar-radar/camera association distance [m]
   min_existence: 0.0            # drop radar objects below this existence probability [0..1]
-  tf_timeout_s: 0.3             # wait at most this long [s] for the radar's tf
+  lidar_include_coasting: false  # also send COASTING lidar tracks (TENTATIVE ones: never)
+  tf_timeout_s: 0.3             # wait at most this long [s] for the radar's / lidar grid's tf
   ego_timeout_s: 1.0            # send nothing if global_odom is older than this [s]
   extrapolate_ego: true         # extrapolate the ego position to the check time (constant v)

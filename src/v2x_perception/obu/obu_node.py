@@ -1,5 +1,5 @@
-"""The OBU node: merges the radar and camera sections into one global V2X object list and sends
-it at the ETSI CAM/CPM rate (:mod:`~v2x_perception.obu.rate_policy`)."""
+"""The OBU node: merges the radar, camera and lidar sections into one global V2X object list and
+sends it at the ETSI CAM/CPM rate (:mod:`~v2x_perception.obu.rate_policy`)."""
 
 import threading
 
@@ -8,9 +8,10 @@ import rospy
 import tf2_ros
 from nav_msgs.msg import Odometry
 
-from v2x_perception.msg import RadarObjectArray, V2XObjectList
-from v2x_perception.obu.object_list_builder import (ObjectListBuilder, pedestrian_ids,
-                                                    radar_to_v2x)
+from v2x_perception.msg import RadarObjectArray, TrackedObject, TrackedObjectArray, V2XObjectList
+from v2x_perception.obu.object_list_builder import (LidarTrack, ObjectListBuilder,
+                                                    lidar_to_v2x, lidar_track_problem,
+                                                    pedestrian_ids, radar_to_v2x)
 from v2x_perception.obu.rate_policy import RatePolicyConfig, SendRatePolicy
 from v2x_perception.obu.ros_conversions import (lookup_rigid, radar_msg_to_detections,
                                                 rigid_from_pose)
@@ -18,9 +19,32 @@ from v2x_perception.v2x.conversions import object_list_from_msg, object_list_to_
 from v2x_perception.v2x.objects import EgoState, StationType
 from v2x_perception.node_runner import run_node
 
+
+def lidar_tracks_from_msg(msg, include_coasting: bool = False):
+    """TrackedObjectArray -> :class:`LidarTrack` list (grid frame): CONFIRMED tracks, and
+    COASTING ones if ``include_coasting``; TENTATIVE tracks never."""
+    states = {TrackedObject.STATE_CONFIRMED}
+    if include_coasting:
+        states.add(TrackedObject.STATE_COASTING)
+    stamp = msg.header.stamp.to_sec()
+    out = []
+    for m in msg.objects:
+        if m.state not in states:
+            continue
+        cells = np.array([(c.x, c.y) for c in m.footprint_cells], dtype=float).reshape(-1, 2)
+        out.append(LidarTrack(
+            m.id, stamp, (m.position.x, m.position.y),
+            np.asarray(m.position_covariance, dtype=float).reshape(2, 2),
+            (m.velocity.x, m.velocity.y),
+            np.asarray(m.velocity_covariance, dtype=float).reshape(2, 2),
+            moving=bool(m.moving), footprint=cells,
+            coasting=m.state == TrackedObject.STATE_COASTING))
+    return out
+
+
 class ObuNode:
-    """Subscribes ``global_odom``, ``radar/objects``, ``camera/objects``; publishes
-    ``obu/object_list`` (V2XObjectList in ``~global_frame``)."""
+    """Subscribes ``global_odom``, ``radar/objects``, ``camera/objects``, ``tracked_objects``;
+    publishes ``obu/object_list`` (V2XObjectList in ``~global_frame``)."""
 
     def __init__(self):
         self.global_frame = rospy.get_param("~global_frame", "map")
@@ -29,6 +53,7 @@ class ObuNode:
         self.ego_timeout = float(rospy.get_param("~ego_timeout_s", 1.0))
         self.extrapolate = bool(rospy.get_param("~extrapolate_ego", True))
         self.min_existence = float(rospy.get_param("~min_existence", 0.0))
+        self.lidar_include_coasting = bool(rospy.get_param("~lidar_include_coasting", False))
         check = float(rospy.get_param("~check_period_s", 0.02))
         cfg = RatePolicyConfig(
             min_interval_s=float(rospy.get_param("~min_interval_s", 0.1)),
@@ -54,6 +79,7 @@ class ObuNode:
         rospy.Subscriber("global_odom", Odometry, self._on_odom, queue_size=10)
         rospy.Subscriber("radar/objects", RadarObjectArray, self._on_radar, queue_size=5)
         rospy.Subscriber("camera/objects", V2XObjectList, self._on_camera, queue_size=5)
+        rospy.Subscriber("tracked_objects", TrackedObjectArray, self._on_tracks, queue_size=5)
         self.timer = rospy.Timer(rospy.Duration(check), self._on_timer)
 
     def _on_odom(self, msg):
@@ -90,6 +116,23 @@ class ObuNode:
             return
         olist = object_list_from_msg(msg)
         self.builder.update_camera(msg.header.stamp.to_sec(), olist.objects)
+
+    def _on_tracks(self, msg):
+        tracks, bad = [], []
+        for tr in lidar_tracks_from_msg(msg, self.lidar_include_coasting):
+            problem = lidar_track_problem(tr)
+            if problem is None:
+                tracks.append(tr)
+            else:
+                bad.append("track %d: %s" % (tr.track_id, problem))
+        if bad:
+            rospy.logwarn_throttle(5.0, "obu: %d lidar track(s) dropped: %s"
+                                   % (len(bad), "; ".join(bad)))
+        t = lookup_rigid(self.tf_buffer, self.global_frame, msg.header.frame_id, msg.header.stamp,
+                         self.tf_timeout, "obu", "lidar tracks")
+        if t is None:
+            return
+        self.builder.update_lidar(msg.header.stamp.to_sec(), [lidar_to_v2x(tr, t) for tr in tracks])
 
     def _on_timer(self, event):
         now = rospy.get_time()
