@@ -11,10 +11,15 @@ Ground truth lives in the shared global frame ``map`` (ENU about the global datu
   exact relative positions and velocities, quantised by the ARS408 encoding, one lost cycle and
   some garbage frames;
 * from ``t0 + 4 s`` the camera sees a walker (a person cut from vtest.avi, pasted onto a grey
-  image) 6 m in front of it (depth image), which moves with the car.
+  image) 6 m in front of it (depth image), which moves with the car;
+* at 10 Hz the occupancy tracker's ``tracked_objects`` arrive in a grid frame ``odom_lidar``
+  (a static tf from map, rotated by 30 deg): a confirmed moving track with a footprint, a
+  tentative, a coasting and a NaN one (none of which may be sent), and a confirmed track on the
+  standing pedestrian (fused into the radar's object once the radar sees it).
 
 Checks: positions / velocities of the sent objects against truth at their measurement times,
-and the send intervals: 0.8 s before the pedestrians (4 m at 5 m/s), 0.5 s after (CPM rule).
+the lidar track in map coordinates (rotated covariances, SENSOR_LIDAR), and the send
+intervals: 0.8 s before the pedestrians (4 m at 5 m/s), 0.5 s after (CPM rule).
 """
 
 import math
@@ -26,14 +31,18 @@ import unittest
 
 import numpy as np
 import rospy
+import tf2_ros
+from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, NavSatFix, NavSatStatus
 
-from v2x_perception.msg import V2XObjectList
+from v2x_perception.msg import TrackedObject, TrackedObjectArray, V2XObjectList
 from v2x_perception.obu import ars408, can_io
 from v2x_perception.obu import camera_model as cm
-from v2x_perception.obu.geodesy import LocalCartesian
+from v2x_perception.obu.geodesy import LocalCartesian, RigidTransform
+from v2x_perception.obu.object_list_builder import LIDAR_ID_BASE
+from v2x_perception.obu.ros_conversions import transform_stamped
 from v2x_perception.v2x.conversions import object_list_from_msg
 from v2x_perception.v2x.objects import ObjectClass, Sensor
 from v2x_perception.testing import rostest_runner
@@ -80,9 +89,77 @@ def pedestrians(tau):
     return {11: (standing, np.zeros(2)), 42: (walking, walk_v)}
 
 
+# Lidar tracks (in GRID_FRAME, T_MAP_GRID from map; published by this test as a static tf).
+GRID_FRAME = "odom_lidar"
+GRID_YAW = math.radians(30.0)
+T_MAP_GRID = RigidTransform.from_yaw(-390.0, 95.0, GRID_YAW)
+LIDAR_MOVING, LIDAR_TENTATIVE, LIDAR_COASTING, LIDAR_NAN, LIDAR_ON_PED = 5, 6, 7, 8, 9
+LIDAR_VEL_GRID = np.array([0.8, 0.0])                      # along the grid's x [m/s]
+LIDAR_POS_COV_GRID = np.array([[0.04, 0.01], [0.01, 0.25]])
+LIDAR_VEL_COV_GRID = np.array([[0.09, 0.0], [0.0, 0.01]])
+LIDAR_PITCH = 0.1                                          # grid cell size [m]
+LIDAR_ON_PED_COV = 0.09                                    # per axis [m^2]: less precise than
+                                                           # the radar's (0.1 m, 0.2 m rms)
+
+
 def rot(yaw):
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s], [s, c]])
+
+
+def lidar_truth(tau):
+    """id -> map position of the lidar tracks at ``tau``: the moving one drives along the grid's
+    x axis, 8 m right of the vehicle's path; the others stand (more than 5 m from everything)."""
+    p0, yaw0, _ = vehicle(6.0)
+    fwd, left = np.array([math.cos(yaw0), math.sin(yaw0)]), np.array([-math.sin(yaw0),
+                                                                       math.cos(yaw0)])
+    v_map = rot(GRID_YAW) @ LIDAR_VEL_GRID
+    return {LIDAR_MOVING: p0 + 20.0 * fwd - 8.0 * left + v_map * tau,
+            LIDAR_TENTATIVE: p0 + 10.0 * fwd - 6.0 * left,
+            LIDAR_COASTING: p0 + 35.0 * fwd + 12.0 * left,
+            LIDAR_ON_PED: pedestrians(tau)[11][0]}
+
+
+def tracked_objects(stamp, tau):
+    """The tracker's output at ``tau`` in GRID_FRAME."""
+    msg = TrackedObjectArray()
+    msg.header.stamp = stamp
+    msg.header.frame_id = GRID_FRAME
+    to_grid = T_MAP_GRID.inverse()
+    truth = lidar_truth(tau)
+    states = {LIDAR_MOVING: TrackedObject.STATE_CONFIRMED,
+              LIDAR_TENTATIVE: TrackedObject.STATE_TENTATIVE,
+              LIDAR_COASTING: TrackedObject.STATE_COASTING,
+              LIDAR_NAN: TrackedObject.STATE_CONFIRMED,
+              LIDAR_ON_PED: TrackedObject.STATE_CONFIRMED}
+    for tid, state in sorted(states.items()):
+        m = TrackedObject()
+        m.id, m.state, m.hits, m.age_s = tid, state, 10, 1.0
+        if tid == LIDAR_NAN:
+            m.position.x, m.position.y = math.nan, 3.0
+            m.position_covariance = [0.04, 0.0, 0.0, 0.04]
+            m.velocity_covariance = [0.04, 0.0, 0.0, 0.04]
+            msg.objects.append(m)
+            continue
+        p = to_grid.apply([truth[tid][0], truth[tid][1], 0.0])
+        m.position.x, m.position.y = p[0], p[1]
+        if tid == LIDAR_ON_PED:
+            m.position_covariance = [LIDAR_ON_PED_COV, 0.0, 0.0, LIDAR_ON_PED_COV]
+            m.velocity_covariance = [0.04, 0.0, 0.0, 0.04]
+        else:
+            m.position_covariance = LIDAR_POS_COV_GRID.ravel().tolist()
+            m.velocity_covariance = LIDAR_VEL_COV_GRID.ravel().tolist()
+        if tid == LIDAR_MOVING:
+            m.velocity.x, m.velocity.y = LIDAR_VEL_GRID
+            m.speed, m.heading, m.moving = float(np.linalg.norm(LIDAR_VEL_GRID)), 0.0, True
+            # 5 x 3 cells along / across the motion.
+            for i in range(5):
+                for j in range(3):
+                    m.footprint_cells.append(Point(p[0] + LIDAR_PITCH * (i - 2),
+                                                   p[1] + LIDAR_PITCH * (j - 1), 0.0))
+                    m.footprint_probabilities.append(0.9)
+        msg.objects.append(m)
+    return msg
 
 
 def radar_view(tau):
@@ -155,6 +232,10 @@ class ObuEndToEnd(unittest.TestCase):
         cls.depth_pub = rospy.Publisher("camera/aligned_depth_to_color/image_raw", Image,
                                         queue_size=2)
         cls.info_pub = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=2)
+        cls.tracks_pub = rospy.Publisher("tracked_objects", TrackedObjectArray, queue_size=5)
+        cls.static_tf = tf2_ros.StaticTransformBroadcaster()
+        cls.static_tf.sendTransform(transform_stamped(T_MAP_GRID, "map", GRID_FRAME,
+                                                      rospy.Time.from_sec(cls.t0 - 2.0)))
         cls.camera = cls._camera_images()
         cls._drive()
 
@@ -238,6 +319,7 @@ class ObuEndToEnd(unittest.TestCase):
         while time.monotonic() < deadline and not rospy.is_shutdown():
             if (cls.fix_pub.get_num_connections() and cls.nav_pub.get_num_connections()
                     and cls.clock_pub.get_num_connections() >= 3
+                    and cls.tracks_pub.get_num_connections()
                     and (cls.camera is None or cls.img_pub.get_num_connections())):
                 break
             time.sleep(0.05)
@@ -253,6 +335,8 @@ class ObuEndToEnd(unittest.TestCase):
                 cls._publish_gps(stamp, tau)
             if cls.camera is not None and k % 40 == 0 and tau >= -1.0:
                 cls._publish_image(stamp, tau)
+            if k % 20 == 5 and tau >= -1.0:
+                cls.tracks_pub.publish(tracked_objects(stamp, tau))
             # Pace at about real time so the nodes keep up (wall pacing only; no fixed waits).
             ahead = wall0 + (k + 1) * wall_step - time.monotonic()
             if ahead > 0:
@@ -313,6 +397,70 @@ class ObuEndToEnd(unittest.TestCase):
                 n += 1
         sys.stderr.write("camera objects %d, worst position error %.3f m\n" % (n, worst))
         self.assertGreaterEqual(n, 5)
+
+    def test_lidar_track_in_map_coordinates(self):
+        rot_grid = rot(GRID_YAW)
+        n = 0
+        for ol in self._lists():
+            for o in ol.objects:
+                if o.object_id != LIDAR_ID_BASE + LIDAR_MOVING:
+                    continue
+                tau = o.stamp_s - self.t0
+                self.assertEqual(o.source_sensors, Sensor.LIDAR)
+                self.assertEqual(o.classification, ObjectClass.UNKNOWN)
+                truth = lidar_truth(tau)[LIDAR_MOVING]
+                self.assertLess(np.linalg.norm(o.position - truth), 1e-4,
+                                "lidar track at %.3f: %s vs %s" % (tau, o.position, truth))
+                np.testing.assert_allclose(o.velocity, rot_grid @ LIDAR_VEL_GRID, atol=1e-9)
+                np.testing.assert_allclose(o.position_cov,
+                                           rot_grid @ LIDAR_POS_COV_GRID @ rot_grid.T, atol=1e-9)
+                np.testing.assert_allclose(o.velocity_cov,
+                                           rot_grid @ LIDAR_VEL_COV_GRID @ rot_grid.T, atol=1e-9)
+                self.assertAlmostEqual(o.yaw, GRID_YAW, delta=1e-6)     # direction of motion
+                np.testing.assert_allclose(o.dimensions, [0.5, 0.3, 0.0], atol=1e-6)
+                n += 1
+        sys.stderr.write("lidar track %d sent %d times\n" % (LIDAR_MOVING, n))
+        self.assertGreaterEqual(n, 10)
+
+    def test_tentative_coasting_and_nan_tracks_are_not_sent(self):
+        unwanted = {LIDAR_ID_BASE + i for i in (LIDAR_TENTATIVE, LIDAR_COASTING, LIDAR_NAN)}
+        truth = lidar_truth(0.0)
+        lidar_seen = 0
+        for ol in self._lists():
+            for o in ol.objects:
+                self.assertNotIn(o.object_id, unwanted, "object %d sent" % o.object_id)
+                for tid in (LIDAR_TENTATIVE, LIDAR_COASTING):
+                    self.assertGreater(np.linalg.norm(o.position - truth[tid]), 1.0,
+                                       "an object at track %d: %s" % (tid, o))
+                lidar_seen += o.object_id == LIDAR_ID_BASE + LIDAR_MOVING
+        # Not vacuous: the same messages' confirmed track went through.
+        self.assertGreaterEqual(lidar_seen, 10)
+
+    def test_lidar_track_on_the_radar_pedestrian_is_fused_not_sent_twice(self):
+        alone, fused = 0, 0
+        for ol in self._lists():
+            tau = ol.stamp_s - self.t0
+            ped = pedestrians(tau)[11][0]
+            near = [o for o in ol.objects if o.source_sensors & Sensor.LIDAR
+                    and np.linalg.norm(o.position - ped) < 1.5]
+            if tau < PED_START:
+                # Before the radar sees the pedestrian: the lidar track alone, with its own id.
+                ids = [o.object_id for o in near]
+                self.assertIn(ids, ([], [LIDAR_ID_BASE + LIDAR_ON_PED]), tau)
+                alone += bool(ids)
+            elif tau > PED_START + 1.0:
+                self.assertEqual(len(near), 1, "at %.3f: %s" % (tau, near))
+                o = near[0]
+                self.assertEqual(o.object_id, 11)
+                self.assertTrue(o.source_sensors & Sensor.RADAR, o)
+                self.assertEqual(o.classification, ObjectClass.PEDESTRIAN)
+                # The radar's position is the more precise one: kept.
+                self.assertLess(np.trace(o.position_cov), 2 * LIDAR_ON_PED_COV - 1e-3)
+                fused += 1
+        sys.stderr.write("lidar track on pedestrian 11: alone in %d lists, fused in %d\n"
+                         % (alone, fused))
+        self.assertGreaterEqual(alone, 3)
+        self.assertGreaterEqual(fused, 5)
 
     def test_send_intervals_follow_the_policy(self):
         stamps = [ol.stamp_s - self.t0 for ol in self._lists()]
