@@ -1,7 +1,11 @@
 # OccupancyPredictionNodelet parameters (private namespace). Defaults as in the code; units in the names.
 # Band values of the input grids are read as the centre of their band (20 -> 0.15, 40 -> 0.3,
 # 70 -> 0.575, 100 -> 0.875; 0 -> 0; -1 -> unknown).
-use_static_layer: true        # combine with static_grid; false = the dynamic occupancy alone
+use_static_layer: true        # combine with the static layer; false = the dynamic occupancy alone
+static_grid_topic: static_grid  # topic of the static layer: the dynamic grid's static_grid, or prob_map
+                              # (Gmapping's map converted); another geometry / frame is resampled via tf
+use_v2x: true                 # subscribe rsu/objects (the RSU's V2XObjectList, any frame, via tf)
+tf_timeout_s: 0.05            # s (wall) to wait for a transform of a V2X list or of the static layer
 update_period_s: 0.2          # s of grid time between updates (extraction, tracking, prediction); 0 = every grid
 display_horizon_s: 5.0        # s; predicted_grid shows the horizon nearest to this
 # Object extraction (connected components of the dynamic layer)
@@ -32,3 +36,11 @@ paper_spread_growth_mps: 0.005  # m/s, paper_exact: isotropic spread std grows b
 kernel_radius_sigmas: 3.0     # Gaussian kernels cut at this many std (mass renormalised)
 min_cell_probability: 0.005   # p; smaller object contributions are left out of the banded layers
 free_as_unknown: false        # export free cells as -1 (literally Table 1)
+# V2X objects (rsu/objects) in the tracks and the prediction
+v2x_max_age_s: 1.0            # s; objects whose measurement is older at a grid update are dropped
+v2x_gate_chi2: 13.8           # squared Mahalanobis gate of a lidar track and a V2X object (chi^2, 2 dof, 99.9 %)
+v2x_association_std_m: 0.2    # m per axis, added to both in the association (lidar arcs sit toward the sensor)
+v2x_acceleration_psd_m2ps3: 0.5  # m^2/s^3; position variance added while a report is moved to the grid stamp
+v2x_min_position_std_m: 0.05  # m; floor of a reported position std per axis
+v2x_footprint_probability: 0.9  # p of a V2X-only object's footprint cells (times its existence confidence)
+v2x_pedestrian_size_m: 0.5    # m; footprint diameter of a pedestrian reported without dimensions

@@ -35,7 +35,24 @@ float64 heading_std
 # ~standing_speed_sigmas standard deviations); false: predicted to stand still.
 bool moving
 
-# Footprint of the last associated detection: its cells' centres [m] in the grid frame
+# Footprint the prediction starts from (lidar: the last associated detection; V2X only: the
+# class-size footprint about the reported position): its cells' centres [m] in the grid frame
 # (z = 0) and their dynamic occupancy probabilities [0..1], same order.
 geometry_msgs/Point[] footprint_cells
 float32[] footprint_probabilities
+# Where the state comes from (bit mask): the ego's own lidar (a cluster of the dynamic grid),
+# V2X (an object of the RSU's list, rsu/objects), or both (a V2X object associated with a lidar
+# track: the lidar's footprint, the state fused by covariance intersection).
+uint8 source
+uint8 SOURCE_LIDAR=1
+uint8 SOURCE_V2X=2
+# The V2X objects fused into this track, as "station_id:object_id" (the V2XObject's source_ids,
+# or "<sending station>:<object_id>" where it has none); empty for a lidar-only track.
+string[] v2x_source_ids
+# Object class (V2XObject's CLASS_* values): the V2X object's, CLASS_UNKNOWN (0) for lidar only.
+uint8 classification
+# Footprint size [m] used for the prediction: x = length along `yaw`, y = width, z = 0; the V2X
+# object's dimensions (or its class prior), 0 for lidar-only tracks (the footprint cells say it).
+geometry_msgs/Vector3 dimensions
+# Orientation of the footprint [rad, ccw from the frame's x axis] (V2X objects; 0 for lidar only).
+float64 yaw

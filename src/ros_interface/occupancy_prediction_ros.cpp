@@ -6,13 +6,17 @@
 #include <stdexcept>
 
 // ROS
+#include <tf2/LinearMath/Matrix3x3.h>
+#include <tf2/LinearMath/Quaternion.h>
 #include <visualization_msgs/MarkerArray.h>
 
 // v2x_perception
 #include "v2x_perception/PredictedOccupancy.h"
 #include "v2x_perception/TrackedObjectArray.h"
+#include "v2x_perception/core/grid_resampling.hpp"
 #include "v2x_perception/core/probability_bands.hpp"
 #include "v2x_perception/ros_interface/conversions.hpp"
+#include "v2x_perception/ros_interface/tf_lookup.hpp"
 
 namespace v2x_perception
 {
@@ -72,6 +76,41 @@ OccupancyPredictorParams predictorParams(const ros::NodeHandle& pnh)
   return p;
 }
 
+V2XObjectFusionParams fusionParams(const ros::NodeHandle& pnh)
+{
+  V2XObjectFusionParams p;
+  p.max_age_s = pnh.param("v2x_max_age_s", p.max_age_s);
+  p.gate_chi2 = pnh.param("v2x_gate_chi2", p.gate_chi2);
+  p.association_std_m = pnh.param("v2x_association_std_m", p.association_std_m);
+  p.acceleration_psd_m2ps3 = pnh.param("v2x_acceleration_psd_m2ps3", p.acceleration_psd_m2ps3);
+  p.min_position_std_m = pnh.param("v2x_min_position_std_m", p.min_position_std_m);
+  p.footprint_probability = pnh.param("v2x_footprint_probability", p.footprint_probability);
+  p.pedestrian_size_m = pnh.param("v2x_pedestrian_size_m", p.pedestrian_size_m);
+  const std::string err = p.validate();
+  if (!err.empty())
+    throw std::invalid_argument("occupancy_prediction: v2x_" + err);
+  return p;
+}
+
+/*! Planar pose (x, y, yaw) of a transform. */
+Eigen::Isometry2d planar(const geometry_msgs::Transform& t)
+{
+  const tf2::Quaternion q(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w);
+  double roll, pitch, yaw;
+  tf2::Matrix3x3(q).getRPY(roll, pitch, yaw);
+  Eigen::Isometry2d out = Eigen::Isometry2d::Identity();
+  out.rotate(yaw);
+  out.translation() = Eigen::Vector2d(t.translation.x, t.translation.y);
+  return out;
+}
+
+/*! The upper-left 2x2 of a 6x6 row-major ROS covariance; false if unknown ([0] = -1) or invalid. */
+bool planarCovariance(const boost::array<double, 36>& c, Eigen::Matrix2d& out)
+{
+  out << c[0], c[1], c[6], c[7];
+  return c[0] >= 0.0 && out.allFinite() && out(0, 0) >= 0.0 && out(1, 1) >= 0.0;
+}
+
 bool sameGeometry(const GridGeometry& a, const GridGeometry& b)
 {
   return a.width == b.width && a.height == b.height && a.resolution_m == b.resolution_m &&
@@ -99,10 +138,14 @@ float OccupancyPredictionRos::bandProbability(int8_t value)
 }
 
 OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHandle pnh)
-  : extractor_(extractorParams(pnh)), tracker_(trackerParams(pnh)), predictor_params_(predictorParams(pnh))
+  : extractor_(extractorParams(pnh))
+  , tracker_(trackerParams(pnh))
+  , predictor_params_(predictorParams(pnh))
+  , fusion_(fusionParams(pnh))
 {
   update_period_s_ = pnh.param("update_period_s", update_period_s_);
   display_horizon_s_ = pnh.param("display_horizon_s", display_horizon_s_);
+  tf_timeout_s_ = pnh.param("tf_timeout_s", tf_timeout_s_);
   if (!(update_period_s_ >= 0.0 && std::isfinite(update_period_s_)))
     throw std::invalid_argument("occupancy_prediction: update_period_s must be >= 0");
   const std::vector<double> h = predictor_params_.horizons();
@@ -114,9 +157,18 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   markers_pub_ = nh.advertise<visualization_msgs::MarkerArray>("tracked_objects_markers", 5);
   prediction_pub_ = nh.advertise<PredictedOccupancy>("predicted_occupancy", 2);
   grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("predicted_grid", 2);
+  v2x_grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("v2x_grid", 2);
+  tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh);
   // Without the static layer the layers hold the predicted dynamic occupancy alone (evaluation).
+  const std::string static_topic = pnh.param<std::string>("static_grid_topic", "static_grid");
   if (pnh.param("use_static_layer", true))
-    static_sub_ = nh.subscribe("static_grid", 2, &OccupancyPredictionRos::staticCallback, this);
+    static_sub_ = nh.subscribe(static_topic, 2, &OccupancyPredictionRos::staticCallback, this);
+  if (pnh.param("use_v2x", true))
+    v2x_sub_ = nh.subscribe("rsu/objects", 5, &OccupancyPredictionRos::v2xCallback, this);
+  OccupancyPredictorParams layer_params = predictor_params_;
+  layer_params.horizon_max_s = 0.0;  // the V2X layer: horizon 0 only
+  layer_params.mode = PredictionMode::kTracked;
+  v2x_layer_predictor_params_ = layer_params;
   dynamic_sub_ = nh.subscribe("dynamic_grid", 10, &OccupancyPredictionRos::dynamicCallback, this);
   ROS_INFO("occupancy_prediction: %zu horizons up to %.1f s (%s), update every %.2f s, display %.1f s", h.size(),
            predictor_params_.horizon_max_s,
@@ -126,7 +178,129 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
 
 void OccupancyPredictionRos::staticCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg)
 {
+  GridGeometry sg;
+  const std::string invalid = fromMapMetaData(*msg, sg);
+  if (!invalid.empty())
+  {
+    ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: static grid rejected (previous one kept): %s", invalid.c_str());
+    return;
+  }
   static_grid_ = msg;
+  static_resampled_ = false;
+}
+
+void OccupancyPredictionRos::updateStaticLayer(const GridGeometry& g, const std::string& frame,
+                                               const ros::Time& stamp)
+{
+  const size_t n = g.size();
+  if (!static_grid_)
+  {
+    static_p_.assign(n, std::numeric_limits<float>::quiet_NaN());
+    return;
+  }
+  GridGeometry sg;
+  fromMapMetaData(*static_grid_, sg);  // validated on arrival
+  const bool same_frame = static_grid_->header.frame_id.empty() || static_grid_->header.frame_id == frame;
+  if (same_frame && sameGeometry(sg, g))
+  {
+    static_p_.resize(n);
+    for (size_t i = 0; i < n; ++i)
+      static_p_[i] = bandProbability(static_grid_->data[i]);
+    return;
+  }
+  // Another geometry or frame (Gmapping's map): resampled, and only again when the map, the
+  // geometry or the transform changes.
+  Eigen::Isometry2d T = Eigen::Isometry2d::Identity();
+  if (!same_frame)
+  {
+    geometry_msgs::TransformStamped tf;
+    std::string error;
+    if (!lookupTransformNear(tf_buffer_, static_grid_->header.frame_id, frame, stamp, tf_timeout_s_, 0.5, tf, error))
+    {
+      ROS_WARN_THROTTLE(5.0, "occupancy_prediction: no transform %s -> %s for the static layer (%s); last one used",
+                        frame.c_str(), static_grid_->header.frame_id.c_str(), error.c_str());
+      if (static_p_.size() == n)
+        return;
+      static_p_.assign(n, std::numeric_limits<float>::quiet_NaN());
+      return;
+    }
+    T = planar(tf.transform);
+  }
+  if (static_resampled_ && static_p_.size() == n && T.isApprox(static_from_grid_, 1e-9))
+    return;
+  std::vector<float> src(sg.size());
+  for (size_t i = 0; i < src.size(); ++i)
+    src[i] = bandProbability(static_grid_->data[i]);
+  resampleNearest(sg, src, g, T, static_p_);
+  static_from_grid_ = T;
+  static_resampled_ = true;
+}
+
+void OccupancyPredictionRos::v2xCallback(const V2XObjectList::ConstPtr& msg)
+{
+  if (grid_frame_.empty())
+  {
+    ROS_WARN_THROTTLE(5.0, "occupancy_prediction: rsu/objects before the first dynamic_grid: list dropped");
+    return;
+  }
+  geometry_msgs::TransformStamped tf;
+  std::string error;
+  if (!lookupTransformNear(tf_buffer_, grid_frame_, msg->header.frame_id, msg->header.stamp, tf_timeout_s_, 0.0, tf,
+                           error))
+  {
+    ROS_WARN_THROTTLE(5.0, "occupancy_prediction: rsu/objects dropped: no transform %s -> %s at %.3f (%s)",
+                      msg->header.frame_id.c_str(), grid_frame_.c_str(), msg->header.stamp.toSec(), error.c_str());
+    return;
+  }
+  const Eigen::Isometry2d T = planar(tf.transform);
+  const Eigen::Matrix2d R = T.linear();
+  const double tf_yaw = std::atan2(R(1, 0), R(0, 0));
+  std::vector<V2XObjectInput> reports;
+  size_t rejected = 0;
+  for (const V2XObject& o : msg->objects)
+  {
+    V2XObjectInput r;
+    r.key = std::to_string(msg->station_id) + ":" + std::to_string(o.object_id);
+    r.source_ids = o.source_ids;
+    r.classification = o.classification <= V2XObject::CLASS_VEHICLE ? static_cast<ObjectClass>(o.classification) :
+                                                                       ObjectClass::kUnknown;
+    r.measurement_time_s = o.measurement_time.isZero() ? msg->header.stamp.toSec() : o.measurement_time.toSec();
+    const Eigen::Vector2d p(o.pose.pose.position.x, o.pose.pose.position.y);
+    const Eigen::Vector2d v(o.velocity.twist.linear.x, o.velocity.twist.linear.y);
+    Eigen::Matrix2d P, V;
+    // Unknown covariances: 1 m position std, 10 m/s velocity std (the OBU's own "unknown").
+    if (!planarCovariance(o.pose.covariance, P))
+      P = Eigen::Matrix2d::Identity();
+    if (!planarCovariance(o.velocity.covariance, V))
+      V = 100.0 * Eigen::Matrix2d::Identity();
+    const auto& q = o.pose.pose.orientation;
+    const double norm = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
+    double yaw = 0.0;
+    if (norm > 1e-6 && std::isfinite(norm))
+    {
+      double roll, pitch;
+      tf2::Matrix3x3(tf2::Quaternion(q.x / norm, q.y / norm, q.z / norm, q.w / norm)).getRPY(roll, pitch, yaw);
+    }
+    if (!p.allFinite() || !v.allFinite() || !std::isfinite(r.measurement_time_s) || !std::isfinite(yaw) ||
+        !std::isfinite(o.dimensions.x) || !std::isfinite(o.dimensions.y))
+    {
+      ++rejected;
+      continue;
+    }
+    r.position_m = T * p;
+    r.velocity_mps = R * v;  // over ground: rotated only
+    r.position_covariance_m2 = R * P * R.transpose();
+    r.velocity_covariance_m2ps2 = R * V * R.transpose();
+    r.yaw_rad = yaw + tf_yaw;
+    r.length_m = o.dimensions.x;
+    r.width_m = o.dimensions.y;
+    r.existence = std::isfinite(o.existence_confidence) && o.existence_confidence > 0.f ? o.existence_confidence : 1.0;
+    reports.push_back(std::move(r));
+  }
+  if (rejected)
+    ROS_WARN_THROTTLE(5.0, "occupancy_prediction: %zu of %zu V2X objects with non-finite fields dropped", rejected,
+                      msg->objects.size());
+  fusion_.addReports(reports);
 }
 
 void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg)
@@ -144,8 +318,17 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: time went backwards (%.3f -> %.3f s): tracks reset",
                       last_update_s_, stamp);
     tracker_.reset();
+    fusion_.reset();
     last_update_s_ = -1e300;
   }
+  if (msg->header.frame_id != grid_frame_ && !grid_frame_.empty())
+  {
+    ROS_WARN_THROTTLE(5.0, "occupancy_prediction: dynamic_grid frame changed (%s -> %s): V2X objects reset",
+                      grid_frame_.c_str(), msg->header.frame_id.c_str());
+    fusion_.reset();
+    static_resampled_ = false;
+  }
+  grid_frame_ = msg->header.frame_id;
   if (stamp - last_update_s_ < update_period_s_ - 1e-6)
     return;
   last_update_s_ = stamp;
@@ -156,25 +339,18 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
       ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: dynamic_grid changed size (%dx%d -> %dx%d); predicting on the new one",
                          predictor_->geometry().width, predictor_->geometry().height, g.width, g.height);
     predictor_ = std::make_unique<OccupancyPredictor>(g, predictor_params_);
+    v2x_layer_predictor_ = std::make_unique<OccupancyPredictor>(g, v2x_layer_predictor_params_);
+    static_resampled_ = false;
   }
   const size_t n = g.size();
   dynamic_p_.resize(n);
   for (size_t i = 0; i < n; ++i)
     dynamic_p_[i] = bandProbability(msg->data[i]);
-  static_p_.assign(n, std::numeric_limits<float>::quiet_NaN());
-  if (static_grid_)
-  {
-    GridGeometry sg;
-    if (fromMapMetaData(*static_grid_, sg).empty() && sameGeometry(sg, g))
-      for (size_t i = 0; i < n; ++i)
-        static_p_[i] = bandProbability(static_grid_->data[i]);
-    else
-      ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: static_grid does not match dynamic_grid; static layer unknown");
-  }
+  updateStaticLayer(g, msg->header.frame_id, msg->header.stamp);
 
   tracker_.update(stamp, extractor_.extract(g, dynamic_p_));
-  std::vector<PredictionObject> objects;
-  std::vector<bool> moving;
+  std::vector<PredictionObject> lidar_objects;
+  lidar_objects.reserve(tracker_.tracks().size());
   for (const Track& t : tracker_.tracks())
   {
     PredictionObject o;
@@ -182,15 +358,38 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     o.velocity_covariance_m2ps2 = t.filter.velocityCovariance();
     o.position_covariance_m2 = t.filter.positionCovariance();
     o.position_velocity_covariance_m2ps = t.filter.covariance().topRightCorner<2, 2>();
-    moving.push_back(predictor_->effectiveVelocity(o).squaredNorm() > 0.0);
-    if (t.state == TrackState::kTentative)
-      continue;
     o.cells = t.last_detection.cells;
     o.offset_m = t.filter.position() - t.last_detection.centroid_m;
-    objects.push_back(std::move(o));
+    lidar_objects.push_back(std::move(o));
   }
-  publishTracks(msg->header, moving);
+  const std::vector<FusedObject> fused = fusion_.fuse(stamp, g, tracker_.tracks(), lidar_objects);
+  std::vector<PredictionObject> objects, v2x_only;
+  std::vector<bool> moving;
+  for (const FusedObject& f : fused)
+  {
+    moving.push_back(predictor_->effectiveVelocity(f.prediction).squaredNorm() > 0.0);
+    if (f.state == TrackState::kTentative)
+      continue;
+    objects.push_back(f.prediction);
+    if (f.source == kSourceV2X)
+      v2x_only.push_back(f.prediction);
+  }
+  publishTracks(msg->header, fused, moving);
 
+  if (v2x_grid_pub_.getNumSubscribers() > 0)
+  {
+    // Over free space (0), so the layer shows the V2X objects alone.
+    const std::vector<float> free(n, 0.0f);
+    const std::string err = v2x_layer_predictor_->predict(free, v2x_only, v2x_bands_);
+    if (err.empty())
+    {
+      nav_msgs::OccupancyGrid out;
+      out.header = msg->header;
+      out.info = msg->info;
+      out.data = v2x_bands_[0];
+      v2x_grid_pub_.publish(out);
+    }
+  }
   const bool want_prediction = prediction_pub_.getNumSubscribers() > 0;
   const bool want_grid = grid_pub_.getNumSubscribers() > 0;
   if (!want_prediction && !want_grid)
@@ -226,7 +425,8 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
   }
 }
 
-void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const std::vector<bool>& moving)
+void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const std::vector<FusedObject>& objects,
+                                           const std::vector<bool>& moving)
 {
   const GridGeometry& g = predictor_->geometry();
   TrackedObjectArray arr;
@@ -237,31 +437,53 @@ void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const
   clear.action = visualization_msgs::Marker::DELETEALL;
   markers.markers.push_back(clear);
   const double now = header.stamp.toSec();
-  for (size_t i = 0; i < tracker_.tracks().size(); ++i)
+  for (size_t i = 0; i < objects.size(); ++i)
   {
-    const Track& t = tracker_.tracks()[i];
-    const ConstantVelocityFilter& f = t.filter;
+    const FusedObject& fo = objects[i];
+    const PredictionObject& po = fo.prediction;
     TrackedObject o;
-    o.id = t.id;
-    o.state = static_cast<uint8_t>(t.state);
-    o.age_s = t.ageS(now);
-    o.hits = static_cast<uint32_t>(t.hits);
-    o.position.x = f.position().x();
-    o.position.y = f.position().y();
-    o.velocity.x = f.velocity().x();
-    o.velocity.y = f.velocity().y();
+    o.id = fo.id;
+    o.state = static_cast<uint8_t>(fo.state);
+    if (fo.lidar_index >= 0)
+    {
+      const Track& t = tracker_.tracks()[fo.lidar_index];
+      o.age_s = t.ageS(now);
+      o.hits = static_cast<uint32_t>(t.hits);
+    }
+    o.position.x = fo.position_m.x();
+    o.position.y = fo.position_m.y();
+    o.velocity.x = po.velocity_mps.x();
+    o.velocity.y = po.velocity_mps.y();
     for (int r = 0; r < 2; ++r)
       for (int c = 0; c < 2; ++c)
       {
-        o.position_covariance[2 * r + c] = f.positionCovariance()(r, c);
-        o.velocity_covariance[2 * r + c] = f.velocityCovariance()(r, c);
+        o.position_covariance[2 * r + c] = po.position_covariance_m2(r, c);
+        o.velocity_covariance[2 * r + c] = po.velocity_covariance_m2ps2(r, c);
       }
-    o.speed = f.speed();
-    o.speed_std = std::sqrt(f.speedVariance());
-    o.heading = f.heading();
-    o.heading_std = std::sqrt(f.headingVariance());
+    // Speed and heading with first-order standard deviations (as ConstantVelocityFilter's).
+    const Eigen::Vector2d& v = po.velocity_mps;
+    const double speed = v.norm();
+    o.speed = speed;
+    o.heading = speed > 0.0 ? std::atan2(v.y(), v.x()) : 0.0;
+    if (speed > 0.0)
+    {
+      const Eigen::Vector2d u = v / speed, w(-u.y(), u.x());
+      o.speed_std = std::sqrt(std::max(0.0, u.dot(po.velocity_covariance_m2ps2 * u)));
+      o.heading_std = std::sqrt(std::max(0.0, w.dot(po.velocity_covariance_m2ps2 * w))) / speed;
+    }
+    else
+    {
+      o.speed_std = std::sqrt(std::max(0.0, po.velocity_covariance_m2ps2.trace() / 2.0));
+      o.heading_std = std::numeric_limits<double>::infinity();
+    }
     o.moving = moving[i];
-    for (const FootprintCell& c : t.last_detection.cells)
+    o.source = fo.source;
+    o.v2x_source_ids = fo.v2x_source_ids;
+    o.classification = static_cast<uint8_t>(fo.classification);
+    o.dimensions.x = fo.length_m;
+    o.dimensions.y = fo.width_m;
+    o.yaw = fo.yaw_rad;
+    for (const FootprintCell& c : po.cells)
     {
       geometry_msgs::Point p;
       p.x = g.centreX(c.x);
@@ -271,12 +493,12 @@ void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const
     }
     arr.objects.push_back(o);
 
-    if (t.state == TrackState::kTentative)
+    if (fo.state == TrackState::kTentative)
       continue;
     visualization_msgs::Marker m;
     m.header = header;
     m.ns = "tracked_objects";
-    m.id = static_cast<int>(t.id);
+    m.id = static_cast<int>(fo.id & 0x7FFFFFFF) * 2 + (fo.source == kSourceV2X ? 1 : 0);
     m.type = visualization_msgs::Marker::ARROW;
     m.action = visualization_msgs::Marker::ADD;
     m.pose.orientation.w = 1.0;
@@ -302,7 +524,8 @@ void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const
     text.pose.position.z = 0.5;
     text.scale.z = 0.2;
     char buf[64];
-    std::snprintf(buf, sizeof(buf), "%u: %.2f m/s", t.id, o.speed);
+    std::snprintf(buf, sizeof(buf), "%s%u: %.2f m/s", fo.source & kSourceV2X ? "V2X " : "", fo.id & 0x7FFFFFFF,
+                  o.speed);
     text.text = buf;
     markers.markers.push_back(text);
   }

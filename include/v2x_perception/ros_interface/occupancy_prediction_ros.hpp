@@ -2,28 +2,39 @@
 
 // STL
 #include <memory>
+
+// Eigen
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
 // ROS
 #include <nav_msgs/OccupancyGrid.h>
 #include <ros/ros.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
 
 // v2x_perception
 #include "v2x_perception/core/object_extractor.hpp"
 #include "v2x_perception/core/object_tracker.hpp"
 #include "v2x_perception/core/occupancy_predictor.hpp"
+#include "v2x_perception/core/v2x_object_fusion.hpp"
+#include "v2x_perception/V2XObjectList.h"
 
 namespace v2x_perception
 {
 /*!
- * Occupancy prediction (issue 6) on the DynamicGridNodelet's outputs.
+ * Occupancy prediction (issues 6, 15) on the DynamicGridNodelet's outputs and the RSU's objects.
  *
- * Subscribes `dynamic_grid` and `static_grid` (nav_msgs/OccupancyGrid in Table 1 bands); every
- * `~update_period_s` of grid time it extracts the dynamic objects, tracks them and predicts the
- * occupancy at `~horizon_step_s`, ..., `~horizon_max_s`. Publishes `tracked_objects`
- * (TrackedObjectArray), `tracked_objects_markers` (MarkerArray), `predicted_occupancy`
- * (PredictedOccupancy) and `predicted_grid` (the layer nearest `~display_horizon_s`).
+ * Subscribes `dynamic_grid` and the static layer `~static_grid_topic` (nav_msgs/OccupancyGrid in
+ * Table 1 bands; a static grid of another geometry or frame, e.g. the converted Gmapping map, is
+ * resampled onto the dynamic grid via tf), and `rsu/objects` (V2XObjectList, any frame, via tf
+ * at the list's stamp). Every `~update_period_s` of grid time it extracts the dynamic objects,
+ * tracks them, brings in the V2X objects (V2XObjectFusion: associated ones fused, the others
+ * tracks of their own) and predicts the occupancy at 0, `~horizon_step_s`, ..., `~horizon_max_s`.
+ * Publishes `tracked_objects` (TrackedObjectArray), `tracked_objects_markers` (MarkerArray),
+ * `predicted_occupancy` (PredictedOccupancy), `predicted_grid` (the layer nearest
+ * `~display_horizon_s`) and `v2x_grid` (the V2X-only objects at horizon 0).
  *
  * Band values are read back as the centre of their band (bandProbability()).
  */
@@ -42,23 +53,35 @@ public:
 private:
   void staticCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg);
   void dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg);
-  void publishTracks(const std_msgs::Header& header, const std::vector<bool>& moving);
+  void v2xCallback(const V2XObjectList::ConstPtr& msg);
+  /*! The static layer on the dynamic grid `g` (frame `frame`) at `stamp`, into static_p_. */
+  void updateStaticLayer(const GridGeometry& g, const std::string& frame, const ros::Time& stamp);
+  void publishTracks(const std_msgs::Header& header, const std::vector<FusedObject>& objects,
+                     const std::vector<bool>& moving);
 
-  ros::Subscriber dynamic_sub_, static_sub_;
-  ros::Publisher tracks_pub_, markers_pub_, prediction_pub_, grid_pub_;
+  ros::Subscriber dynamic_sub_, static_sub_, v2x_sub_;
+  ros::Publisher tracks_pub_, markers_pub_, prediction_pub_, grid_pub_, v2x_grid_pub_;
+  tf2_ros::Buffer tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 
   ObjectExtractor extractor_;
   ObjectTracker tracker_;
   OccupancyPredictorParams predictor_params_;
-  std::unique_ptr<OccupancyPredictor> predictor_;
+  OccupancyPredictorParams v2x_layer_predictor_params_;  //!< horizon 0 only
+  std::unique_ptr<OccupancyPredictor> predictor_, v2x_layer_predictor_;
+  V2XObjectFusion fusion_;
   nav_msgs::OccupancyGrid::ConstPtr static_grid_;
+  bool static_resampled_ = false;  //!< static_p_ holds static_grid_ on the current geometry
+  Eigen::Isometry2d static_from_grid_ = Eigen::Isometry2d::Identity();
+  std::string grid_frame_;           //!< frame of the last dynamic_grid
+  double tf_timeout_s_ = 0.05;
 
   double update_period_s_ = 0.2;
   double display_horizon_s_ = 5.0;
   double last_update_s_ = -1e300;
   size_t display_index_ = 0;
   std::vector<float> dynamic_p_, static_p_;
-  std::vector<std::vector<int8_t>> bands_;
+  std::vector<std::vector<int8_t>> bands_, v2x_bands_;
 };
 
 }  // namespace v2x_perception
