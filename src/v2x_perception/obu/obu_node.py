@@ -22,7 +22,9 @@ from v2x_perception.node_runner import run_node
 
 def lidar_tracks_from_msg(msg, include_coasting: bool = False):
     """TrackedObjectArray -> :class:`LidarTrack` list (grid frame): CONFIRMED tracks, and
-    COASTING ones if ``include_coasting``; TENTATIVE tracks never."""
+    COASTING ones if ``include_coasting``; TENTATIVE tracks never. Tracks that only V2X reported
+    (``source`` SOURCE_V2X without SOURCE_LIDAR) are not the ego's perception: sending them back
+    to the RSU would echo its own objects. ``source`` 0 (bags from before the field) is lidar."""
     states = {TrackedObject.STATE_CONFIRMED}
     if include_coasting:
         states.add(TrackedObject.STATE_COASTING)
@@ -30,6 +32,8 @@ def lidar_tracks_from_msg(msg, include_coasting: bool = False):
     out = []
     for m in msg.objects:
         if m.state not in states:
+            continue
+        if m.source and not m.source & TrackedObject.SOURCE_LIDAR:
             continue
         cells = np.array([(c.x, c.y) for c in m.footprint_cells], dtype=float).reshape(-1, 2)
         out.append(LidarTrack(
