@@ -1,9 +1,18 @@
-<!-- Pioneer 3DX with a SICK 2D lidar (the paper's robot): laser mount tf, the dynamic grid and the
-     occupancy prediction in one nodelet manager, and optionally the base driver, the SICK driver,
-     Gmapping with the paper's settings and rviz. The drivers, Gmapping and rviz are not in Debian:
+<!-- Pioneer 3DX with a SICK 2D lidar (the paper's robot): laser mount tf and the pipeline in one
+     nodelet manager, assembled by switches:
+       prediction (default true): laser -> dynamic grid -> occupancy prediction;
+       gmapping: Gmapping's /map -> BinaryGridConversionNodelet (prob_map) -> the prediction's static
+                 layer (without it: the dynamic grid's own static_grid);
+       v2x: the OBU (obu.launch, on the prediction's tracked_objects) and the link to an RSU
+            (obu_link.launch: obu/object_list out, rsu/objects in, fused by the prediction); station
+            id, datums, keys and the RSU's address are args;
+       rviz: rviz/prediction.rviz (fixed frame grid_frame) with the prediction, else rviz/occupancy.rviz;
+     and the optional base driver and SICK driver. The drivers, Gmapping and rviz are not in Debian:
      each is off by default, so the file starts without them.
      Example (robot): roslaunch v2x_perception pioneer3dx.launch rosaria:=true lms1xx:=true
-                      laser_host:=192.168.0.1 gmapping:=true grid_frame:=map rviz:=true -->
+                      laser_host:=192.168.0.1 gmapping:=true grid_frame:=map rviz:=true
+     With V2X:        ... v2x:=true station_id:=7 global_datum_lat:=50.78 global_datum_lon:=6.06
+                      v2x_keys:=/path/from/v2x_keygen rsu_address:=192.168.0.10 -->
 <launch>
   <!-- optional drivers and tools (default off) -->
   <arg name="rosaria" default="false"/>        <!-- base driver: rosaria (RosAria node) -->
@@ -14,7 +23,32 @@
   <arg name="lms1xx" default="false"/>         <!-- SICK driver: lms1xx (LMS1xx over Ethernet) -->
   <arg name="laser_host" default="192.168.0.1"/>   <!-- IP of an Ethernet SICK -->
   <arg name="gmapping" default="false"/>       <!-- slam_gmapping with the paper's settings -->
-  <arg name="rviz" default="false"/>
+  <arg name="rviz" default="false"/>         <!-- rviz/prediction.rviz (occupancy.rviz with prediction:=false) -->
+  <!-- pipeline switches -->
+  <arg name="prediction" default="true"/>    <!-- OccupancyPredictionNodelet on the dynamic grid -->
+  <arg name="v2x" default="false"/>          <!-- the OBU and the link to an RSU -->
+
+  <!-- V2X (v2x:=true): this vehicle's station, the datum shared with the RSU, keys, the RSU -->
+  <arg name="station_id" default="1"/>             <!-- this vehicle's ETSI StationID -->
+  <arg name="global_datum_lat" default="nan"/>     <!-- shared datum [deg]: needed with v2x:=true -->
+  <arg name="global_datum_lon" default="nan"/>     <!-- (global_frame_node stops, saying so, without it) -->
+  <arg name="global_datum_alt" default="0.0"/>
+  <arg name="datum_lat" default="nan"/>            <!-- the local ENU datum; nan = the first valid fix -->
+  <arg name="datum_lon" default="nan"/>
+  <arg name="datum_alt" default="0.0"/>
+  <!-- keys: a v2x_keygen directory (station_<id>.key.pem, station_<id>.pub.pem); "" = unsigned -->
+  <arg name="v2x_keys" default=""/>
+  <arg name="private_key" default="$(eval '' if arg('v2x_keys') == '' else arg('v2x_keys') + '/station_' + str(arg('station_id')) + '.key.pem')"/>
+  <arg name="trust_store" default="$(arg v2x_keys)"/>
+  <arg name="rsu_address" default="127.0.0.1"/>
+  <arg name="rsu_port" default="47000"/>
+  <arg name="rsu_station_id" default="1000"/>
+  <arg name="v2x_bind_address" default="0.0.0.0"/>  <!-- local UDP address the RSU replies to -->
+  <!-- OBU sensor sections: radar (python-can interface/channel or a CAN log), camera -->
+  <arg name="can_interface" default="socketcan"/>
+  <arg name="can_channel" default="can0"/>
+  <arg name="can_log" default=""/>
+  <arg name="obu_camera" default="false"/>
 
   <!-- frames and topics -->
   <arg name="scan" default="scan"/>
@@ -73,10 +107,45 @@
     <arg name="scan" value="$(arg scan)"/>
     <arg name="grid_frame" value="$(arg grid_frame)"/>
     <arg name="manager" value="$(arg manager)"/>
-    <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="rviz" value="$(eval arg('rviz') and not arg('prediction'))"/>
   </include>
-  <node pkg="nodelet" type="nodelet" name="occupancy_prediction"
+  <!-- Gmapping's map -> the probabilistic grid (prob_map), the prediction's static layer -->
+  <include if="$(arg gmapping)" file="$(find v2x_perception)/launch/binary_grid_conversion.launch">
+    <arg name="map" value="map"/>
+    <arg name="manager" value="$(arg manager)"/>
+    <arg name="start_manager" value="false"/>
+  </include>
+  <node if="$(arg prediction)" pkg="nodelet" type="nodelet" name="occupancy_prediction"
         args="load v2x_perception/OccupancyPredictionNodelet $(arg manager)" output="screen">
     <rosparam command="load" file="$(find v2x_perception)/config/occupancy_prediction.yaml"/>
+    <param name="static_grid_topic" value="$(eval 'prob_map' if arg('gmapping') else 'static_grid')"/>
+    <param name="use_v2x" value="$(arg v2x)"/>
   </node>
+  <node if="$(eval arg('rviz') and arg('prediction'))" pkg="rviz" type="rviz" name="rviz"
+        args="-d $(find v2x_perception)/rviz/prediction.rviz -f $(arg grid_frame)"/>
+
+  <!-- V2X: the OBU (tracked_objects, radar, camera -> obu/object_list) and its link to the RSU
+       (obu/object_list -> RSU; the RSU's list -> rsu/objects, fused by the prediction) -->
+  <include if="$(arg v2x)" file="$(find v2x_perception)/launch/obu.launch">
+    <arg name="station_id" value="$(arg station_id)"/>
+    <arg name="global_datum_lat" value="$(arg global_datum_lat)"/>
+    <arg name="global_datum_lon" value="$(arg global_datum_lon)"/>
+    <arg name="global_datum_alt" value="$(arg global_datum_alt)"/>
+    <arg name="datum_lat" value="$(arg datum_lat)"/>
+    <arg name="datum_lon" value="$(arg datum_lon)"/>
+    <arg name="datum_alt" value="$(arg datum_alt)"/>
+    <arg name="can_interface" value="$(arg can_interface)"/>
+    <arg name="can_channel" value="$(arg can_channel)"/>
+    <arg name="can_log" value="$(arg can_log)"/>
+    <arg name="use_camera" value="$(arg obu_camera)"/>
+  </include>
+  <include if="$(arg v2x)" file="$(find v2x_perception)/launch/obu_link.launch">
+    <arg name="station_id" value="$(arg station_id)"/>
+    <arg name="rsu_address" value="$(arg rsu_address)"/>
+    <arg name="rsu_port" value="$(arg rsu_port)"/>
+    <arg name="rsu_station_id" value="$(arg rsu_station_id)"/>
+    <arg name="bind_address" value="$(arg v2x_bind_address)"/>
+    <arg name="private_key" value="$(arg private_key)"/>
+    <arg name="trust_store" value="$(arg trust_store)"/>
+  </include>
 </launch>

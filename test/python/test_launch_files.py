@@ -1,18 +1,32 @@
 """Every launch file in launch/ loads with roslaunch's own loader and resolves, in its default
-case and with each boolean switch (default false) on; optional drivers that are not installed may
-only be missing when their switch is on. Plus the checker itself on small launch files."""
+case and with each boolean switch (default false) on, and pioneer3dx.launch also with its
+default-true switch (prediction) off and its switches combined; optional drivers that are not
+installed may only be missing when their switch is on. pioneer3dx.launch assembles the pipeline
+its switches say (nodes, topics, parameters). Plus the checker itself on small launch files."""
 import glob
 import os
 
 import pytest
 
 from v2x_perception.launch_check import (LOAD_ERROR, MISSING_EXECUTABLE, MISSING_FILE,
-                                         MISSING_PACKAGE, NODELET_TYPE, check_launch,
-                                         launch_cases)
+                                         MISSING_PACKAGE, NODELET_TYPE, LaunchCase, check_launch,
+                                         launch_cases, load_config, top_level_args)
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 LAUNCH_FILES = sorted(glob.glob(os.path.join(REPO, "launch", "*.launch")))
 CASES = [c for path in LAUNCH_FILES for c in launch_cases(path)]
+PIONEER = os.path.join(REPO, "launch", "pioneer3dx.launch")
+# launch_cases turns each default-false switch on alone; these add the default-true switch off
+# (prediction) and the switches that act together (gmapping, v2x, rviz with and without the
+# prediction; the OBU's camera with v2x).
+PIONEER_COMBINED = [LaunchCase(PIONEER, args) for args in (
+    {"prediction": "false"},
+    {"prediction": "false", "rviz": "true"},
+    {"prediction": "false", "gmapping": "true"},
+    {"prediction": "false", "v2x": "true"},
+    {"gmapping": "true", "rviz": "true"},
+    {"gmapping": "true", "v2x": "true", "obu_camera": "true", "rviz": "true", "grid_frame": "map"},
+)]
 
 
 def test_launch_files_are_found():
@@ -21,7 +35,7 @@ def test_launch_files_are_found():
             "dynamic_grid.launch"} <= names
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.label for c in CASES])
+@pytest.mark.parametrize("case", CASES + PIONEER_COMBINED, ids=[c.label for c in CASES + PIONEER_COMBINED])
 def test_launch_case_resolves(case):
     errors = check_launch(case.path, case.args)
     if not any(v == "true" for v in case.args.values()):
@@ -38,9 +52,93 @@ def test_switches_of_the_new_launch_files():
     for c in CASES:
         switches[os.path.basename(c.path)].update(k for k, v in c.args.items() if v == "true")
     assert switches["pioneer3dx.launch"] == {"rosaria", "p2os", "sick_scan", "lms1xx",
-                                             "gmapping", "rviz"}
+                                             "gmapping", "rviz", "v2x", "obu_camera"}
     assert switches["static_mapping.launch"] == {"depth_to_points", "rviz"}
     assert switches["sil.launch"] == {"rviz"}
+
+
+def test_every_pioneer3dx_switch_is_covered():
+    """Every boolean arg of pioneer3dx.launch is flipped from its default in some checked case."""
+    booleans = {n: d for n, d, _ in top_level_args(PIONEER) if d in ("true", "false")}
+    assert booleans == {"rosaria": "false", "p2os": "false", "sick_scan": "false",
+                        "lms1xx": "false", "gmapping": "false", "rviz": "false",
+                        "prediction": "true", "v2x": "false", "obu_camera": "false"}
+    flipped = {k for c in CASES + PIONEER_COMBINED if c.path == PIONEER
+               for k, v in c.args.items() if k in booleans and v != booleans[k]}
+    assert flipped == set(booleans)
+
+
+def _pioneer(**args):
+    """(nodes by name, params) of pioneer3dx.launch with ``args``."""
+    config = load_config(PIONEER, {k: str(v) for k, v in args.items()})
+    return {n.name: n for n in config.nodes}, {k: p.value for k, p in config.params.items()}
+
+
+PIPELINE = {"v2x_manager", "laser_mount_tf", "dynamic_grid"}
+PREDICTION = "load v2x_perception/OccupancyPredictionNodelet v2x_manager"
+CONVERSION = "load v2x_perception/BinaryGridConversionNodelet v2x_manager"
+V2X = {"geo_nav_transform", "global_frame", "ars408_radar", "obu", "obu_link"}
+
+
+def test_pioneer3dx_default_laser_grid_prediction():
+    nodes, params = _pioneer()
+    assert set(nodes) == PIPELINE | {"occupancy_prediction"}
+    assert nodes["occupancy_prediction"].args == PREDICTION
+    assert nodes["dynamic_grid"].args == "load v2x_perception/DynamicGridNodelet v2x_manager"
+    # On the dynamic grid's outputs (same namespace: dynamic_grid, and its static_grid as static layer).
+    assert nodes["occupancy_prediction"].namespace == nodes["dynamic_grid"].namespace == "/"
+    assert nodes["occupancy_prediction"].remap_args == []
+    assert params["/occupancy_prediction/static_grid_topic"] == "static_grid"
+    assert params["/occupancy_prediction/use_v2x"] is False
+    assert params["/dynamic_grid/grid_frame"] == "odom"
+
+
+def test_pioneer3dx_without_prediction():
+    nodes, params = _pioneer(prediction="false")
+    assert set(nodes) == PIPELINE
+    assert not any(k.startswith("/occupancy_prediction/") for k in params)
+    nodes, _ = _pioneer(prediction="false", rviz="true")
+    assert nodes["rviz"].args.split()[-1].endswith("/rviz/occupancy.rviz")
+
+
+def test_pioneer3dx_gmapping_map_is_the_static_layer():
+    nodes, params = _pioneer(gmapping="true", grid_frame="map")
+    assert set(nodes) == PIPELINE | {"occupancy_prediction", "slam_gmapping", "binary_grid_conversion"}
+    assert nodes["binary_grid_conversion"].args == CONVERSION
+    # Gmapping publishes map; the conversion reads it and publishes prob_map; the prediction takes that.
+    assert nodes["binary_grid_conversion"].remap_args == [["map", "map"]]
+    assert nodes["slam_gmapping"].namespace == nodes["binary_grid_conversion"].namespace == "/"
+    assert params["/occupancy_prediction/static_grid_topic"] == "prob_map"
+    assert params["/binary_grid_conversion/encoding"] == "ternary"
+    assert params["/dynamic_grid/grid_frame"] == "map"
+
+
+def test_pioneer3dx_v2x_obu_and_rsu_link():
+    nodes, params = _pioneer(v2x="true", station_id=7, global_datum_lat=50.78, global_datum_lon=6.06,
+                             v2x_keys="/keys", rsu_address="192.168.0.10", rsu_port=47001)
+    assert set(nodes) == PIPELINE | {"occupancy_prediction"} | V2X
+    assert params["/occupancy_prediction/use_v2x"] is True
+    assert params["/obu/station_id"] == params["/obu_link/station_id"] == 7
+    assert (params["/global_frame/global_datum_lat_deg"], params["/global_frame/global_datum_lon_deg"]) == (50.78, 6.06)
+    assert params["/obu_link/private_key"] == "/keys/station_7.key.pem"
+    assert params["/obu_link/trust_store"] == "/keys"
+    assert (params["/obu_link/rsu_address"], params["/obu_link/rsu_port"]) == ("192.168.0.10", 47001)
+    assert params["/obu_link/rsu_station_id"] == 1000
+    # Defaults: unsigned without keys, no camera; an explicit key path wins over v2x_keys.
+    nodes, params = _pioneer(v2x="true", obu_camera="true", v2x_keys="/keys", private_key="/other.pem")
+    assert set(nodes) == PIPELINE | {"occupancy_prediction", "camera_detector"} | V2X
+    assert params["/obu_link/private_key"] == "/other.pem"
+    _, params = _pioneer(v2x="true")
+    assert params["/obu_link/private_key"] == params["/obu_link/trust_store"] == ""
+    assert params["/obu_link/station_id"] == 1
+
+
+def test_pioneer3dx_rviz_opens_the_prediction_config():
+    nodes, _ = _pioneer(rviz="true", grid_frame="map")
+    words = nodes["rviz"].args.split()
+    assert words[words.index("-d") + 1].endswith("/rviz/prediction.rviz")
+    assert words[words.index("-f") + 1] == "map"
+    assert set(nodes) == PIPELINE | {"occupancy_prediction", "rviz"}   # one rviz only
 
 
 def write(tmp_path, body, name="t.launch"):
