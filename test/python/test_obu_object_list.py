@@ -228,3 +228,17 @@ def test_builder_lidar_section_fused_and_aged():
     assert [(o.object_id, o.source_sensors) for o in ol.objects] == [
         (LIDAR_ID_BASE + 4, Sensor.LIDAR), (LIDAR_ID_BASE + 9, Sensor.LIDAR)]
     assert b.build(10.9, EgoState()).objects == []
+
+
+def test_small_unclassified_objects_count_for_the_vru_send_rule():
+    from v2x_perception.v2x.objects import ObjectList
+    small = V2XObject(LIDAR_ID_BASE + 1, 5.0, ObjectClass.UNKNOWN, 0.0, (1.0, 1.0), np.eye(2),
+                      dimensions=(0.5, 0.4, 0.0))
+    car = V2XObject(LIDAR_ID_BASE + 2, 5.0, ObjectClass.UNKNOWN, 0.0, (9.0, 1.0), np.eye(2),
+                    dimensions=(4.0, 1.7, 0.0))
+    unknown_size = V2XObject(LIDAR_ID_BASE + 3, 5.0, ObjectClass.UNKNOWN, 0.0, (5.0, 1.0),
+                             np.eye(2))
+    ped = _cam(2.0, 2.0, oid=7)
+    ol = ObjectList(1, 5.0, "map", objects=[small, car, unknown_size, ped])
+    assert pedestrian_ids(ol) == [7]
+    assert pedestrian_ids(ol, 1.2) == [LIDAR_ID_BASE + 1, 7]

@@ -342,5 +342,16 @@ class ObjectListBuilder:
                           ego=ego, objects=objects)
 
 
-def pedestrian_ids(olist: ObjectList) -> List[int]:
-    return [o.object_id for o in olist.objects if o.classification == ObjectClass.PEDESTRIAN]
+def pedestrian_ids(olist: ObjectList, vru_max_size_m: float = 0.0) -> List[int]:
+    """Ids of the objects the CPM VRU rule covers: pedestrians, and (``vru_max_size_m`` > 0)
+    unclassified objects of a known size no larger than that in length and width, such as a
+    lidar track of a person (its class stays unknown in the list; only the send rate follows)."""
+    out = []
+    for o in olist.objects:
+        if o.classification == ObjectClass.PEDESTRIAN:
+            out.append(o.object_id)
+        elif vru_max_size_m > 0.0 and o.classification == ObjectClass.UNKNOWN:
+            length, width = o.dimensions[0], o.dimensions[1]
+            if 0.0 < length <= vru_max_size_m and 0.0 < width <= vru_max_size_m:
+                out.append(o.object_id)
+    return out

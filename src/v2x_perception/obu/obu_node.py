@@ -58,6 +58,7 @@ class ObuNode:
         self.extrapolate = bool(rospy.get_param("~extrapolate_ego", True))
         self.min_existence = float(rospy.get_param("~min_existence", 0.0))
         self.lidar_include_coasting = bool(rospy.get_param("~lidar_include_coasting", False))
+        self.vru_max_size_m = float(rospy.get_param("~vru_max_size_m", 1.2))
         check = float(rospy.get_param("~check_period_s", 0.02))
         cfg = RatePolicyConfig(
             min_interval_s=float(rospy.get_param("~min_interval_s", 0.1)),
@@ -152,7 +153,7 @@ class ObuNode:
             pos = pos + vel * max(0.0, now - stamp)
         olist = self.builder.build(now, EgoState(pos, yaw, vel, cov))
         olist.station_type = StationType.PASSENGER_CAR
-        peds = pedestrian_ids(olist)
+        peds = pedestrian_ids(olist, self.vru_max_size_m)
         decision = self.policy.step(now, pos, vel, peds)
         if not decision.send:
             return
