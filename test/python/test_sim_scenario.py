@@ -181,3 +181,16 @@ def test_ellipse_follows_heading_when_asked():
     assert state.yaw_rad == pytest.approx(math.pi / 2.0)      # walking in +y
     data["pedestrians"][0]["shape"].update({"follow_heading": False, "yaw_deg": 30.0})
     assert parse_scenario(data).pedestrian_states(1.0)[0].yaw_rad == pytest.approx(math.radians(30))
+
+
+def test_with_ego_pose_moves_only_the_ego():
+    import math as _math
+    from v2x_perception.sim.scenario import ScenarioError, load_scenario, with_ego_pose
+    a = load_scenario("v2x_crossing")
+    b = with_ego_pose(a, [12.0, 1.5, 180.0])
+    pose = b.ego.pose(3.0)
+    assert (pose.x_m, pose.y_m) == (12.0, 1.5) and abs(pose.yaw_rad - _math.pi) < 1e-12
+    assert b.pedestrians == a.pedestrians and b.world == a.world and b.duration_s == a.duration_s
+    for bad in ([1.0, 2.0], [1.0, float("nan"), 0.0], "x"):
+        with pytest.raises(ScenarioError):
+            with_ego_pose(a, bad)

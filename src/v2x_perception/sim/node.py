@@ -34,6 +34,16 @@ Name                      Type     Default            Meaning
 ``~progress_period_s``    float    5.0                sim time between progress logs [s]
 ``~linger_s``             float    1.0                wall time to stay up after the last scan
                                                       so queued messages get out [s]
+``~ego_pose``             float[3] scenario's         ``[x_m, y_m, yaw_deg]``: the ego stands there
+                                                      instead (one scene, several vehicles)
+``~wall_epoch_s``         float    0                  > 0: scenario t = 0 at this wall time
+                                                      (epoch seconds) and ROS time = wall time
+                                                      (``~start_time_s`` = the epoch): stations on
+                                                      other masters share one clock; no waiting
+``~publish_global_odom``  bool     false              also publish ``global_odom``
+                                                      (nav_msgs/Odometry of base_link in map,
+                                                      velocity in base_link), what an OBU takes
+                                                      from its GNSS chain
 ``~map_frame``            str      ``map``
 ``~odom_frame``           str      ``odom``
 ``~base_frame``           str      ``base_link``
@@ -51,7 +61,7 @@ import math
 import time
 
 from .geometry import Pose2D, quaternion_from_yaw
-from .scenario import load_scenario, with_overrides
+from .scenario import load_scenario, with_ego_pose, with_overrides
 from .simulator import LaserMount, Simulator
 
 #: Outputs that ``~wait_for_topics`` may name.
@@ -119,6 +129,29 @@ def ground_truth_message(states, stamp, frame_id):
     return msg
 
 
+def odometry_message(pose, velocity_map, stamp, frame_id, child_frame_id):
+    """``nav_msgs/Odometry`` of the ego: pose in ``frame_id``, twist in ``child_frame_id`` (REP
+    105), with a small fixed covariance (a simulated GNSS/INS: 0.1 m, 0.02 rad, 0.1 m/s)."""
+    from nav_msgs.msg import Odometry
+    msg = Odometry()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x, msg.pose.pose.position.y = pose.x_m, pose.y_m
+    (msg.pose.pose.orientation.x, msg.pose.pose.orientation.y, msg.pose.pose.orientation.z,
+     msg.pose.pose.orientation.w) = quaternion_from_yaw(pose.yaw_rad)
+    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
+    vx, vy = float(velocity_map[0]), float(velocity_map[1])
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y = c * vx + s * vy, -s * vx + c * vy
+    pc, tc = [0.0] * 36, [0.0] * 36
+    for i, v in ((0, 0.01), (7, 0.01), (14, 0.01), (21, 4e-4), (28, 4e-4), (35, 4e-4)):
+        pc[i] = v
+    for i in (0, 7, 14, 21, 28, 35):
+        tc[i] = 0.01
+    msg.pose.covariance, msg.twist.covariance = pc, tc
+    return msg
+
+
 class ScenarioNode:
     """Reads the parameters, publishes the scenario against simulated time, then returns."""
 
@@ -132,6 +165,9 @@ class ScenarioNode:
         self.rospy = rospy
         name = rospy.get_param("~scenario", "mixed")
         scenario = load_scenario(name)
+        ego_pose = rospy.get_param("~ego_pose", None)
+        if ego_pose is not None:
+            scenario = with_ego_pose(scenario, ego_pose)
         duration_s = rospy.get_param("~duration_s", None)
         seed = rospy.get_param("~seed", None)
         self.scenario = with_overrides(scenario, duration_s, seed)
@@ -150,6 +186,11 @@ class ScenarioNode:
                              % (unknown, ", ".join(WAITABLE_TOPICS)))
         self.wait_timeout_s = float(rospy.get_param("~wait_timeout_s", 30.0))
         self.start_time_s = float(rospy.get_param("~start_time_s", 1.0))
+        self.wall_epoch_s = float(rospy.get_param("~wall_epoch_s", 0.0))
+        if self.wall_epoch_s > 0.0:
+            self.start_time_s = self.wall_epoch_s
+            self.wait_for_subscribers = 0
+        self.publish_global_odom = bool(rospy.get_param("~publish_global_odom", False))
         self.clock_ticks_per_scan = max(0, int(rospy.get_param("~clock_ticks_per_scan", 4)))
         self.progress_period_s = float(rospy.get_param("~progress_period_s", 5.0))
         self.linger_s = float(rospy.get_param("~linger_s", 1.0))
@@ -174,6 +215,9 @@ class ScenarioNode:
         self.tf_static_pub = rospy.Publisher("/tf_static", TFMessage, queue_size=1, latch=True)
         self.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=100)
         self.ground_truth_pub = rospy.Publisher("ground_truth", GroundTruth, queue_size=100)
+        if self.publish_global_odom:
+            from nav_msgs.msg import Odometry
+            self.odom_pub = rospy.Publisher("global_odom", Odometry, queue_size=10)
         self._clock_msg = Clock()
         self._tf_message_type = TFMessage
 
@@ -184,8 +228,13 @@ class ScenarioNode:
         self.clock_pub.publish(self._clock_msg)
 
     def _pace(self, wall_start, sim_s):
-        """Sleep (wall clock) until ``sim_s`` is due at the configured real-time factor."""
-        if self.real_time_factor > 0.0:
+        """Sleep (wall clock) until ``sim_s`` is due at the configured real-time factor (or, with
+        ``~wall_epoch_s``, at that epoch + sim_s)."""
+        if self.wall_epoch_s > 0.0:
+            delay = self.wall_epoch_s + sim_s - time.time()
+            if delay > 0.0:
+                time.sleep(delay)
+        elif self.real_time_factor > 0.0:
             delay = wall_start + sim_s / self.real_time_factor - time.monotonic()
             if delay > 0.0:
                 time.sleep(delay)
@@ -264,6 +313,10 @@ class ScenarioNode:
             self.scan_pub.publish(scan_message(frame, lidar, stamp, self.laser_frame))
             self.ground_truth_pub.publish(ground_truth_message(frame.pedestrians, stamp,
                                                                self.map_frame))
+            if self.publish_global_odom:
+                self.odom_pub.publish(odometry_message(
+                    frame.ego_pose, self.scenario.ego.velocity(t_s), stamp, self.map_frame,
+                    self.base_frame))
             published += 1
             previous_s = t_s
             if t_s >= next_progress_s:

@@ -621,7 +621,22 @@ def with_overrides(scenario, duration_s=None, seed=None):
     return replace(scenario, **changes)
 
 
+def with_ego_pose(scenario, pose):
+    """Copy of ``scenario`` whose ego stands at ``pose`` = ``[x_m, y_m, yaw_deg]`` (the same
+    scene seen from another vehicle)."""
+    from dataclasses import replace
+    try:
+        x, y, yaw_deg = (float(v) for v in pose)
+    except (TypeError, ValueError):
+        raise ScenarioError(scenario.source, "ego_pose", "must be [x_m, y_m, yaw_deg], got %r"
+                            % (pose,))
+    if not all(math.isfinite(v) for v in (x, y, yaw_deg)):
+        raise ScenarioError(scenario.source, "ego_pose", "must be finite, got %r" % (pose,))
+    ego = EgoMotion(StandingMotion((x, y), math.radians(yaw_deg)), scenario.ego.map_to_odom)
+    return replace(scenario, ego=ego)
+
+
 __all__ = ["ScenarioError", "Scenario", "Pedestrian", "PedestrianState", "Shape", "World",
            "StaticSegment", "Pole", "EgoMotion", "StandingMotion", "ConstantVelocityMotion",
            "PathMotion", "MotionState", "parse_scenario", "load_scenario", "shipped_scenarios",
-           "scenarios_dir", "resolve_scenario_path", "with_overrides"]
+           "scenarios_dir", "resolve_scenario_path", "with_overrides", "with_ego_pose"]
