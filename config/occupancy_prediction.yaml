@@ -44,3 +44,4 @@ v2x_acceleration_psd_m2ps3: 0.5  # m^2/s^3; position variance added while a repo
 v2x_min_position_std_m: 0.05  # m; floor of a reported position std per axis
 v2x_footprint_probability: 0.9  # p of a V2X-only object's footprint cells (times its existence confidence)
 v2x_pedestrian_size_m: 0.5    # m; footprint diameter of a pedestrian reported without dimensions
+v2x_own_station_id: 0         # this vehicle's station id: RSU objects fused only from its own are echoes, dropped; 0 = none

@@ -120,6 +120,7 @@
     <rosparam command="load" file="$(find v2x_perception)/config/occupancy_prediction.yaml"/>
     <param name="static_grid_topic" value="$(eval 'prob_map' if arg('gmapping') else 'static_grid')"/>
     <param name="use_v2x" value="$(arg v2x)"/>
+    <param name="v2x_own_station_id" value="$(arg station_id)"/>
   </node>
   <node if="$(eval arg('rviz') and arg('prediction'))" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find v2x_perception)/rviz/prediction.rviz -f $(arg grid_frame)"/>

@@ -47,10 +47,21 @@ void V2XObjectFusion::reset()
   v2x_ids_.clear();
 }
 
+bool V2XObjectFusion::isEcho(const V2XObjectInput& r) const
+{
+  if (params_.own_station_id == 0 || r.source_ids.empty())
+    return false;
+  const std::string own = std::to_string(params_.own_station_id) + ":";
+  return std::all_of(r.source_ids.begin(), r.source_ids.end(),
+                     [&](const std::string& id) { return id.compare(0, own.size(), own) == 0; });
+}
+
 void V2XObjectFusion::addReports(const std::vector<V2XObjectInput>& reports)
 {
   for (const V2XObjectInput& r : reports)
   {
+    if (isEcho(r))
+      continue;
     auto it = reports_.find(r.key);
     if (it == reports_.end())
       reports_.emplace(r.key, r);
@@ -184,6 +195,16 @@ std::vector<FusedObject> V2XObjectFusion::fuse(double stamp_s, const GridGeometr
     report_used[j] = 1;
   }
 
+  // Reports in the gate of a track that another report matched: absorbed into that track.
+  std::vector<std::vector<size_t>> absorbed(lidar_tracks.size());
+  for (const auto& [d2, i, j] : pairs)
+  {
+    (void)d2;
+    if (report_used[j] || match_of_track[i] < 0)
+      continue;
+    absorbed[i].push_back(j);
+    report_used[j] = 1;
+  }
   auto sourceIds = [](const V2XObjectInput& r) {
     return r.source_ids.empty() ? std::vector<std::string>{ r.key } : r.source_ids;
   };
@@ -226,6 +247,10 @@ std::vector<FusedObject> V2XObjectFusion::fuse(double stamp_s, const GridGeometr
       // predicted spread indefinite.
       o.prediction.position_velocity_covariance_m2ps.setZero();
       o.position_m = p;
+      for (size_t j : absorbed[i])
+        for (const std::string& id : sourceIds(*moved[j].report))
+          if (std::find(o.v2x_source_ids.begin(), o.v2x_source_ids.end(), id) == o.v2x_source_ids.end())
+            o.v2x_source_ids.push_back(id);
     }
     out.push_back(std::move(o));
   }

@@ -86,6 +86,7 @@ V2XObjectFusionParams fusionParams(const ros::NodeHandle& pnh)
   p.min_position_std_m = pnh.param("v2x_min_position_std_m", p.min_position_std_m);
   p.footprint_probability = pnh.param("v2x_footprint_probability", p.footprint_probability);
   p.pedestrian_size_m = pnh.param("v2x_pedestrian_size_m", p.pedestrian_size_m);
+  p.own_station_id = static_cast<uint32_t>(std::max(0, pnh.param("v2x_own_station_id", 0)));
   const std::string err = p.validate();
   if (!err.empty())
     throw std::invalid_argument("occupancy_prediction: v2x_" + err);

@@ -226,3 +226,36 @@ TEST(V2XObjectFusion, invalidParamsAreRejected)
   p.footprint_probability = 1.5;
   EXPECT_NE(p.validate().find("footprint_probability"), std::string::npos);
 }
+
+TEST(V2XObjectFusion, echoesOfTheOwnStationAreDropped)
+{
+  V2XObjectFusionParams p;
+  p.own_station_id = 1;
+  V2XObjectFusion f(p);
+  V2XObjectInput echo = report("100:1", 0.0, 1.0, 0.0), mixed = report("100:2", 0.0, 3.0, 0.0),
+                 other = report("100:3", 0.0, -3.0, 0.0), bare = report("100:4", 0.0, 0.0, 3.0);
+  echo.source_ids = { "1:1000001" };
+  mixed.source_ids = { "1:1000002", "2:1000007" };
+  other.source_ids = { "11:5" };  // station 11 is not station 1
+  EXPECT_TRUE(f.isEcho(echo));
+  EXPECT_FALSE(f.isEcho(mixed));
+  EXPECT_FALSE(f.isEcho(other));
+  EXPECT_FALSE(f.isEcho(bare));
+  f.addReports({ echo, mixed, other, bare });
+  EXPECT_EQ(f.reportCount(), 3u);
+}
+
+TEST(V2XObjectFusion, aSecondReportOfATrackedObjectIsAbsorbedNotASecondTrack)
+{
+  // What two vehicles saw of one pedestrian, not merged by the RSU: both near the lidar track.
+  V2XObjectFusion f{ V2XObjectFusionParams{} };
+  V2XObjectInput a = report("100:1", 0.0, 1.05, 0.0), b = report("100:2", 0.0, 0.8, 0.1);
+  a.source_ids = { "2:5" };
+  b.source_ids = { "3:9" };
+  f.addReports({ a, b });
+  const Track t = lidarTrack(4, 1.0, 0.0);
+  const std::vector<FusedObject> out = f.fuse(0.0, grid(), { t }, { lidarObject(t) });
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].source, kSourceLidar | kSourceV2X);
+  EXPECT_EQ(out[0].v2x_source_ids, (std::vector<std::string>{ "2:5", "3:9" }));
+}

@@ -70,6 +70,9 @@ struct V2XObjectFusionParams
   double unknown_size_m = 0.5;
   //! Occupancy probability of the cells of a V2X object's footprint (times its existence) [p].
   double footprint_probability = 0.9;
+  //! This vehicle's station id (0 = unknown): reports fused only from its own objects are the
+  //! RSU echoing what this vehicle sent, not news, and are dropped.
+  uint32_t own_station_id = 0;
 
   std::string validate() const;
 };
@@ -105,7 +108,10 @@ struct FusedObject
  * one to one, gated. An associated pair becomes one object (source lidar + V2X): the lidar's
  * footprint, the state fused by covariance intersection, which stays consistent whatever the
  * correlation of the two (the RSU's list can contain what this vehicle sent it). An unassociated
- * report becomes a V2X-only object: a class-size footprint (or its reported dimensions) about its
+ * report that falls in the gate of a lidar track already matched to another report is absorbed
+ * into that track (its source ids added): the RSU may not have merged what two vehicles saw of
+ * one pedestrian, and one object must stay one track. Any other report becomes a V2X-only
+ * object: a class-size footprint (or its reported dimensions) about its
  * position, spread by its position covariance, with its velocity and velocity covariance, so the
  * predictor treats it like any track. V2X-only ids are stable per key while the key is reported.
  */
@@ -115,7 +121,11 @@ public:
   /*! @throw std::invalid_argument if the params do not validate. */
   explicit V2XObjectFusion(const V2XObjectFusionParams& params);
 
-  /*! Reports received (any order); a report older than what is held for its key is ignored. */
+  /*! True if every source of `report` is a `own_station_id` object (an echo of this vehicle). */
+  bool isEcho(const V2XObjectInput& report) const;
+
+  /*! Reports received (any order); a report older than what is held for its key, and echoes of
+   * this vehicle's own objects, are ignored. */
   void addReports(const std::vector<V2XObjectInput>& reports);
 
   /*!
