@@ -241,4 +241,12 @@ def test_small_unclassified_objects_count_for_the_vru_send_rule():
     ped = _cam(2.0, 2.0, oid=7)
     ol = ObjectList(1, 5.0, "map", objects=[small, car, unknown_size, ped])
     assert pedestrian_ids(ol) == [7]
-    assert pedestrian_ids(ol, 1.2) == [LIDAR_ID_BASE + 1, 7]
+    # Small or of unknown size: may be a person; the 4 m object is not.
+    assert pedestrian_ids(ol, 1.2) == [LIDAR_ID_BASE + 1, LIDAR_ID_BASE + 3, 7]
+
+
+def test_lidar_centroid_bias_widens_the_sent_position_covariance():
+    plain = lidar_to_v2x(_track(), T_MAP_GRID)
+    biased = lidar_to_v2x(_track(), T_MAP_GRID, centroid_bias_std_m=0.15)
+    np.testing.assert_allclose(biased.position_cov, plain.position_cov + 0.0225 * np.eye(2))
+    np.testing.assert_allclose(biased.position, plain.position)

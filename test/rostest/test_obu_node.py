@@ -412,8 +412,10 @@ class ObuEndToEnd(unittest.TestCase):
                 self.assertLess(np.linalg.norm(o.position - truth), 1e-4,
                                 "lidar track at %.3f: %s vs %s" % (tau, o.position, truth))
                 np.testing.assert_allclose(o.velocity, rot_grid @ LIDAR_VEL_GRID, atol=1e-9)
-                np.testing.assert_allclose(o.position_cov,
-                                           rot_grid @ LIDAR_POS_COV_GRID @ rot_grid.T, atol=1e-9)
+                # Plus the near-side centroid bias the OBU adds for the RSU's association.
+                bias = rospy.get_param("/obu/lidar_centroid_bias_std_m", 0.15)
+                np.testing.assert_allclose(o.position_cov, rot_grid @ LIDAR_POS_COV_GRID @ rot_grid.T
+                                           + bias ** 2 * np.eye(2), atol=1e-9)
                 np.testing.assert_allclose(o.velocity_cov,
                                            rot_grid @ LIDAR_VEL_COV_GRID @ rot_grid.T, atol=1e-9)
                 self.assertAlmostEqual(o.yaw, GRID_YAW, delta=1e-6)     # direction of motion

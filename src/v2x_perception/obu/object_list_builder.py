@@ -230,12 +230,17 @@ def footprint_dimensions(cells, axis_grid) -> Tuple[float, float]:
     return out[0], out[1]
 
 
-def lidar_to_v2x(track: LidarTrack, t_global_grid: RigidTransform) -> V2XObject:
+def lidar_to_v2x(track: LidarTrack, t_global_grid: RigidTransform,
+                 centroid_bias_std_m: float = 0.0) -> V2XObject:
     """One lidar track moved into the global frame (call :func:`lidar_track_problem` first).
 
     Yaw: the direction of motion when the tracker calls the track moving, else 0 (the global x
     axis; unknown). Dimensions: the footprint's extent along and across that yaw, height 0
-    (unknown: the grid is planar). Class unknown: tracks carry none.
+    (unknown: the grid is planar). Class unknown: tracks carry none. ``centroid_bias_std_m``
+    [m] is added per axis to the position covariance: a lidar sees an object's near side, so the
+    track's centre sits toward this sensor (for a 0.25 m pedestrian by ~0.16 m), which the
+    tracker's covariance does not hold; another vehicle sees the other side, and without it the
+    RSU would not fuse the two.
     """
     rot3 = t_global_grid.rotation
     rot2 = rot3[:2, :2]
@@ -249,7 +254,8 @@ def lidar_to_v2x(track: LidarTrack, t_global_grid: RigidTransform) -> V2XObject:
     return V2XObject(
         object_id=LIDAR_ID_BASE + int(track.track_id) % LIDAR_ID_SPAN, stamp_s=track.stamp_s,
         classification=ObjectClass.UNKNOWN, classification_confidence=0.0,
-        position=p[:2], position_cov=rotate_covariance(rot2, track.position_cov), z=float(p[2]),
+        position=p[:2], z=float(p[2]),
+        position_cov=rotate_covariance(rot2, track.position_cov) + centroid_bias_std_m ** 2 * np.eye(2),
         velocity=vel, velocity_cov=rotate_covariance(rot2, track.velocity_cov), yaw=yaw,
         dimensions=(length, width, 0.0), source_sensors=Sensor.LIDAR,
         existence_confidence=COASTING_EXISTENCE if track.coasting else 1.0)
@@ -344,14 +350,15 @@ class ObjectListBuilder:
 
 def pedestrian_ids(olist: ObjectList, vru_max_size_m: float = 0.0) -> List[int]:
     """Ids of the objects the CPM VRU rule covers: pedestrians, and (``vru_max_size_m`` > 0)
-    unclassified objects of a known size no larger than that in length and width, such as a
-    lidar track of a person (its class stays unknown in the list; only the send rate follows)."""
+    unclassified objects that may be a person: no larger than that in length and width, or of
+    unknown size (0), such as a lidar track of a person whose first footprint is one cell. Their
+    class stays unknown in the list; only the send rate follows (a false "person" costs
+    bandwidth, a missed one costs up to T_GenCamMax of latency)."""
     out = []
     for o in olist.objects:
         if o.classification == ObjectClass.PEDESTRIAN:
             out.append(o.object_id)
         elif vru_max_size_m > 0.0 and o.classification == ObjectClass.UNKNOWN:
-            length, width = o.dimensions[0], o.dimensions[1]
-            if 0.0 < length <= vru_max_size_m and 0.0 < width <= vru_max_size_m:
+            if max(o.dimensions[0], o.dimensions[1]) <= vru_max_size_m:
                 out.append(o.object_id)
     return out

@@ -58,7 +58,8 @@ class ObuNode:
         self.extrapolate = bool(rospy.get_param("~extrapolate_ego", True))
         self.min_existence = float(rospy.get_param("~min_existence", 0.0))
         self.lidar_include_coasting = bool(rospy.get_param("~lidar_include_coasting", False))
-        self.vru_max_size_m = float(rospy.get_param("~vru_max_size_m", 1.2))
+        self.vru_max_size_m = float(rospy.get_param("~vru_max_size_m", 2.0))
+        self.lidar_bias_std = float(rospy.get_param("~lidar_centroid_bias_std_m", 0.15))
         check = float(rospy.get_param("~check_period_s", 0.02))
         cfg = RatePolicyConfig(
             min_interval_s=float(rospy.get_param("~min_interval_s", 0.1)),
@@ -137,7 +138,8 @@ class ObuNode:
                          self.tf_timeout, "obu", "lidar tracks")
         if t is None:
             return
-        self.builder.update_lidar(msg.header.stamp.to_sec(), [lidar_to_v2x(tr, t) for tr in tracks])
+        self.builder.update_lidar(msg.header.stamp.to_sec(),
+                                  [lidar_to_v2x(tr, t, self.lidar_bias_std) for tr in tracks])
 
     def _on_timer(self, event):
         now = rospy.get_time()
