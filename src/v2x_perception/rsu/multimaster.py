@@ -83,6 +83,12 @@ class Harness:
         cmd = [PYTHON, os.path.join(REPO, 'scripts', script), '__name:=' + name]
         return self._spawn(cmd, uri, name, probe)
 
+    def roslaunch(self, name: str, uri: str, launch_file: str, args=()):
+        """``roslaunch v2x_perception <launch_file> args`` on the running master ``uri`` (which
+        master() started and waited for; ``--wait`` hangs in roslaunch 1.15's run_id lookup)."""
+        cmd = ['roslaunch', 'v2x_perception', launch_file] + list(args)
+        return self._spawn(cmd, uri, name)
+
     def probe(self, name: str, uri: str, topics):
         """A probe node printing one JSON line per message on ``topics`` [(topic, type)]."""
         cmd = [PYTHON, '-c', 'from v2x_perception.rsu.probe_node import main; main()',
