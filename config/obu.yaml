@@ -63,7 +63,7 @@ obu:
   heading_min_speed_mps: 0.5    # below this speed [m/s] the heading is not compared
   n_gen: 3                      # N_GenCam: timer sends before T_GenCam returns to the maximum
   pedestrian_max_unsent_s: 0.5  # CPM: send all pedestrians when one is unsent this long [s]
-  vru_max_size_m: 2.0           # unclassified objects (lidar tracks) no larger than this [m], or of unknown
+  vru_max_size_m: 2.0           # lidar-only objects (tracks: no class) no larger than this [m], or of unknown
                                 # size, count as pedestrians for the rule above (class stays unknown); 0 = off
   lidar_centroid_bias_std_m: 0.15  # added to lidar tracks' position std per axis [m]: the near-side arc's
                                 # centroid sits toward the sensor (other vehicles see the other side)

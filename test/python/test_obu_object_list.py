@@ -232,16 +232,18 @@ def test_builder_lidar_section_fused_and_aged():
 
 def test_small_unclassified_objects_count_for_the_vru_send_rule():
     from v2x_perception.v2x.objects import ObjectList
-    small = V2XObject(LIDAR_ID_BASE + 1, 5.0, ObjectClass.UNKNOWN, 0.0, (1.0, 1.0), np.eye(2),
-                      dimensions=(0.5, 0.4, 0.0))
-    car = V2XObject(LIDAR_ID_BASE + 2, 5.0, ObjectClass.UNKNOWN, 0.0, (9.0, 1.0), np.eye(2),
-                    dimensions=(4.0, 1.7, 0.0))
-    unknown_size = V2XObject(LIDAR_ID_BASE + 3, 5.0, ObjectClass.UNKNOWN, 0.0, (5.0, 1.0),
-                             np.eye(2))
+    def lidar(oid, pos, dims=(0.0, 0.0, 0.0)):
+        return V2XObject(oid, 5.0, ObjectClass.UNKNOWN, 0.0, pos, np.eye(2), dimensions=dims,
+                         source_sensors=Sensor.LIDAR)
+    small = lidar(LIDAR_ID_BASE + 1, (1.0, 1.0), (0.5, 0.4, 0.0))
+    car = lidar(LIDAR_ID_BASE + 2, (9.0, 1.0), (4.0, 1.7, 0.0))
+    unknown_size = lidar(LIDAR_ID_BASE + 3, (5.0, 1.0))
+    radar_point = radar_to_v2x(_radar(obj_id=4, cls=ObjClass.POINT), RigidTransform())
     ped = _cam(2.0, 2.0, oid=7)
-    ol = ObjectList(1, 5.0, "map", objects=[small, car, unknown_size, ped])
+    ol = ObjectList(1, 5.0, "map", objects=[small, car, unknown_size, radar_point, ped])
     assert pedestrian_ids(ol) == [7]
-    # Small or of unknown size: may be a person; the 4 m object is not.
+    # Lidar-only, small or of unknown size: may be a person; the 4 m object is not, nor a radar
+    # point target (the radar classified it).
     assert pedestrian_ids(ol, 1.2) == [LIDAR_ID_BASE + 1, LIDAR_ID_BASE + 3, 7]
 
 

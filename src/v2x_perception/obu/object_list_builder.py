@@ -350,15 +350,17 @@ class ObjectListBuilder:
 
 def pedestrian_ids(olist: ObjectList, vru_max_size_m: float = 0.0) -> List[int]:
     """Ids of the objects the CPM VRU rule covers: pedestrians, and (``vru_max_size_m`` > 0)
-    unclassified objects that may be a person: no larger than that in length and width, or of
-    unknown size (0), such as a lidar track of a person whose first footprint is one cell. Their
-    class stays unknown in the list; only the send rate follows (a false "person" costs
-    bandwidth, a missed one costs up to T_GenCamMax of latency)."""
+    lidar-only objects that may be a person: no larger than that in length and width, or of
+    unknown size (0; a track's first footprint may be one cell). A lidar track has no class at
+    all, unlike a radar or camera object whose "unknown" is a verdict. Their class stays unknown
+    in the list; only the send rate follows (a false "person" costs bandwidth, a missed one up to
+    T_GenCamMax of latency)."""
     out = []
     for o in olist.objects:
         if o.classification == ObjectClass.PEDESTRIAN:
             out.append(o.object_id)
-        elif vru_max_size_m > 0.0 and o.classification == ObjectClass.UNKNOWN:
-            if max(o.dimensions[0], o.dimensions[1]) <= vru_max_size_m:
-                out.append(o.object_id)
+        elif (vru_max_size_m > 0.0 and o.classification == ObjectClass.UNKNOWN
+              and o.source_sensors == Sensor.LIDAR
+              and max(o.dimensions[0], o.dimensions[1]) <= vru_max_size_m):
+            out.append(o.object_id)
     return out
