@@ -5,25 +5,21 @@ Maps go out as raw serialized bytes and come back through rospy.AnyMsg, parsed w
 16 MB OccupancyGrid through genpy's int8[] code would take seconds per map.
 """
 import os
-import struct
 import threading
 import unittest
 
 import numpy as np
-import rospkg
 import rospy
 from nav_msgs.msg import OccupancyGrid
 from scipy import ndimage
 
 from v2x_perception.testing import rostest_runner
+from v2x_perception.testing.raw_grid import parse_grid, raw_occupancy_grid_class, shared_data_dir
 from v2x_perception.testing.wait import wait_for
 
+RawOccupancyGrid = raw_occupancy_grid_class()
 
-def shared_data_dir():
-    if os.environ.get("V2X_SHARED_DATA"):
-        return os.environ["V2X_SHARED_DATA"]
-    package = os.path.realpath(os.path.join(rospkg.RosPack().get_path("v2x_perception"), "package.xml"))
-    return os.path.join(os.path.dirname(package), "..", "shared", "data")
+
 
 
 DATA = shared_data_dir()
@@ -31,29 +27,7 @@ FINAL = os.path.join(DATA, "intel_gmapping_map.bag")
 UPDATES = os.path.join(DATA, "intel_gmapping_updates.bag")
 
 
-class RawOccupancyGrid(OccupancyGrid):
-    """An OccupancyGrid that publishes already serialized bytes as they are."""
 
-    __slots__ = ["_raw"]
-    _has_header = False  # keep rospy from rewriting header.seq in the raw bytes
-
-    def __init__(self, raw):
-        self._raw = raw
-
-    def serialize(self, buff):
-        buff.write(self._raw)
-
-
-def parse(raw):
-    """(stamp_ns, width, height, (origin_x, origin_y), int8 data) of a serialized OccupancyGrid."""
-    _, secs, nsecs, n = struct.unpack_from("<IIII", raw, 0)
-    o = 16 + n + 8  # header, map_load_time
-    _, width, height = struct.unpack_from("<fII", raw, o)
-    ox, oy = struct.unpack_from("<dd", raw, o + 12)
-    o += 12 + 56
-    (count,) = struct.unpack_from("<I", raw, o)
-    data = np.frombuffer(raw, dtype=np.int8, count=count, offset=o + 4).reshape(height, width)
-    return secs * 10 ** 9 + nsecs, width, height, (ox, oy), data
 
 
 class TestGmappingMaps(unittest.TestCase):
@@ -66,16 +40,16 @@ class TestGmappingMaps(unittest.TestCase):
                                  timeout_s=60), "nodelet not connected")
 
     def _on_map(self, msg):
-        stamp, _, _, _, _ = parse(msg._buff)
+        stamp = parse_grid(msg._buff).stamp_ns
         with self.lock:
             self.outputs[stamp] = msg._buff
 
     def convert(self, raw):
-        stamp = parse(raw)[0]
+        stamp = parse_grid(raw).stamp_ns
         self.pub.publish(RawOccupancyGrid(raw))
         self.assertTrue(wait_for(lambda: stamp in self.outputs, timeout_s=60), "no prob_map for a map")
         with self.lock:
-            return parse(self.outputs.pop(stamp))
+            return parse_grid(self.outputs.pop(stamp))
 
     @unittest.skipUnless(os.path.exists(FINAL), "real data absent: %s (see README, Test data)" % FINAL)
     def test_final_map(self):
@@ -83,9 +57,9 @@ class TestGmappingMaps(unittest.TestCase):
         self.connect("final")
         with rosbag.Bag(FINAL) as bag:
             raw = next(m[1] for _, m, _ in bag.read_messages(raw=True))
-        _, w, h, origin, inp = parse(raw)
-        _, ow, oh, oorigin, out = self.convert(raw)
-        self.assertEqual((ow, oh, oorigin), (w, h, origin))
+        g, o = parse_grid(raw), self.convert(raw)
+        self.assertEqual((o.width, o.height, o.origin), (g.width, g.height, g.origin))
+        inp, out = g.data, o.data
         walls = inp == 100
         self.assertGreater(np.count_nonzero(walls), 10000)
         self.assertTrue(np.all(out[walls] == 100), "walls not at band 100")
@@ -110,9 +84,9 @@ class TestGmappingMaps(unittest.TestCase):
                 raw = next((m[1] for _, m, _ in bag.read_messages(start_time=start, raw=True)), None)
                 if raw is None:
                     break
-                _, w, h, origin, inp = parse(raw)
-                _, ow, oh, oorigin, out = self.convert(raw)
-                self.assertEqual((ow, oh, oorigin), (w, h, origin))
+                g, o = parse_grid(raw), self.convert(raw)
+                self.assertEqual((o.width, o.height, o.origin), (g.width, g.height, g.origin))
+                inp, out = g.data, o.data
                 walls = inp == 100
                 if first_walls is None:
                     first_walls = walls.copy()

@@ -18,27 +18,23 @@ Maps go out as raw serialized bytes and prob_map comes back through rospy.AnyMsg
 """
 import math
 import os
-import struct
 import threading
 import time
 import unittest
 
 import numpy as np
-import rospkg
 import rospy
 from nav_msgs.msg import OccupancyGrid
 from scipy import ndimage
 
 from v2x_perception.msg import PredictedOccupancy, TrackedObject, TrackedObjectArray
 from v2x_perception.testing import rostest_runner
+from v2x_perception.testing.raw_grid import parse_grid as parse, raw_occupancy_grid_class, shared_data_dir
 from v2x_perception.testing.wait import wait_for
 
+RawOccupancyGrid = raw_occupancy_grid_class()
 
-def shared_data_dir():
-    if os.environ.get("V2X_SHARED_DATA"):
-        return os.environ["V2X_SHARED_DATA"]
-    package = os.path.realpath(os.path.join(rospkg.RosPack().get_path("v2x_perception"), "package.xml"))
-    return os.path.join(os.path.dirname(package), "..", "shared", "data")
+
 
 
 FINAL = os.path.join(shared_data_dir(), "intel_gmapping_map.bag")
@@ -68,30 +64,7 @@ FOOTPRINT_TOL_M = 0.15   # predicted footprint's centre at 2 s from the true pos
 RUN_TIME_MAX_S = 60.0
 
 
-class RawOccupancyGrid(OccupancyGrid):
-    """An OccupancyGrid that publishes already serialized bytes as they are."""
 
-    __slots__ = ["_raw"]
-    _has_header = False  # keep rospy from rewriting header.seq in the raw bytes
-
-    def __init__(self, raw):
-        self._raw = raw
-
-    def serialize(self, buff):
-        buff.write(self._raw)
-
-
-def parse(raw):
-    """(frame_id, stamp_ns, resolution, width, height, (origin_x, origin_y), int8 data) of a serialized OccupancyGrid."""
-    _, secs, nsecs, n = struct.unpack_from("<IIII", raw, 0)
-    frame = raw[16:16 + n].decode()
-    o = 16 + n + 8  # header, map_load_time
-    res, width, height = struct.unpack_from("<fII", raw, o)
-    ox, oy = struct.unpack_from("<dd", raw, o + 12)
-    o += 12 + 56
-    (count,) = struct.unpack_from("<I", raw, o)
-    data = np.frombuffer(raw, dtype=np.int8, count=count, offset=o + 4).reshape(height, width)
-    return frame, secs * 10 ** 9 + nsecs, res, width, height, (ox, oy), data
 
 
 def cell_centres():

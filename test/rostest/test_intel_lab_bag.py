@@ -10,7 +10,6 @@ import threading
 import unittest
 
 import numpy as np
-import rospkg
 import rospy
 import tf2_ros
 from geometry_msgs.msg import TransformStamped
@@ -20,13 +19,9 @@ from sensor_msgs.msg import LaserScan
 
 from v2x_perception.testing.wait import wait_for
 from v2x_perception.testing import rostest_runner
+from v2x_perception.testing.raw_grid import shared_data_dir
 
 
-def shared_data_dir():
-    if os.environ.get("V2X_SHARED_DATA"):
-        return os.environ["V2X_SHARED_DATA"]
-    package = os.path.realpath(os.path.join(rospkg.RosPack().get_path("v2x_perception"), "package.xml"))
-    return os.path.join(os.path.dirname(package), "..", "shared", "data")
 
 
 BAG = os.path.join(shared_data_dir(), "intel.bag")
