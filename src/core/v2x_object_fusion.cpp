@@ -208,6 +208,15 @@ std::vector<FusedObject> V2XObjectFusion::fuse(double stamp_s, const GridGeometr
   auto sourceIds = [](const V2XObjectInput& r) {
     return r.source_ids.empty() ? std::vector<std::string>{ r.key } : r.source_ids;
   };
+  // What a V2X report says of an object beyond its state: class, sources, footprint size.
+  auto describe = [&](FusedObject& o, const V2XObjectInput& r) {
+    o.classification = r.classification;
+    o.v2x_source_ids = sourceIds(r);
+    const Eigen::Vector2d size = footprintSize(r);
+    o.length_m = size.x();
+    o.width_m = size.y();
+    o.yaw_rad = r.yaw_rad;
+  };
   std::vector<FusedObject> out;
   out.reserve(lidar_tracks.size() + moved.size());
   for (size_t i = 0; i < lidar_tracks.size(); ++i)
@@ -228,12 +237,7 @@ std::vector<FusedObject> V2XObjectFusion::fuse(double stamp_s, const GridGeometr
       // Seen by both: confirmed, whatever the lidar's own count says.
       if (o.state == TrackState::kTentative)
         o.state = TrackState::kConfirmed;
-      o.classification = r.classification;
-      o.v2x_source_ids = sourceIds(r);
-      const Eigen::Vector2d size = footprintSize(r);
-      o.length_m = size.x();
-      o.width_m = size.y();
-      o.yaw_rad = r.yaw_rad;
+      describe(o, r);
       Eigen::Vector2d p, v;
       Eigen::Matrix2d P, V;
       covarianceIntersection(o.position_m, o.prediction.position_covariance_m2, m.position, m.covariance, p, P);
@@ -272,15 +276,10 @@ std::vector<FusedObject> V2XObjectFusion::fuse(double stamp_s, const GridGeometr
     o.id = id->second;
     o.source = kSourceV2X;
     o.state = TrackState::kConfirmed;
-    o.classification = r.classification;
-    o.v2x_source_ids = sourceIds(r);
-    const Eigen::Vector2d size = footprintSize(r);
-    o.length_m = size.x();
-    o.width_m = size.y();
-    o.yaw_rad = r.yaw_rad;
+    describe(o, r);
     o.position_m = moved[j].position;
     const float p = static_cast<float>(params_.footprint_probability * std::clamp(r.existence, 0.0, 1.0));
-    o.prediction.cells = footprintCells(geometry, o.position_m, size.x(), size.y(), r.yaw_rad,
+    o.prediction.cells = footprintCells(geometry, o.position_m, o.length_m, o.width_m, r.yaw_rad,
                                         r.classification != ObjectClass::kVehicle, p);
     // The cells sit on the grid; the offset puts their centre exactly on the reported position.
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();

@@ -127,21 +127,28 @@ def _compatible(a: ObjectClass, b: ObjectClass) -> bool:
     return a == ObjectClass.UNKNOWN or b == ObjectClass.UNKNOWN or a == b
 
 
-def fuse(radar: Sequence[V2XObject], camera: Sequence[V2XObject],
-         gate_m: float = 1.5) -> List[V2XObject]:
-    """Greedy nearest-neighbour fusion of camera objects into radar objects (global frame)."""
-    pairs = sorted(((float(np.linalg.norm(r.position - c.position)), i, j)
-                    for i, r in enumerate(radar) for j, c in enumerate(camera)
-                    if _compatible(r.classification, c.classification)), key=lambda p: p[0])
-    used_r, used_c, matches = set(), set(), {}
+def _greedy_matches(a: Sequence[V2XObject], b: Sequence[V2XObject], gate_m: float,
+                    compatible=lambda x, y: True) -> Dict[int, int]:
+    """{index in a: index in b}: nearest pairs first, each object used once, within ``gate_m``."""
+    pairs = sorted((float(np.linalg.norm(x.position - y.position)), i, j)
+                   for i, x in enumerate(a) for j, y in enumerate(b) if compatible(x, y))
+    used_b, matches = set(), {}
     for d, i, j in pairs:
         if d > gate_m:
             break
-        if i in used_r or j in used_c:
+        if i in matches or j in used_b:
             continue
-        used_r.add(i)
-        used_c.add(j)
+        used_b.add(j)
         matches[i] = j
+    return matches
+
+
+def fuse(radar: Sequence[V2XObject], camera: Sequence[V2XObject],
+         gate_m: float = 1.5) -> List[V2XObject]:
+    """Greedy nearest-neighbour fusion of camera objects into radar objects (global frame)."""
+    matches = _greedy_matches(radar, camera, gate_m,
+                              lambda r, c: _compatible(r.classification, c.classification))
+    used_c = set(matches.values())
     out = []
     for i, r in enumerate(radar):
         o = dataclasses.replace(r, source_ids=list(r.source_ids))
@@ -290,17 +297,8 @@ def fuse_lidar(objects: Sequence[V2XObject], lidar: Sequence[V2XObject],
                gate_m: float = 1.5) -> List[V2XObject]:
     """Greedy nearest-neighbour fusion of lidar objects into radar/camera objects (global frame);
     unmatched lidar objects are appended. Lidar objects are unclassified: any class matches."""
-    pairs = sorted((float(np.linalg.norm(o.position - l.position)), i, j)
-                   for i, o in enumerate(objects) for j, l in enumerate(lidar))
-    used_o, used_l, matches = set(), set(), {}
-    for d, i, j in pairs:
-        if d > gate_m:
-            break
-        if i in used_o or j in used_l:
-            continue
-        used_o.add(i)
-        used_l.add(j)
-        matches[i] = j
+    matches = _greedy_matches(objects, lidar, gate_m)
+    used_l = set(matches.values())
     out = [_merge_lidar(o, lidar[matches[i]]) if i in matches
            else dataclasses.replace(o, source_ids=list(o.source_ids))
            for i, o in enumerate(objects)]
