@@ -65,7 +65,7 @@ SHIPPED_CONFIGS = ("occupancy", "prediction", "static_mapping", "sil")
 #: Topics of the package a shipped config may show, by display class (README, ROS API).
 KNOWN_TOPICS = {
     "rviz/Map": {"/prob_grid", "/static_grid", "/dynamic_grid", "/binary_grid", "/prob_map",
-                 "/predicted_grid", "/cloud_binary_grid", "/static_map"},
+                 "/predicted_grid", "/v2x_grid", "/cloud_binary_grid", "/static_map"},
     "rviz/MarkerArray": {"/tracked_objects_markers", "/occupied_voxels"},
     "rviz/LaserScan": {"/scan", "/cloud_scan"},
     "rviz/PointCloud2": {"/points", "/carla/lidar/points", "/map_cloud"},
