@@ -2,6 +2,7 @@
 
 // STL
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 // ROS
@@ -64,6 +65,9 @@ std::string fromMapMetaData(const nav_msgs::OccupancyGrid& msg, GridGeometry& g)
     err << "resolution " << info.resolution << " is not positive";
   else if (info.width == 0 || info.height == 0)
     err << "empty grid (" << info.width << "x" << info.height << ")";
+  else if (info.width > static_cast<uint32_t>(std::numeric_limits<int>::max()) ||
+           info.height > static_cast<uint32_t>(std::numeric_limits<int>::max()))
+    err << "grid of " << info.width << "x" << info.height << " cells is too large";
   else if (msg.data.size() != expected)
     err << msg.data.size() << " cells for " << info.width << "x" << info.height << " (expected " << expected << ")";
   else if (std::abs(o.x) > 1e-6 || std::abs(o.y) > 1e-6 || std::abs(o.z) > 1e-6)
@@ -93,7 +97,7 @@ std::string validateXyzCloud(const sensor_msgs::PointCloud2& msg)
       found = true;
       if (f.datatype != sensor_msgs::PointField::FLOAT32 || f.count != 1)
         err << "field '" << name << "' is not a single float32; ";
-      else if (f.offset + 4 > msg.point_step)
+      else if (static_cast<uint64_t>(f.offset) + 4 > msg.point_step)  // 64 bit: an offset near 2^32 must not wrap
         err << "field '" << name << "' lies outside point_step " << msg.point_step << "; ";
     }
     if (!found)
