@@ -238,18 +238,21 @@ size_t DynamicOccupancyGrid::seedStatic(const GridGeometry& map, const int8_t* m
   const uint32_t stamp = update_id_ + 1;
   for (int y = 0; y < geometry_.height; ++y)
   {
-    const int my = static_cast<int>(std::floor(map.toGridY(geometry_.centreY(y))));
-    if (my < 0 || my >= map.height)
+    // Compared as doubles: a map of a tiny resolution or a far origin gives values no int holds.
+    const double fy = std::floor(map.toGridY(geometry_.centreY(y)));
+    if (!(fy >= 0.0 && fy < map.height))
       continue;
+    const int my = static_cast<int>(fy);
     for (int x = 0; x < geometry_.width; ++x)
     {
-      const int mx = static_cast<int>(std::floor(map.toGridX(geometry_.centreX(x))));
+      const double fx = std::floor(map.toGridX(geometry_.centreX(x)));
       const size_t cell = geometry_.linear(x, y);
       CellState& c = cells_[cell];
       // Seedable: never observed, or seeded before and not observed by a scan since.
       const bool from_prior_only = prior_update_[cell] != 0 && c.touched_in < prior_update_[cell];
-      if (mx < 0 || mx >= map.width || (c.observed && !from_prior_only))
+      if (!(fx >= 0.0 && fx < map.width) || (c.observed && !from_prior_only))
         continue;
+      const int mx = static_cast<int>(fx);
       const int v = map_cells[map.linear(mx, my)];
       if (v >= occupied_percent)
       {

@@ -9,6 +9,12 @@
 
 namespace v2x_perception
 {
+namespace
+{
+//! Cell coordinates beyond this magnitude are no cell of any grid (and would overflow an int).
+constexpr double kMaxCellCoordinate = 1e9;
+}  // namespace
+
 std::string ScanIntegratorParams::validate() const
 {
   if (!(no_return_clear_range_m >= 0.0) || !std::isfinite(no_return_clear_range_m))
@@ -58,6 +64,11 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
 
   grid.beginUpdate(scan.stamp_s);
   beams_.clear();
+  if (!(std::abs(sx) < kMaxCellCoordinate && std::abs(sy) < kMaxCellCoordinate))
+  {
+    stats.ignored = scan.count;  // a sensor this far from the grid: nothing to integrate
+    return stats;
+  }
   beams_.reserve(scan.count);
   // Beam directions by incremental rotation: one sin/cos per scan instead of per beam.
   const double a0 = pose.yaw + scan.angle_min;
@@ -79,9 +90,16 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
       ++stats.ignored;
       continue;
     }
+    const double ex = sx + r * c * inv_res, ey = sy + r * s * inv_res;
+    // An end point this far (a bogus range_max, a huge pose) is no cell of any grid, and its
+    // cast to int would be undefined.
+    if (r < hit_limit && !(std::abs(ex) < kMaxCellCoordinate && std::abs(ey) < kMaxCellCoordinate))
+    {
+      ++stats.ignored;
+      continue;
+    }
     if (r < hit_limit)
     {
-      const double ex = sx + r * c * inv_res, ey = sy + r * s * inv_res;
       const int cx = static_cast<int>(std::floor(ex)), cy = static_cast<int>(std::floor(ey));
       if (g.contains({ cx, cy }))
         grid.observeHit(g.linear(cx, cy));

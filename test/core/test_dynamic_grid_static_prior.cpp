@@ -113,3 +113,17 @@ TEST(DynamicGridStaticPrior, ANewerMapReseedsWhatOnlyThePriorSaw)
   EXPECT_EQ(g.staticBands()[table], 100) << "seeded free by the older map, never scanned: re-seeded";
   EXPECT_GT(g.totalBands()[scanned], 0) << "the scan's evidence stays";
 }
+
+TEST(DynamicGridStaticPrior, AMapWhoseCoordinatesNoIntHoldsSeedsNothing)
+{
+  // A tiny resolution (a corrupt map header): the grid's cell centres lie ~1e13 map cells away.
+  DynamicOccupancyGrid g(grid(), DynamicGridParams());
+  GridGeometry m = mapGeometry();
+  m.resolution_m = 1e-14;
+  m.origin_x_m = m.origin_y_m = -1e-13;
+  const auto cells = mapCells(mapGeometry());
+  EXPECT_EQ(g.seedStatic(m, cells.data()), 0u);
+  m = mapGeometry();
+  m.origin_x_m = m.origin_y_m = 1e12;  // far away, in the other direction
+  EXPECT_EQ(g.seedStatic(m, cells.data()), 0u);
+}

@@ -327,3 +327,20 @@ TEST(ScanIntegrator, fastPathGivesTheReferenceGridBitForBit)
   EXPECT_GT(structure, 100u);
   EXPECT_GT(fast.activeDynamicCells(), 0u);
 }
+
+TEST(ScanIntegrator, endPointsNoIntHoldsAreIgnoredNotCast)
+{
+  // A driver announcing range_max 3e38 with an echo at 1e37 m, and a pose far off the grid: no
+  // cell can be computed (the cast to int would be undefined); the beams are ignored, counted.
+  DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
+  ScanIntegrator integrator{ ScanIntegratorParams() };
+  const std::vector<float> ranges{ 1e37f, 1.0f };
+  LaserScanView scan = scanOf(ranges, 0.0, 0.1, 1.0);
+  scan.range_max = 3e38f;
+  ScanStats st = integrator.integrate(scan, Pose2D{ 0.01, 0.01, 0.0 }, grid);
+  EXPECT_EQ(st.ignored, 1u);
+  EXPECT_EQ(st.hits, 1u);
+  st = integrator.integrate(scanOf(ranges, 0.0, 0.1, 2.0), Pose2D{ 1e12, -1e12, 0.0 }, grid);
+  EXPECT_EQ(st.ignored, 2u);
+  EXPECT_EQ(st.hits, 0u);
+}

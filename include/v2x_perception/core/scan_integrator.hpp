@@ -36,7 +36,7 @@ struct ScanStats
 {
   size_t hits = 0;        //!< beams with an echo in [range_min, range_max)
   size_t no_return = 0;   //!< +inf or >= range_max: cleared up to the clearing range
-  size_t ignored = 0;     //!< NaN, -inf or below range_min
+  size_t ignored = 0;     //!< NaN, -inf or below range_min, or an end point absurdly far from the grid
   size_t hits_outside_grid = 0;
 };
 
