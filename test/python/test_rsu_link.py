@@ -32,6 +32,8 @@ def signer(directory, sid):
 
 
 def policy(keys, **kw):
+    # Started before NOW (and before every real time): no before_start rejects here.
+    kw.setdefault('started_ns', NOW - 60 * 10**9)
     return SecurityPolicy(security.TrustStore.load(keys[0]), **kw)
 
 

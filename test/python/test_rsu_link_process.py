@@ -35,6 +35,16 @@ def obu(directory, sid):
         security.private_key_path(directory, sid)), SecurityPolicy(security.TrustStore()))
 
 
+def wait_open(process, timeout_s=30.0):
+    """Wait until the child accepts what is stamped now: it rejects the first max_future_s
+    after its spawn as before_start (replays of what its predecessor accepted)."""
+    deadline = time.monotonic() + timeout_s
+    while time.time_ns() <= process.accepts_from_ns and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert time.time_ns() > process.accepts_from_ns
+    return process
+
+
 def batch(n, sid, seed):
     rng = np.random.default_rng(seed)
     return ObjectBatch(
@@ -76,13 +86,14 @@ def wait_for_restart(process, timeout_s=30.0):
         except RuntimeError:
             time.sleep(0.05)
     assert process.restarts == 1
+    wait_open(process)
 
 
 def test_lists_handed_over_in_order_and_rejections_counted(keys):
     endpoint = UdpEndpoint('127.0.0.1', 0)
     to = endpoint.address
-    receiver = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
-                               {MsgType.OBJECT_LIST_UP: LIST_HASH})
+    receiver = wait_open(LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                                     {MsgType.OBJECT_LIST_UP: LIST_HASH}))
     a, b, forger = obu(keys[0], 1), obu(keys[0], 2), obu(keys[1], 2)
     try:
         sent = {1: [], 2: []}
@@ -146,8 +157,8 @@ def test_lists_handed_over_in_order_and_rejections_counted(keys):
 def test_dead_child_is_restarted(keys):
     endpoint = UdpEndpoint('127.0.0.1', 0)
     to = endpoint.address
-    receiver = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
-                               {MsgType.OBJECT_LIST_UP: LIST_HASH})
+    receiver = wait_open(LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                                     {MsgType.OBJECT_LIST_UP: LIST_HASH}))
     a = obu(keys[0], 1)
     try:
         receiver.proc.kill()
@@ -186,8 +197,8 @@ def test_asked_ahead_and_again_gives_two_answers_each_time(keys):
     """The RSU's pattern: request() at the end of a cycle, collect() at the start of the next;
     both answers can be in the pipe at once."""
     endpoint = UdpEndpoint('127.0.0.1', 0)
-    receiver = LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
-                               {MsgType.OBJECT_LIST_UP: LIST_HASH})
+    receiver = wait_open(LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                                     {MsgType.OBJECT_LIST_UP: LIST_HASH}))
     try:
         for _ in range(20):
             receiver.request()
@@ -210,15 +221,17 @@ def receive_all(link, count, timeout_s=30.0):
 def rsu_link(keys):
     """The RSU's bound socket and a link process that signs with the RSU's key."""
     endpoint = UdpEndpoint('127.0.0.1', 0)
-    return endpoint, LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
-                                 {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
-                                 private_key=security.private_key_path(keys[0], RSU))
+    return endpoint, wait_open(LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                                           {MsgType.OBJECT_LIST_UP: LIST_HASH}, station_id=RSU,
+                                           private_key=security.private_key_path(keys[0], RSU)))
 
 
 def vehicle(keys, sid):
     """A vehicle's side of the link, trusting the RSU."""
+    # Started a minute ago: what the RSU sends from now on is not before_start.
     return SecureLink(UdpEndpoint('127.0.0.1', 0), sid, None,
-                      SecurityPolicy(security.TrustStore.load(keys[0]), own_station_id=sid))
+                      SecurityPolicy(security.TrustStore.load(keys[0]), own_station_id=sid,
+                                     started_ns=time.time_ns() - 60 * 10**9))
 
 
 def test_sends_are_signed_by_the_child_in_order(keys):

@@ -25,16 +25,28 @@ ROS: the payload is opaque bytes here.
 
 Receive-side checks (:class:`SecurityPolicy`), in order, each failure counted by its
 :class:`Reason`: size (oversized), framing (garbage, truncated, wrong_version, malformed,
-unknown_type), unsigned, unknown_station, forged, wrong_destination, stale (timestamp outside
-``[now - max_age, now + max_future]``), replayed (sequence seen, or older than the window).
-The signature is checked before the replay window is updated, so forged datagrams cannot
-poison a station's window.
+unknown_type), unsigned, unknown_station, wrong_destination, stale (timestamp outside
+``[now - max_age, now + max_future]``), before_start (timestamp before the receiver's start plus
+``max_future``, see below), replayed (sequence seen, or older than the window), forged. The cheap
+checks come first, so a replayed, stale or misaddressed datagram costs no signature verification;
+the replay window is tested before the signature and updated only after a valid one (RFC 4303
+section 3.4.3), so forged datagrams cannot poison a station's window.
+
+Restarts. The replay windows live in memory: a restarted receiver has none. So that it does not
+accept once more what its previous instance accepted, a receiver rejects every timestamp before
+``started_ns + max_future`` (``before_start``). The previous instance ended before this one
+started and accepted no timestamp later than its own clock plus ``max_future``, so nothing it
+accepted can pass; an allowance the other way (start minus a skew) would reopen exactly that
+window. The price: in the first ``max_future`` after a start (0.5 s by default) a sender loses its
+datagrams, all of them if its clock equals the receiver's, fewer the further its clock leads.
 """
 
 import dataclasses
 import enum
 import struct
 import threading
+import time
+from collections import OrderedDict
 from typing import Dict, Optional, Tuple
 
 from v2x_perception.rsu.security import SIGNATURE_BYTES, Signer, TrustStore, verify_signature
@@ -75,6 +87,7 @@ class Reason(str, enum.Enum):
     FORGED = 'forged'
     WRONG_DESTINATION = 'wrong_destination'
     STALE = 'stale'
+    BEFORE_START = 'before_start'  #: stamped before the receiver started (+ max_future)
     REPLAYED = 'replayed'
     BAD_PAYLOAD = 'bad_payload'  #: set by the ROS layer (type hash or deserialisation)
 
@@ -208,20 +221,34 @@ class SecurityPolicy:
     :param max_age_s: oldest accepted timestamp relative to the receiver's clock [s].
     :param max_future_s: how far a timestamp may be ahead of the receiver's clock [s].
     :param replay_window: sequence numbers of reordering tolerated per station.
+    :param started_ns: when this receiver started [ns since the epoch, receiver clock]; None:
+        now. Timestamps before ``started_ns + max_future_s`` are rejected as ``before_start``
+        (see the module doc): pass the start of the receiving process, not a later time.
+    :param max_unsigned_windows: replay windows kept for stations that sent unsigned datagrams
+        (``require_signature`` false: any id can come in); the least recently used one beyond
+        this is dropped and counted (``evicted_windows``). Signed stations have a window only
+        once authenticated, at most one per trusted key, and are never evicted.
     """
 
     def __init__(self, trust_store: TrustStore, own_station_id: int = 0,
                  require_signature: bool = True, max_age_s: float = 2.0,
-                 max_future_s: float = 0.5, replay_window: int = 256):
+                 max_future_s: float = 0.5, replay_window: int = 256,
+                 started_ns: Optional[int] = None, max_unsigned_windows: int = 1024):
         self.trust_store = trust_store
         self.own_station_id = own_station_id
         self.require_signature = require_signature
         self.max_age_ns = int(max_age_s * 1e9)
         self.max_future_ns = int(max_future_s * 1e9)
         self.replay_window = replay_window
+        self.started_ns = time.time_ns() if started_ns is None else int(started_ns)
+        #: The oldest timestamp accepted [ns since the epoch].
+        self.accepts_from_ns = self.started_ns + self.max_future_ns
+        self.max_unsigned_windows = max(1, int(max_unsigned_windows))
         self._windows: Dict[int, ReplayWindow] = {}
+        self._unsigned_windows: 'OrderedDict[int, ReplayWindow]' = OrderedDict()
         self._lock = threading.Lock()
         self.counters: Dict[str, int] = {r.value: 0 for r in Reason}
+        self.counters['evicted_windows'] = 0
 
     def count(self, reason: Reason):
         with self._lock:
@@ -234,24 +261,41 @@ class SecurityPolicy:
         return reason
 
     def _check(self, env: Envelope, now_ns: int) -> Reason:
-        if env.sig_alg == SIG_ALG_NONE:
+        signed = env.sig_alg != SIG_ALG_NONE
+        key = None
+        if not signed:
             if self.require_signature:
                 return Reason.UNSIGNED
         else:
             key = self.trust_store.get(env.station_id)
             if key is None:
                 return Reason.UNKNOWN_STATION
-            if not verify_signature(key, env.signed_bytes, env.signature):
-                return Reason.FORGED
+        # The cheap checks before the signature (a replay costs no verification).
         if self.own_station_id and env.destination_id not in (0, self.own_station_id):
             return Reason.WRONG_DESTINATION
         age = now_ns - env.timestamp_ns
         if age > self.max_age_ns or -age > self.max_future_ns:
             return Reason.STALE
+        if env.timestamp_ns < self.accepts_from_ns:
+            return Reason.BEFORE_START
+        windows = self._windows if signed else self._unsigned_windows
         with self._lock:
-            window = self._windows.setdefault(env.station_id, ReplayWindow(self.replay_window))
-            if not window.check(env.sequence):
+            window = windows.get(env.station_id)
+            if window is not None and not window.check(env.sequence):
                 return Reason.REPLAYED
+        if signed and not verify_signature(key, env.signed_bytes, env.signature):
+            return Reason.FORGED
+        with self._lock:  # tested again: another thread may have taken the number meanwhile
+            window = windows.get(env.station_id)
+            if window is None:
+                window = windows[env.station_id] = ReplayWindow(self.replay_window)
+                if not signed and len(windows) > self.max_unsigned_windows:
+                    windows.popitem(last=False)
+                    self.counters['evicted_windows'] += 1
+            elif not window.check(env.sequence):
+                return Reason.REPLAYED
+            if not signed:
+                windows.move_to_end(env.station_id)
             window.record(env.sequence)
         return Reason.ACCEPTED
 

@@ -28,8 +28,9 @@ the others count as ``superseded_lists``): ``parsed`` is the :class:`~.compact_c
 an object list, whose rows follow the previous lists' in ``columns``, None for other types, whose
 payloads stay in the envelopes; then the child's counters (security checks, and the sends:
 ``sent_datagrams``, ``sent_bytes``, ``send_errors``, ``send_failures``, ``segmented_lists``) and up
-to one ``(reason, detail, address)`` per rejection reason and one ``('send_failure', detail,
-address)`` since the last answer.
+to one ``(reason, detail, address)`` per rejection reason, one ``('send_failure', detail,
+address)`` and one ``('receive_error', detail, address)`` (a received message whose handling
+raised: counted in ``receive_errors``, the child goes on) since the last answer.
 """
 
 import fcntl
@@ -94,6 +95,7 @@ class LinkProcess:
                        'station_id': int(station_id), 'private_key': private_key}
         self.restarts = 0
         self.proc = None
+        self._max_future_ns = int(float(policy.get('max_future_s', 0.5)) * 1e9)
         self.closed = False
         self._pending = 0  # requests not answered yet
         self._down_since = None  # monotonic time the child was found dead, None while up
@@ -102,6 +104,9 @@ class LinkProcess:
 
     def _start(self):
         self._pending = 0
+        # The child's replay windows start empty: it rejects what was stamped before it was
+        # spawned (+ max_future_s), which its predecessor may have accepted.
+        self.config['started_ns'] = time.time_ns()
         package_root = os.path.dirname(os.path.dirname(os.path.dirname(
             os.path.abspath(__file__))))
         env = dict(os.environ)
@@ -118,6 +123,12 @@ class LinkProcess:
                 fcntl.fcntl(pipe.fileno(), _F_SETPIPE_SZ, PIPE_BYTES)
             except OSError:  # above /proc/sys/fs/pipe-max-size: the default buffer works too
                 pass
+
+    @property
+    def accepts_from_ns(self) -> int:
+        """The oldest timestamp the current child accepts [ns since the epoch]: the time it
+        was spawned plus ``max_future_s`` (``before_start`` rejects)."""
+        return self.config['started_ns'] + self._max_future_ns
 
     def _write(self, *parts: bytes) -> bool:
         with self._write_lock:
@@ -274,7 +285,9 @@ def serve(config: Dict, requests, answers):
     from v2x_perception.rsu import compact_codec
 
     store = TrustStore.load(config['trust_store']) if config['trust_store'] else TrustStore()
-    policy = SecurityPolicy(store, **config['policy'])
+    # Started when the parent spawned this child, not when it got here: datagrams stamped in
+    # between wait in the socket and are new (see envelope's module doc on restarts).
+    policy = SecurityPolicy(store, started_ns=config.get('started_ns'), **config['policy'])
     endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
     signer = Signer.from_file(config['private_key']) if config.get('private_key') else None
     link = SecureLink(endpoint, config.get('station_id', 0), signer, policy, config['max_bytes'])
@@ -284,6 +297,7 @@ def serve(config: Dict, requests, answers):
     others: List[Tuple] = []
     rejects: Dict[str, Tuple[str, str, Tuple]] = {}
     superseded = 0
+    receive_errors = 0  # received lists whose handling raised (counted, the child goes on)
     send_failures = 0
     segmented = 0  # object lists sent in more than one datagram
 
@@ -334,7 +348,11 @@ def serve(config: Dict, requests, answers):
         items = others + list(held.values())
         held, others = {}, []
         counters = policy.snapshot()
-        counters.update(incomplete_lists=link.assembler.incomplete, superseded_lists=superseded,
+        counters.update(incomplete_lists=link.assembler.incomplete,
+                        expired_lists=link.assembler.expired,
+                        over_budget_lists=link.assembler.over_budget,
+                        receive_errors=link.receive_errors + receive_errors,
+                        superseded_lists=superseded,
                         sent_datagrams=link.sent_datagrams, sent_bytes=link.sent_bytes,
                         send_errors=link.send_errors, send_failures=send_failures,
                         segmented_lists=segmented)
@@ -426,22 +444,28 @@ def serve(config: Dict, requests, answers):
             polled = time.monotonic()
             # A few datagrams at a time (~0.3 ms each), so a request is answered within ~1 ms.
             for envelopes, addr in link.poll(0.0, on_reject, max_datagrams=4):
-                item = take(envelopes, addr)
-                if item is None:
-                    continue
-                # Of an object list only the newest per station matters to a cycle (the RSU
-                # keeps one list per station): an older one is superseded and not handed over.
-                key = (envelopes[0].station_id, int(envelopes[0].msg_type))
-                kept = held.get(key)
-                if item[2] is not None and kept is not None:
-                    superseded += 1
-                    if stamp(kept[2]) > stamp(item[2]):
+                try:  # nothing a sender puts in a list may end the child
+                    item = take(envelopes, addr)
+                    if item is None:
                         continue
-                    held[key] = item
-                elif item[2] is not None:
-                    held[key] = item
-                else:  # other messages are handed over one by one
-                    others.append(item)
+                    # Of an object list only the newest per station matters to a cycle (the
+                    # RSU keeps one list per station): an older one is superseded and not
+                    # handed over.
+                    key = (envelopes[0].station_id, int(envelopes[0].msg_type))
+                    kept = held.get(key)
+                    if item[2] is not None and kept is not None:
+                        superseded += 1
+                        if stamp(kept[2]) > stamp(item[2]):
+                            continue
+                        held[key] = item
+                    elif item[2] is not None:
+                        held[key] = item
+                    else:  # other messages are handed over one by one
+                        others.append(item)
+                except Exception as e:
+                    receive_errors += 1
+                    rejects['receive_error'] = ('receive_error', '%s: %s' % (
+                        type(e).__name__, e), addr)
 
 
 def main(argv: Optional[List[str]] = None):

@@ -151,6 +151,9 @@ class LinkNode:
                     if reason == 'send_failure':
                         rospy.logwarn_throttle(5.0, '%s: cannot send to %s: %s' % (
                             self.name, addr, detail))
+                    elif reason not in Reason._value2member_map_:  # receive_error
+                        rospy.logerr_throttle(5.0, '%s: %s from %s: %s' % (
+                            self.name, reason, addr, detail))
                     else:
                         self._on_reject(Reason(reason), detail, addr)
                 lists = [(e, p) for e, _, p in items if p is not None]
@@ -307,6 +310,9 @@ class LinkNode:
     def counters(self):
         c = self.policy.snapshot()
         c.update(incomplete_lists=self.link.assembler.incomplete,
+                 expired_lists=self.link.assembler.expired,
+                 over_budget_lists=self.link.assembler.over_budget,
+                 receive_errors=self.link.receive_errors,
                  sent_datagrams=self.link.sent_datagrams, sent_bytes=self.link.sent_bytes,
                  send_errors=self.link.send_errors)
         with self._lock:

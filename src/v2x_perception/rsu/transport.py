@@ -10,6 +10,7 @@ import select
 import socket
 import threading
 import time
+from collections import OrderedDict
 from typing import Callable, Dict, List, Optional, Tuple
 
 from v2x_perception.rsu.envelope import (OVERHEAD_BYTES, UDP_MAX_BYTES, Envelope, Reason,
@@ -85,34 +86,117 @@ class UdpEndpoint:
             pass
 
 
+class _Pending:
+    """The segments of one list received so far."""
+
+    __slots__ = ('created', 'parts', 'bytes')
+
+    def __init__(self, created: float):
+        self.created = created
+        self.parts: Dict[int, Envelope] = {}
+        self.bytes = 0
+
+
 class SegmentAssembler:
     """Reassembles lists that were split into segments.
 
-    The segments of one list carry consecutive sequence numbers, so ``sequence - segment``
-    identifies the list. Incomplete lists are dropped once ``max_pending`` newer lists of the
-    same (station, type) are in progress; :attr:`incomplete` counts them.
+    The segments of one list carry consecutive sequence numbers and the same segment count, so
+    ``(sequence - segment, segment_count)`` identifies the list; it is complete when every index
+    ``0 .. segment_count-1`` is there (segments that claim another count belong to another list,
+    never to this one). Incomplete lists are dropped, each counted once:
+
+    * once ``max_pending`` newer lists of the same (station, type) are in progress
+      (:attr:`incomplete`);
+    * once older than ``max_age_s`` (:attr:`expired`);
+    * the oldest lists of a station once its pending payload bytes exceed
+      ``max_station_bytes``, and the oldest of all once all pending payload bytes exceed
+      ``max_total_bytes`` (:attr:`over_budget`); a list larger than the budget never completes.
+
+    Pending segments keep only their payload and metadata (the signed bytes and the signature,
+    a second copy, are dropped once authenticated).
+
+    :param clock: monotonic time source [s]; injectable for tests.
     """
 
-    def __init__(self, max_pending: int = 4):
+    def __init__(self, max_pending: int = 4, max_station_bytes: int = 8 << 20,
+                 max_total_bytes: int = 64 << 20, max_age_s: float = 1.0,
+                 clock: Callable[[], float] = time.monotonic):
         self.max_pending = max_pending
+        self.max_station_bytes = max_station_bytes
+        self.max_total_bytes = max_total_bytes
+        self.max_age_s = max_age_s
+        self.clock = clock
         self.incomplete = 0
-        self._pending: Dict[Tuple[int, int], Dict[int, Dict[int, Envelope]]] = {}
+        self.expired = 0
+        self.over_budget = 0
+        self.pending_bytes = 0
+        # (station, type, first sequence, count) -> segments, oldest first
+        self._lists: 'OrderedDict[Tuple[int, int, int, int], _Pending]' = OrderedDict()
+        self._station_bytes: Dict[int, int] = {}
+
+    def _drop(self, key: Tuple[int, int, int, int]):
+        pending = self._lists.pop(key)
+        self.pending_bytes -= pending.bytes
+        left = self._station_bytes[key[0]] - pending.bytes
+        if left > 0:
+            self._station_bytes[key[0]] = left
+        else:
+            del self._station_bytes[key[0]]
+
+    def expire(self, now: Optional[float] = None):
+        """Drop (and count) the lists older than ``max_age_s``."""
+        now = self.clock() if now is None else now
+        while self._lists:
+            key, pending = next(iter(self._lists.items()))
+            if now - pending.created <= self.max_age_s:
+                break
+            self._drop(key)
+            self.expired += 1
+
+    @property
+    def pending_lists(self) -> int:
+        return len(self._lists)
 
     def add(self, env: Envelope) -> Optional[List[Envelope]]:
         """Add an accepted envelope; returns all segments of its list once complete, else None."""
+        if not 0 <= env.segment < env.segment_count:
+            raise ValueError('segment %d of %d' % (env.segment, env.segment_count))
         if env.segment_count == 1:
             return [env]
-        key = (env.station_id, int(env.msg_type))
-        lists = self._pending.setdefault(key, {})
-        base = env.sequence - env.segment
-        parts = lists.setdefault(base, {})
-        parts[env.segment] = env
-        if len(parts) == env.segment_count:
-            del lists[base]
-            return [parts[i] for i in range(env.segment_count)]
-        while len(lists) > self.max_pending:
-            del lists[min(lists)]
-            self.incomplete += 1
+        now = self.clock()
+        self.expire(now)
+        station = env.station_id
+        key = (station, int(env.msg_type), env.sequence - env.segment, env.segment_count)
+        pending = self._lists.get(key)
+        if pending is None:
+            pending = self._lists[key] = _Pending(now)
+            same = [k for k in self._lists if k[:2] == key[:2]]
+            while len(same) > self.max_pending:  # the lowest sequence is the oldest list
+                oldest = min(same, key=lambda k: k[2])
+                same.remove(oldest)
+                self._drop(oldest)
+                self.incomplete += 1
+            if key not in self._lists:
+                return None
+        env.signed_bytes = env.signature = b''  # authenticated: the payload is enough
+        size = len(env.payload)
+        old = pending.parts.get(env.segment)
+        grow = size - (len(old.payload) if old is not None else 0)
+        pending.parts[env.segment] = env
+        pending.bytes += grow
+        self.pending_bytes += grow
+        self._station_bytes[station] = self._station_bytes.get(station, 0) + grow
+        while self._station_bytes.get(station, 0) > self.max_station_bytes:
+            self._drop(next(k for k in self._lists if k[0] == station))
+            self.over_budget += 1
+        while self.pending_bytes > self.max_total_bytes:
+            self._drop(next(iter(self._lists)))
+            self.over_budget += 1
+        if key not in self._lists:
+            return None
+        if len(pending.parts) == env.segment_count:  # indices are < count: all of them
+            self._drop(key)
+            return [pending.parts[i] for i in range(env.segment_count)]
         return None
 
 
@@ -143,6 +227,7 @@ class SecureLink:
         self.sent_datagrams = 0
         self.sent_bytes = 0
         self.send_errors = 0
+        self.receive_errors = 0  # datagrams whose handling raised (a bug, never the caller's)
 
     @property
     def max_payload_bytes(self) -> int:
@@ -207,18 +292,23 @@ class SecureLink:
         """
         out = []
         deadline = time.monotonic() + timeout_s
+        self.assembler.expire()
         for _ in range(max_datagrams):
             remaining = deadline - time.monotonic() if not out else 0.0
             got = self.endpoint.recv(remaining)
             if got is None:
                 break
             data, addr = got
-            reason, env, detail = self.policy.receive(data, self.clock_ns(), self.max_bytes)
-            if env is None:
-                if on_reject is not None:
-                    on_reject(reason, detail, addr)
+            try:  # whatever a datagram holds, it must not end the receiver: counted
+                reason, env, detail = self.policy.receive(data, self.clock_ns(), self.max_bytes)
+                if env is None:
+                    if on_reject is not None:
+                        on_reject(reason, detail, addr)
+                    continue
+                segments = self.assembler.add(env)
+            except Exception:
+                self.receive_errors += 1
                 continue
-            segments = self.assembler.add(env)
             if segments is not None:
                 out.append((segments, addr))
         return out
