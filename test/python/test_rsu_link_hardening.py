@@ -2,7 +2,11 @@
 headers that disagree, replays after a receiver restart, unsigned station ids without bound,
 pending segments without a budget, and signature verifications spent on replays."""
 
+import os
 import random
+import shutil
+import signal
+import socket
 import time
 
 import numpy as np
@@ -11,7 +15,9 @@ import pytest
 from v2x_perception.rsu import compact_codec, envelope, security
 from v2x_perception.rsu.envelope import Envelope, MsgType, Reason, SecurityPolicy, encode
 from v2x_perception.rsu.link_process import LinkProcess
-from v2x_perception.rsu.transport import SecureLink, SegmentAssembler, UdpEndpoint
+from v2x_perception.rsu.multimaster import DEVEL_SETUP, Harness, free_port
+from v2x_perception.rsu.transport import (SEGMENT_COST_BYTES, SecureLink, SegmentAssembler,
+                                          UdpEndpoint)
 
 NOW = 1_700_000_000 * 10**9
 STARTED = NOW - 60 * 10**9
@@ -262,6 +268,12 @@ def test_pending_segments_have_a_total_budget():
             a.add(env(sid=sid, seq=i, segment=i, segment_count=11, payload=payload))
         assert a.pending_bytes <= 3 << 20
     assert a.over_budget > 0
+    # Empty segments of many stations (unsigned ids) are charged too: their number is bounded.
+    a = SegmentAssembler(max_total_bytes=1 << 20)
+    for sid in range(20_000):
+        a.add(env(sid=sid, seq=1, segment=0, segment_count=2, payload=b''))
+    assert a.pending_lists <= (1 << 20) // SEGMENT_COST_BYTES
+    assert a.over_budget == 20_000 - a.pending_lists
 
 
 def test_pending_segments_expire():
@@ -344,3 +356,72 @@ def test_a_datagram_whose_handling_raises_is_counted(keys):
     finally:
         rx.endpoint.close()
         tx.endpoint.close()
+
+
+@pytest.mark.skipif(not os.path.exists(DEVEL_SETUP) or
+                    not shutil.which('rosmaster', path='/usr/bin'),
+                    reason='needs the built workspace (make build) and rosmaster')
+def test_restarted_obu_link_node_rejects_a_replay(keys, tmp_path):
+    """The rospy node: obu_link_node accepts an advisory, is killed and started again on the
+    same port; the captured advisory (well within max_age_s) is rejected as before_start, a
+    fresh one is accepted."""
+    from v2x_perception.msg import Advisory
+    from v2x_perception.rsu.ros_link import serialize, type_hash
+
+    h = Harness(str(tmp_path))
+    raw = UdpEndpoint('127.0.0.1', 0)
+    s = signer(keys, RSU)
+    port = free_port(socket.SOCK_DGRAM)
+
+    def advisory():
+        return encode(Envelope(msg_type=MsgType.ADVISORY, station_id=RSU,
+                               sequence=time.time_ns() // 1000, timestamp_ns=time.time_ns(),
+                               payload=serialize(Advisory(station_id=1)), destination_id=1,
+                               type_hash=type_hash(Advisory)), s)
+
+    def start(uri, rsu_port):
+        return h.node('obu_link_node', 'obu_link', uri, {
+            'station_id': 1, 'rsu_address': '127.0.0.1', 'rsu_port': rsu_port,
+            'rsu_station_id': RSU, 'bind_address': '127.0.0.1', 'port': port,
+            'trust_store': keys, 'max_age_s': 60.0, 'max_future_s': 0.1,
+            # The first diagnostics come a period after the policy started: past max_future_s.
+            'diagnostics_period_s': 0.5})
+
+    def wait_diag(rsu_port, done, timeout_s=60.0):
+        """The node's diagnostics values once ``done(values)`` (the node started with
+        ``rsu_port``: its status names it)."""
+        values = None
+        for rec in h.records(timeout_s):
+            if rec['probe'] != 'probe':
+                continue
+            for status in rec['status']:
+                v = status['values']
+                if v.get('rsu') == '127.0.0.1:%d' % rsu_port:
+                    values = v
+            if values is not None and done(values):
+                return values
+        h.check_alive()
+        raise AssertionError('node diagnostics %s\n%s' % (values, h.log_tails()))
+
+    try:
+        uri = h.master()
+        h.probe('probe', uri, [('/diagnostics', 'DiagnosticArray')])
+        first = start(uri, 1)
+        wait_diag(1, lambda v: True)  # up (and past its start's max_future_s)
+        captured = advisory()
+        raw.send(captured, ('127.0.0.1', port))
+        wait_diag(1, lambda v: int(v['messages_received']) == 1)
+        os.kill(first.pid, signal.SIGKILL)
+        first.wait(timeout=10.0)
+        start(uri, 2)
+        wait_diag(2, lambda v: True)
+        raw.send(captured, ('127.0.0.1', port))
+        values = wait_diag(2, lambda v: int(v['before_start']) == 1)
+        assert int(values['accepted']) == 0
+        raw.send(advisory(), ('127.0.0.1', port))
+        values = wait_diag(2, lambda v: int(v['messages_received']) == 1)
+        assert int(values['accepted']) == 1 and int(values['before_start']) == 1
+        assert int(values.get('replayed', 0)) == 0
+    finally:
+        h.close()
+        raw.close()

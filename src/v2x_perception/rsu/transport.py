@@ -86,6 +86,10 @@ class UdpEndpoint:
             pass
 
 
+#: What a pending segment is charged besides its payload (the envelope object) [bytes].
+SEGMENT_COST_BYTES = 256
+
+
 class _Pending:
     """The segments of one list received so far."""
 
@@ -108,8 +112,9 @@ class SegmentAssembler:
     * once ``max_pending`` newer lists of the same (station, type) are in progress
       (:attr:`incomplete`);
     * once older than ``max_age_s`` (:attr:`expired`);
-    * the oldest lists of a station once its pending payload bytes exceed
-      ``max_station_bytes``, and the oldest of all once all pending payload bytes exceed
+    * the oldest lists of a station once its pending bytes (payloads, plus
+      :data:`SEGMENT_COST_BYTES` per segment for the rest) exceed ``max_station_bytes``, and
+      the oldest of all once all pending bytes (:attr:`pending_bytes`) exceed
       ``max_total_bytes`` (:attr:`over_budget`); a list larger than the budget never completes.
 
     Pending segments keep only their payload and metadata (the signed bytes and the signature,
@@ -132,16 +137,19 @@ class SegmentAssembler:
         self.pending_bytes = 0
         # (station, type, first sequence, count) -> segments, oldest first
         self._lists: 'OrderedDict[Tuple[int, int, int, int], _Pending]' = OrderedDict()
+        # station -> its lists' keys, oldest first (a few: max_pending + 1 per type)
+        self._by_station: Dict[int, 'OrderedDict[Tuple[int, int, int, int], None]'] = {}
         self._station_bytes: Dict[int, int] = {}
 
     def _drop(self, key: Tuple[int, int, int, int]):
         pending = self._lists.pop(key)
+        station = key[0]
+        keys = self._by_station[station]
+        del keys[key]
         self.pending_bytes -= pending.bytes
-        left = self._station_bytes[key[0]] - pending.bytes
-        if left > 0:
-            self._station_bytes[key[0]] = left
-        else:
-            del self._station_bytes[key[0]]
+        self._station_bytes[station] -= pending.bytes
+        if not keys:
+            del self._by_station[station], self._station_bytes[station]
 
     def expire(self, now: Optional[float] = None):
         """Drop (and count) the lists older than ``max_age_s``."""
@@ -161,6 +169,7 @@ class SegmentAssembler:
         """Add an accepted envelope; returns all segments of its list once complete, else None."""
         if not 0 <= env.segment < env.segment_count:
             raise ValueError('segment %d of %d' % (env.segment, env.segment_count))
+        env.signed_bytes = env.signature = b''  # authenticated: the payload is enough
         if env.segment_count == 1:
             return [env]
         now = self.clock()
@@ -170,7 +179,10 @@ class SegmentAssembler:
         pending = self._lists.get(key)
         if pending is None:
             pending = self._lists[key] = _Pending(now)
-            same = [k for k in self._lists if k[:2] == key[:2]]
+            keys = self._by_station.setdefault(station, OrderedDict())
+            keys[key] = None
+            self._station_bytes.setdefault(station, 0)
+            same = [k for k in keys if k[:2] == key[:2]]
             while len(same) > self.max_pending:  # the lowest sequence is the oldest list
                 oldest = min(same, key=lambda k: k[2])
                 same.remove(oldest)
@@ -178,16 +190,15 @@ class SegmentAssembler:
                 self.incomplete += 1
             if key not in self._lists:
                 return None
-        env.signed_bytes = env.signature = b''  # authenticated: the payload is enough
-        size = len(env.payload)
         old = pending.parts.get(env.segment)
-        grow = size - (len(old.payload) if old is not None else 0)
+        grow = len(env.payload) + SEGMENT_COST_BYTES - (
+            len(old.payload) + SEGMENT_COST_BYTES if old is not None else 0)
         pending.parts[env.segment] = env
         pending.bytes += grow
         self.pending_bytes += grow
-        self._station_bytes[station] = self._station_bytes.get(station, 0) + grow
+        self._station_bytes[station] += grow
         while self._station_bytes.get(station, 0) > self.max_station_bytes:
-            self._drop(next(k for k in self._lists if k[0] == station))
+            self._drop(next(iter(self._by_station[station])))
             self.over_budget += 1
         while self.pending_bytes > self.max_total_bytes:
             self._drop(next(iter(self._lists)))
