@@ -8,6 +8,14 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 add_compile_options(-Wall -Wextra)
 
+# AddressSanitizer + UndefinedBehaviorSanitizer for the C++ (README "Sanitizers"):
+#   catkin_make -DV2X_SANITIZE=ON ... in a workspace of its own (tools/run-sanitizers).
+option(V2X_SANITIZE "build with -fsanitize=address,undefined" OFF)
+if(V2X_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 set(CATKIN_COMPONENTS
   roscpp nodelet pluginlib message_generation std_msgs geometry_msgs sensor_msgs nav_msgs
   visualization_msgs tf2 tf2_ros tf2_eigen tf2_geometry_msgs pcl_conversions)

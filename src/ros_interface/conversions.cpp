@@ -119,6 +119,14 @@ void toPclCloud(const sensor_msgs::PointCloud2& msg, const geometry_msgs::Transf
                 pcl::PointCloud<pcl::PointXYZ>& cloud)
 {
   pcl::PointCloud<pcl::PointXYZ> raw;
+  // pcl 1.13's fromPCLPointCloud2 takes &cloud[0] of an empty cloud (UBSan: reference binding
+  // to null): an empty cloud is converted here.
+  if (static_cast<uint64_t>(msg.width) * msg.height == 0)
+  {
+    cloud.clear();
+    cloud.header.frame_id = msg.header.frame_id;
+    return;
+  }
   pcl::fromROSMsg(msg, raw);
   const Eigen::Affine3f t(tf2::transformToEigen(transform).matrix().cast<float>());
   pcl::transformPointCloud(raw, cloud, t);

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include <nav_msgs/OccupancyGrid.h>
@@ -88,4 +89,24 @@ TEST(FromMapMetaData, sizesNoIntHoldsAreRejectedBeforeAnyCast)
   EXPECT_EQ(fromMapMetaData(g, geometry), "");
   EXPECT_EQ(geometry.width, 2);
   EXPECT_EQ(geometry.height, 3);
+}
+
+TEST(ToPclCloud, anEmptyCloudGivesAnEmptyCloudAndPointsAreTransformed)
+{
+  sensor_msgs::PointCloud2 c = xyzCloud(0);
+  geometry_msgs::Transform t;
+  t.rotation.w = 1.0;
+  t.translation.x = 1.0;
+  pcl::PointCloud<pcl::PointXYZ> out;
+  out.push_back(pcl::PointXYZ(9.f, 9.f, 9.f));
+  toPclCloud(c, t, out);  // UBSan: pcl itself would bind a reference to element 0 of nothing
+  EXPECT_EQ(out.size(), 0u);
+  c = xyzCloud(1);
+  const float p[3] = { 0.5f, -1.f, 2.f };
+  std::memcpy(c.data.data(), p, sizeof(p));
+  toPclCloud(c, t, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_FLOAT_EQ(out[0].x, 1.5f);
+  EXPECT_FLOAT_EQ(out[0].y, -1.f);
+  EXPECT_FLOAT_EQ(out[0].z, 2.f);
 }
