@@ -152,6 +152,21 @@ def test_station_store_expiry_and_reordering():
     assert store.expire(102.0) == [2] and len(store.all_objects()) == 0
 
 
+def test_station_address_moves_only_with_a_newer_sequence():
+    """A captured uplink whose original was lost passes the replay window; re-sent from elsewhere
+    with its older sequence it must not redirect the station's advisories (issue 18)."""
+    store = StationStore(expiry_s=10.0)
+    ego = EgoState(position=(0, 0))
+    here, there = ('10.0.0.5', 5000), ('10.9.9.9', 6666)
+    store.update(1, 10.0, ego, ObjectBatch.empty(), 100.0, here, sequence=500)
+    store.update(1, 10.1, ego, ObjectBatch.empty(), 100.1, there, sequence=400)   # older datagram
+    assert store.entries[1].address == here and store.address_kept == 1
+    store.update(1, 10.2, ego, ObjectBatch.empty(), 100.2, None, sequence=600)    # no address given
+    assert store.entries[1].address == here
+    store.update(1, 10.3, ego, ObjectBatch.empty(), 100.3, there, sequence=700)   # the vehicle moved
+    assert store.entries[1].address == there and store.entries[1].address_sequence == 700
+
+
 def test_empty_and_single():
     f = Fuser()
     assert len(f.fuse(ObjectBatch.empty(), 1.0).batch) == 0

@@ -933,6 +933,8 @@ class StationEntry:
     ego: EgoState
     objects: ObjectBatch
     address: Optional[Tuple[str, int]] = None
+    #: Link sequence of the datagram that set ``address`` (-1: none).
+    address_sequence: int = -1
 
 
 class StationStore:
@@ -947,18 +949,28 @@ class StationStore:
         self.entries: Dict[int, StationEntry] = {}
         self.expired = 0
         self.out_of_order = 0
+        self.address_kept = 0  # a list from another address with an older sequence: address kept
         self._cache = None  # (include_ego, entries, batch) of the last all_objects()
 
     def update(self, station_id: int, stamp_s: float, ego: EgoState, objects: ObjectBatch,
-               received_s: float, address=None) -> bool:
-        """Store a list; False if it is older than the one held."""
+               received_s: float, address=None, sequence: int = -1) -> bool:
+        """Store a list; False if it is older than the one held.
+
+        The station's reply address moves only with a datagram of a newer link ``sequence`` than
+        the one that set it: an older datagram (an uplink whose original was lost, captured and
+        re-sent from elsewhere) passes the replay window, but must not redirect the station's
+        advisories."""
         old = self.entries.get(station_id)
         if old is not None and stamp_s < old.stamp_s:
             self.out_of_order += 1
             return False
+        addr, addr_seq = (old.address, old.address_sequence) if old else (None, -1)
+        if address is not None and (addr is None or sequence > addr_seq):
+            addr, addr_seq = address, sequence
+        elif address is not None and address != addr:
+            self.address_kept += 1
         self.entries[station_id] = StationEntry(station_id, stamp_s, received_s, ego, objects,
-                                                address if address is not None else
-                                                (old.address if old else None))
+                                                addr, addr_seq)
         return True
 
     def expire(self, now_s: float) -> List[int]:

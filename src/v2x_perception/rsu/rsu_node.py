@@ -117,7 +117,8 @@ class RsuNode:
                                    'by %d; using %d' % (olist.station_id, sid, sid))
         with self._lock:  # the objects' station column is already the envelope's id
             self.store.update(sid, olist.stamp_s, olist.ego, olist.objects,
-                              rospy.Time.now().to_sec(), addr)
+                              rospy.Time.now().to_sec(), addr,
+                              max(e.sequence for e in envelopes))
 
     def _range(self, sid):
         return self.ranges.get(sid, self.default_range)
@@ -232,9 +233,10 @@ class RsuNode:
         with self._lock:
             stations = sorted(self.store.entries)
             expired, ooo = self.store.expired, self.store.out_of_order
+            kept = self.store.address_kept
         return {'stations': ' '.join(str(s) for s in stations) or '-',
                 'station_count': len(stations), 'expired_stations': expired,
-                'out_of_order_lists': ooo, 'cycles': self.cycles,
+                'out_of_order_lists': ooo, 'address_kept': kept, 'cycles': self.cycles,
                 'sent_object_lists': self.sent_lists, 'missed_cycles': self.missed_cycles,
                 'last_cycle_ms': '%.1f' % self.last_cycle_ms}
 
