@@ -3,7 +3,8 @@
      south kerb hides the waiting pedestrian from vehicle 1, which learns of it from the RSU:
        rostopic echo /vehicle1/rsu/objects   /vehicle1/rsu/advisory   /rsu/signal_state
      Keys are generated at demo time (never committed):
-       v2x_keygen -d /tmp/v2x_demo_keys 1000 1 2 3
+       v2x_keygen -d /tmp/v2x_demo_keys 1000 1 2 3, with its trust-yaml option writing
+       /tmp/v2x_demo_keys/trust.yaml (the public keys only: the trust store of every node)
        roslaunch v2x_perception v2x_demo.launch keys:=/tmp/v2x_demo_keys
      scripts/v2x_demo runs the same scene with a separate ROS master per station. -->
 <launch>
@@ -16,7 +17,7 @@
     <arg name="bind_address" value="127.0.0.1"/>
     <arg name="port" value="$(arg port)"/>
     <arg name="private_key" value="$(arg keys)/station_1000.key.pem"/>
-    <arg name="trust_store" value="$(arg keys)"/>
+    <arg name="trust_store" value="$(arg keys)/trust.yaml"/>
   </include>
 
   <group ns="vehicle1">
@@ -25,7 +26,7 @@
       <arg name="rsu_port" value="$(arg port)"/>
       <arg name="bind_address" value="127.0.0.1"/>
       <arg name="private_key" value="$(arg keys)/station_1.key.pem"/>
-      <arg name="trust_store" value="$(arg keys)"/>
+      <arg name="trust_store" value="$(arg keys)/trust.yaml"/>
     </include>
     <node pkg="v2x_perception" type="synthetic_obu" name="perception" output="screen">
       <param name="vehicle_index" value="0"/>
@@ -42,7 +43,7 @@
       <arg name="rsu_port" value="$(arg port)"/>
       <arg name="bind_address" value="127.0.0.1"/>
       <arg name="private_key" value="$(arg keys)/station_2.key.pem"/>
-      <arg name="trust_store" value="$(arg keys)"/>
+      <arg name="trust_store" value="$(arg keys)/trust.yaml"/>
     </include>
     <node pkg="v2x_perception" type="synthetic_obu" name="perception" output="screen">
       <param name="vehicle_index" value="1"/>
@@ -59,7 +60,7 @@
       <arg name="rsu_port" value="$(arg port)"/>
       <arg name="bind_address" value="127.0.0.1"/>
       <arg name="private_key" value="$(arg keys)/station_3.key.pem"/>
-      <arg name="trust_store" value="$(arg keys)"/>
+      <arg name="trust_store" value="$(arg keys)/trust.yaml"/>
     </include>
     <node pkg="v2x_perception" type="synthetic_obu" name="perception" output="screen">
       <param name="vehicle_index" value="2"/>

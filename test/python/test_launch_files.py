@@ -194,3 +194,20 @@ def test_required_args_get_a_placeholder(tmp_path):
     (case,) = launch_cases(path)
     assert check_launch(case.path, case.args) == []
     assert kinds(check_launch(path, {})) == [LOAD_ERROR]      # really required
+
+
+def test_demo_launch_trust_stores_hold_public_keys_only():
+    """No node of v2x_demo.launch gets the key directory (every station's private key) as its
+    trust store: the keygen's public-key YAML instead (issue 18)."""
+    from v2x_perception.launch_check import load_config
+    config = load_config(os.path.join(REPO, "launch", "v2x_demo.launch"), {"keys": "/tmp/k"})
+    stores = {k: v for k, v in config.params.items() if k.endswith("/trust_store")}
+    assert len(stores) == 4, stores
+    assert all(p.value == "/tmp/k/trust.yaml" for p in stores.values()), stores
+
+
+def test_obu_link_code_default_rsu_station_id_matches_its_config():
+    import yaml
+    from v2x_perception.rsu.obu_link_node import DEFAULT_RSU_STATION_ID
+    with open(os.path.join(REPO, "config", "obu_link.yaml")) as f:
+        assert yaml.safe_load(f)["rsu_station_id"] == DEFAULT_RSU_STATION_ID == 1000

@@ -50,6 +50,13 @@ def test_keygen_permissions_and_refuses_overwrite(tmp_path):
     security.load_public_key(pub)
 
 
+def test_keygen_force_makes_an_overwritten_key_private(tmp_path):
+    priv, _ = security.generate_station_key(str(tmp_path), 7)
+    os.chmod(priv, 0o644)          # e.g. copied around with default permissions
+    security.generate_station_key(str(tmp_path), 7, overwrite=True)
+    assert os.stat(priv).st_mode & 0o777 == 0o600
+
+
 def test_trust_store_directory_and_yaml(keys, tmp_path):
     store = security.TrustStore.load(keys[0])
     assert store.station_ids() == [1, 2]

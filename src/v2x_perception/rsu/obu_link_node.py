@@ -11,13 +11,17 @@ from v2x_perception.rsu.rsu_node import DEFAULT_PORT, parse_address
 from v2x_perception.node_runner import run_node
 
 
+#: The RSU accepted by default (config/obu_link.yaml, README); 0 would accept any trusted station.
+DEFAULT_RSU_STATION_ID = 1000
+
+
 class ObuLinkNode:
     def __init__(self):
         from v2x_perception.msg import Advisory, SignalState, V2XObjectList
 
         self.rsu_address = parse_address(rospy.get_param('~rsu_address', '127.0.0.1'),
                                          int(rospy.get_param('~rsu_port', DEFAULT_PORT)))
-        self.rsu_station_id = int(rospy.get_param('~rsu_station_id', 0))
+        self.rsu_station_id = int(rospy.get_param('~rsu_station_id', DEFAULT_RSU_STATION_ID))
         self.objects_pub = rospy.Publisher('rsu/objects', V2XObjectList, queue_size=5)
         self.advisory_pub = rospy.Publisher('rsu/advisory', Advisory, queue_size=5)
         self.signal_pub = rospy.Publisher('rsu/signal_state', SignalState, queue_size=5,

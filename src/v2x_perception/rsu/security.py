@@ -53,6 +53,7 @@ def generate_station_key(directory: str, station_id: int, overwrite: bool = Fals
                                  serialization.NoEncryption())
     # Create with 0600 from the start so the key is never world-readable, even briefly.
     fd = os.open(priv_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    os.fchmod(fd, 0o600)  # O_CREAT's mode applies to new files only: an overwritten one keeps its own
     with os.fdopen(fd, 'wb') as f:
         f.write(priv_pem)
     with open(pub_path, 'wb') as f:
