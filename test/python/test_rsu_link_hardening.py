@@ -327,6 +327,66 @@ def test_replayed_and_stale_datagrams_cost_no_verification(keys, monkeypatch):
     assert np.isclose(calls[0], 3)
 
 
+def test_a_forging_source_spends_its_verification_budget_then_is_dropped_unverified(keys,
+                                                                                   monkeypatch):
+    """Forged datagrams (fresh, addressed to us, trusted id, wrong signature) from one source
+    cost a verification each up to its burst, then none (verify_budget) until its budget refills;
+    another source's valid lists are verified and accepted all along."""
+    from v2x_perception.rsu.transport import FailureBudget
+    calls = [0]
+    verify = envelope.verify_signature
+
+    def counting(*args):
+        calls[0] += 1
+        return verify(*args)
+
+    monkeypatch.setattr(envelope, 'verify_signature', counting)
+    clock = [0.0]
+    rx = SecureLink(UdpEndpoint('127.0.0.1', 0), RSU, None,
+                    SecurityPolicy(security.TrustStore.load(keys), own_station_id=RSU,
+                                   started_ns=time.time_ns() - 60 * 10**9))
+    rx.failure_budget = FailureBudget(rate_per_s=10.0, burst=20.0, clock_s=lambda: clock[0])
+    forger, vehicle = UdpEndpoint('127.0.0.1', 0), UdpEndpoint('127.0.0.1', 0)
+    s1, s2 = signer(keys, 1), signer(keys, 2)
+    seq = [1000]
+
+    def forged():
+        seq[0] += 1
+        data = bytearray(encode(env(sid=1, seq=seq[0], ts=time.time_ns(), destination_id=RSU), s1))
+        data[-1] ^= 1
+        return bytes(data)
+
+    def drain(expect_valid):
+        got = []
+        wait_until(lambda: got.extend(rx.poll(0.05)) or
+                   sum(len(e) for e, _ in got) >= expect_valid and
+                   sum(rx.policy.snapshot()[r] for r in ('forged', 'verify_budget', 'accepted'))
+                   >= sent[0])
+        return got
+
+    sent = [0]
+    for k in range(200):
+        forger.send(forged(), rx.endpoint.address)
+        sent[0] += 1
+        if k % 50 == 0:
+            vehicle.send(encode(env(sid=2, seq=k + 1, ts=time.time_ns(), destination_id=RSU), s2),
+                         rx.endpoint.address)
+            sent[0] += 1
+    got = drain(4)
+    counts = rx.policy.snapshot()
+    assert counts['forged'] == 20 and counts['verify_budget'] == 180, counts
+    assert counts['accepted'] == 4 and len(got) == 4
+    assert calls[0] == 20 + 4      # the burst of forgeries and the vehicle's four lists
+    # One second later the forger has 10 more verifications.
+    clock[0] = 1.0
+    for _ in range(30):
+        forger.send(forged(), rx.endpoint.address)
+        sent[0] += 1
+    drain(0)
+    counts = rx.policy.snapshot()
+    assert counts['forged'] == 30 and counts['verify_budget'] == 200, counts
+
+
 def test_a_datagram_whose_handling_raises_is_counted(keys):
     """The guard around each datagram: an exception in its handling is counted
     (receive_errors), the next datagram is received as usual."""

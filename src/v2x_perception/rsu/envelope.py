@@ -90,6 +90,8 @@ class Reason(str, enum.Enum):
     BEFORE_START = 'before_start'  #: stamped before the receiver started (+ max_future)
     REPLAYED = 'replayed'
     BAD_PAYLOAD = 'bad_payload'  #: set by the ROS layer (type hash or deserialisation)
+    #: dropped unverified: its source address spent its budget of failed verifications
+    VERIFY_BUDGET = 'verify_budget'
 
 
 class EnvelopeError(Exception):

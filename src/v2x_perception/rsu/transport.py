@@ -211,6 +211,44 @@ class SegmentAssembler:
         return None
 
 
+class FailureBudget:
+    """Token bucket per source address for failed signature verifications.
+
+    A forged datagram (fresh, addressed to us, from a trusted id, wrong signature) passes every
+    cheap check and costs one ECDSA verification (70-90 us): a flood of them from one address
+    would take the receiving core. Each source may fail ``burst`` verifications at once and
+    ``rate_per_s`` per second after that; beyond, its datagrams are dropped unverified
+    (``verify_budget``) until it has budget again. Valid datagrams cost nothing. A flood with
+    spoofed source addresses spreads over many buckets (``max_sources``, least recently used
+    evicted) and is bounded by them; one that spoofs a real vehicle's address can delay that
+    vehicle's lists (UDP without source authentication cannot tell them apart).
+    """
+
+    def __init__(self, rate_per_s: float = 50.0, burst: float = 100.0, max_sources: int = 4096,
+                 clock_s: Callable[[], float] = time.monotonic):
+        self.rate_per_s, self.burst, self.max_sources = float(rate_per_s), float(burst), max_sources
+        self.clock_s = clock_s
+        self._buckets: 'OrderedDict[Address, Tuple[float, float]]' = OrderedDict()
+
+    def _level(self, addr, now):
+        level, t = self._buckets.get(addr, (self.burst, now))
+        return min(self.burst, level + (now - t) * self.rate_per_s)
+
+    def allows(self, addr: Address) -> bool:
+        """True while ``addr`` has budget for one more failed verification."""
+        if addr not in self._buckets:
+            return True
+        return self._level(addr, self.clock_s()) >= 1.0
+
+    def charge(self, addr: Address):
+        """One failed verification from ``addr``."""
+        now = self.clock_s()
+        self._buckets[addr] = (self._level(addr, now) - 1.0, now)
+        self._buckets.move_to_end(addr)
+        while len(self._buckets) > self.max_sources:
+            self._buckets.popitem(last=False)
+
+
 class SecureLink:
     """Signs, sends, receives and authenticates envelopes over one :class:`UdpEndpoint`.
 
@@ -239,6 +277,7 @@ class SecureLink:
         self.sent_bytes = 0
         self.send_errors = 0
         self.receive_errors = 0  # datagrams whose handling raised (a bug, never the caller's)
+        self.failure_budget = FailureBudget()
 
     @property
     def max_payload_bytes(self) -> int:
@@ -311,7 +350,14 @@ class SecureLink:
                 break
             data, addr = got
             try:  # whatever a datagram holds, it must not end the receiver: counted
+                if not self.failure_budget.allows(addr):
+                    self.policy.count(Reason.VERIFY_BUDGET)
+                    if on_reject is not None:
+                        on_reject(Reason.VERIFY_BUDGET, 'too many failed signatures', addr)
+                    continue
                 reason, env, detail = self.policy.receive(data, self.clock_ns(), self.max_bytes)
+                if reason == Reason.FORGED:
+                    self.failure_budget.charge(addr)
                 if env is None:
                     if on_reject is not None:
                         on_reject(reason, detail, addr)
