@@ -25,7 +25,8 @@ uint8 CLASS_MOTORCYCLE=4
 uint8 CLASS_BICYCLE=5
 uint8 CLASS_WIDE=6
 
-# Obj_MeasState (0x60C); MEAS_UNKNOWN when no 0x60C frame arrived.
+# Obj_MeasState (0x60C); MEAS_UNKNOWN when no 0x60C frame arrived. Raw 6 and 7 (undefined by
+# Continental) are published as they are, never as MEAS_DELETED (the node counts them).
 uint8 measurement_state
 uint8 MEAS_DELETED=0
 uint8 MEAS_NEW=1
@@ -36,11 +37,13 @@ uint8 MEAS_NEW_FROM_MERGE=5
 uint8 MEAS_UNKNOWN=255
 
 # Probability of existence in [0, 1]: the lower bound of the Obj_ProbOfExist class
-# (0, 0, 0.25, 0.5, 0.75, 0.9, 0.99, 0.999 for raw 0..7); -1 when no 0x60C frame arrived.
+# (0, 0.25, 0.5, 0.75, 0.9, 0.99, 0.999 for raw 1..7, so the raw class is recoverable);
+# -1 = unknown: raw 0 "invalid" when has_quality is true, no 0x60C frame when it is false.
 float32 existence_probability
 
-# Orientation [rad] of the object in the radar frame, CCW from x (Obj_OrientationAngle), and its
-# standard deviation [rad] (Obj_Orientation_rms); std -1 when unknown.
+# Orientation [rad] of the object in the radar frame, CCW from x (Obj_OrientationAngle, wrapped
+# to (-pi, pi]: the raw range reaches 229.2 deg), and its
+# standard deviation [rad] (Obj_Orientation_rms); std -1 when unknown or invalid (rms raw 31).
 float32 orientation
 float32 orientation_std
 

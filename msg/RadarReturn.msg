@@ -22,11 +22,12 @@ geometry_msgs/Vector3 ground_velocity
 bool velocity_compensated
 
 # Position covariance [m^2], 3x3 row-major in the radar frame: [0] = Obj_DistLong_rms^2 (x),
-# [4] = Obj_DistLat_rms^2 (y), [8] = 0. [0] = -1 when unknown (no 0x60C quality frame).
+# [4] = Obj_DistLat_rms^2 (y), [8] = 0. A diagonal element [0] (x) or [4] (y) is -1 (its row
+# and column 0) when that rms is unknown: no 0x60C quality frame (both) or rms raw 31 "invalid".
 float64[9] position_covariance
 
 # Relative-velocity covariance [(m/s)^2], 3x3 row-major in the radar frame: [0] =
-# Obj_VrelLong_rms^2, [4] = Obj_VrelLat_rms^2. [0] = -1 when unknown.
+# Obj_VrelLong_rms^2, [4] = Obj_VrelLat_rms^2. [0] / [4] = -1 when unknown, as above.
 float64[9] velocity_covariance
 
 # Radar cross section [dBm^2] (Obj_RCS).

@@ -175,8 +175,10 @@ def test_every_field_random_frames(frame_id):
             assert decoded.arel_long_mps2 == pytest.approx(raws["Obj_ArelLong"] * 0.01 - 10.0)
             assert decoded.arel_lat_mps2 == pytest.approx(raws["Obj_ArelLat"] * 0.01 - 2.5)
             assert decoded.obj_class == raws["Obj_Class"]
+            # Raw reaches 229.2 deg: wrapped to (-180, 180].
             assert decoded.orientation_deg == pytest.approx(
-                raws["Obj_OrientationAngle"] * 0.4 - 180.0)
+                ars408.wrap_deg(raws["Obj_OrientationAngle"] * 0.4 - 180.0))
+            assert -180.0 < decoded.orientation_deg <= 180.0
             assert decoded.length_m == pytest.approx(raws["Obj_Length"] * 0.2)
             assert decoded.width_m == pytest.approx(raws["Obj_Width"] * 0.2)
         # The module's encoder must produce the very same bytes.

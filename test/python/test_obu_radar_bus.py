@@ -169,3 +169,98 @@ def test_dlcs_survive_the_log_round_trip(tmp_path):
     can_io.write_log(path, _timed_frames(1))
     dlcs = {m.arbitration_id: m.dlc for m in can_io.read_log(path)}
     assert dlcs == {0x60A: 4, 0x60B: 8, 0x60C: 7, 0x60D: 8} == ars408.MIN_DLC
+
+
+# --- issue 18 item 9: an unexpected exception restarts the reader (as RadarNode._run does) ---
+
+class _RecordingEvent(threading.Event):
+    """A real Event that records how long the supervisor waited on it (the back-off)."""
+
+    def __init__(self):
+        super().__init__()
+        self.waits = []
+
+    def wait(self, timeout=None):
+        self.waits.append(timeout)
+        return super().wait(timeout)
+
+
+def test_unexpected_exception_restarts_the_bus_reader():
+    channel = "obu_restart_%d" % id(object())
+    tx = can.Bus(interface="virtual", channel=channel)
+    rx = can.Bus(interface="virtual", channel=channel)
+    cycles, crashes = [], []
+    got = threading.Event()
+
+    def on_cycle(cycle):
+        if cycle.meas_counter == 1:
+            raise RuntimeError("publish failed")         # not a CanError: escapes run_bus
+        cycles.append(cycle)
+        got.set()
+
+    reader = can_io.RadarCanReader(CycleAssembler(), on_cycle)
+    stop = _RecordingEvent()
+    thread = threading.Thread(
+        target=can_io.run_supervised,
+        args=(lambda: reader.run_bus(rx, stop, time.monotonic), stop,
+              lambda exc, n: crashes.append((type(exc).__name__, n)), 0.05), daemon=True)
+    thread.start()
+    try:
+        for counter in (1, 2):
+            for arb_id, data in cycle_frames(counter, OBJECTS):
+                tx.send(_msg(arb_id, data))
+        assert got.wait(10.0), "the reader did not survive the exception"
+    finally:
+        stop.set()
+        thread.join(5.0)
+        tx.shutdown()
+        rx.shutdown()
+    assert not thread.is_alive()
+    assert [c.meas_counter for c in cycles] == [2]
+    assert crashes == [("RuntimeError", 1)]
+    assert 0.05 in stop.waits                               # backed off, no busy loop
+
+
+def test_supervisor_backs_off_and_stops_and_reraises_fatal():
+    stop = _RecordingEvent()
+    crashes = []
+
+    def always_fails():
+        raise ValueError("boom")
+
+    def on_crash(exc, n):
+        crashes.append(n)
+        if n == 3:
+            stop.set()
+
+    assert can_io.run_supervised(always_fails, stop, on_crash, backoff_s=0.0) == 3
+    assert crashes == [1, 2, 3]
+    assert stop.waits == [0.05, 0.05, 0.05]                 # clamped: never a busy loop
+
+    class Fatal(Exception):
+        pass
+
+    def fatal():
+        raise Fatal()
+
+    with pytest.raises(Fatal):
+        can_io.run_supervised(fatal, threading.Event(), lambda e, n: None, fatal=(Fatal,))
+    assert can_io.run_supervised(lambda: None, threading.Event(), lambda e, n: None) == 0
+
+
+def test_replay_resumes_after_an_exception(tmp_path):
+    path = str(tmp_path / "resume.log")
+    can_io.write_log(path, _timed_frames(5))
+    seen = []
+
+    def on_cycle(cycle):
+        if cycle.meas_counter == 1:
+            raise KeyError("bug")
+        seen.append(cycle.meas_counter)
+
+    reader = can_io.RadarCanReader(CycleAssembler(), on_cycle)
+    frames = can_io.paced(can_io.read_log(path), 0.0, time.monotonic, time.sleep)
+    restarts = can_io.run_supervised(lambda: reader.run_replay(frames), threading.Event(),
+                                     lambda e, n: None, backoff_s=0.05)
+    # The same iterator continues: nothing replayed twice, only the failed cycle missing.
+    assert restarts == 1 and seen == [0, 2, 3, 4]

@@ -46,7 +46,9 @@ Cycle: 0x60A (NofObjects, MeasCounter), then NofObjects 0x60B, then the 0x60C an
 (if the sensor is configured to send them). :class:`CycleAssembler` joins the frames of one object
 by Obj_ID (never by arrival order), publishes a cycle as soon as every expected frame has arrived
 and otherwise when the next 0x60A (or a timeout) closes it, and counts lost cycles from the
-MeasCounter. Known bugs of other drivers avoided here: covariance axes swapped (x is DistLong),
+MeasCounter (a jump of more than :data:`RESET_JUMP_CYCLES` is a sensor reset, not a loss).
+Invalid values stay invalid: rms raw 31 -> NaN, ProbOfExist raw 0 -> NaN, MeasState 6/7 kept as
+undefined (counted), orientation wrapped to (-180, 180]. Known bugs of other drivers avoided here: covariance axes swapped (x is DistLong),
 0x60C/0x60D matched by arrival index, publishing one cycle late, MeasCounter read little-endian,
 ProbOfExist read from MeasState's bits, no ego-motion compensation.
 """
@@ -75,8 +77,19 @@ ORIENTATION_RMS_TABLE = (0.005, 0.007, 0.010, 0.014, 0.020, 0.029, 0.041, 0.058,
                          0.165, 0.234, 0.332, 0.471, 0.669, 0.949, 1.346, 1.909, 2.709, 3.843,
                          5.451, 7.734, 10.971, 15.565, 22.081, 31.325, 44.439, 63.044, 89.437,
                          126.881, 180.000, float("nan"))
-#: Obj_ProbOfExist raw -> lower bound of its probability class (0 invalid, 1 <25 %, ..., 7 <=100 %).
-PROB_OF_EXIST_MIN = (0.0, 0.0, 0.25, 0.5, 0.75, 0.9, 0.99, 0.999)
+#: Obj_ProbOfExist raw -> lower bound of its probability class (1 <25 %, ..., 7 <=100 %); raw 0
+#: is "invalid" -> NaN (never 0.0, which is the "< 25 %" class).
+PROB_OF_EXIST_MIN = (float("nan"), 0.0, 0.25, 0.5, 0.75, 0.9, 0.99, 0.999)
+#: A MeasCounter jump that would mean more lost cycles than this is a sensor reset (the counter
+#: restarted), not a loss: 1000 cycles are 72 s of the ARS408's nominal 72 ms cycle. A backwards
+#: jump (the counter restarting at 0 from anything above 1000) always exceeds it: modulo 2^16 it
+#: is a forward step of more than 64,535.
+RESET_JUMP_CYCLES = 1000
+
+
+def wrap_deg(angle_deg: float) -> float:
+    """``angle_deg`` wrapped to (-180, 180] (Obj_OrientationAngle's raw range reaches 229.2)."""
+    return 180.0 - (180.0 - angle_deg) % 360.0
 
 
 class DynProp(enum.IntEnum):
@@ -93,7 +106,9 @@ class DynProp(enum.IntEnum):
 
 
 class MeasState(enum.IntEnum):
-    """Obj_MeasState."""
+    """Obj_MeasState. Continental defines 0..5; 6 and 7 are undefined: decoded as themselves
+    (``RESERVED_6``/``RESERVED_7``, never as DELETED) and counted by :class:`CycleAssembler`
+    (``undefined_meas_states``)."""
 
     DELETED = 0
     NEW = 1
@@ -101,6 +116,8 @@ class MeasState(enum.IntEnum):
     PREDICTED = 3
     DELETED_FOR_MERGE = 4
     NEW_FROM_MERGE = 5
+    RESERVED_6 = 6
+    RESERVED_7 = 7
 
 
 class ObjClass(enum.IntEnum):
@@ -223,7 +240,8 @@ class ObjectGeneral:
 
 @dataclasses.dataclass(frozen=True)
 class ObjectQuality:
-    """0x60C Obj_2_Quality: standard deviations (NaN where the radar says invalid)."""
+    """0x60C Obj_2_Quality: standard deviations (NaN where the radar says invalid, rms raw 31);
+    ``prob_of_exist`` NaN for raw 0 ("invalid"), ``prob_of_exist_raw`` the raw class 0..7."""
 
     obj_id: int
     dist_long_rms_m: float
@@ -234,13 +252,13 @@ class ObjectQuality:
     arel_lat_rms_mps2: float
     orientation_rms_deg: float
     meas_state: MeasState
-    prob_of_exist: float     # lower bound of the class, [0, 1]
+    prob_of_exist: float     # lower bound of the class, [0, 1]; NaN = invalid (raw 0)
     prob_of_exist_raw: int
 
 
 @dataclasses.dataclass(frozen=True)
 class ObjectExtended:
-    """0x60D Obj_3_Extended."""
+    """0x60D Obj_3_Extended (``orientation_deg`` wrapped to (-180, 180])."""
 
     obj_id: int
     arel_long_mps2: float
@@ -286,10 +304,10 @@ def decode_frame(arbitration_id: int, data: bytes, sensor_id: int = 0):
             RMS_TABLE[int(v["Obj_VrelLat_rms"])], RMS_TABLE[int(v["Obj_ArelLong_rms"])],
             RMS_TABLE[int(v["Obj_ArelLat_rms"])],
             ORIENTATION_RMS_TABLE[int(v["Obj_Orientation_rms"])],
-            MeasState(state) if state in MeasState._value2member_map_ else MeasState.DELETED,
+            MeasState(state),
             PROB_OF_EXIST_MIN[poe], poe)
     return ObjectExtended(int(v["Obj_ID"]), v["Obj_ArelLong"], v["Obj_ArelLat"],
-                          ObjClass(int(v["Obj_Class"])), v["Obj_OrientationAngle"],
+                          ObjClass(int(v["Obj_Class"])), wrap_deg(v["Obj_OrientationAngle"]),
                           v["Obj_Length"], v["Obj_Width"])
 
 
@@ -356,19 +374,29 @@ class RadarObject:
             return 0.0
         return float(np.dot(self.position, self.relative_velocity) / r)
 
-    def position_covariance(self, default_std_m: float = 1.0) -> np.ndarray:
-        """2x2 [m^2] in the radar frame: [0,0] = DistLong_rms^2 (x), [1,1] = DistLat_rms^2 (y)."""
-        q = self.quality
-        sx = q.dist_long_rms_m if q and math.isfinite(q.dist_long_rms_m) else default_std_m
-        sy = q.dist_lat_rms_m if q and math.isfinite(q.dist_lat_rms_m) else default_std_m
-        return np.diag([sx * sx, sy * sy])
+    def position_covariance(self, default_std_m: Optional[float] = None) -> np.ndarray:
+        """2x2 [m^2] in the radar frame: [0,0] = DistLong_rms^2 (x), [1,1] = DistLat_rms^2 (y).
 
-    def velocity_covariance(self, default_std_mps: float = 1.0) -> np.ndarray:
-        """2x2 [(m/s)^2] in the radar frame: [0,0] = VrelLong_rms^2, [1,1] = VrelLat_rms^2."""
+        An axis whose rms is invalid (raw 31) or unknown (no 0x60C frame) is NaN, unless the
+        caller names a ``default_std_m`` to put there: invalid is never a believable 1 m.
+        """
         q = self.quality
-        sx = q.vrel_long_rms_mps if q and math.isfinite(q.vrel_long_rms_mps) else default_std_mps
-        sy = q.vrel_lat_rms_mps if q and math.isfinite(q.vrel_lat_rms_mps) else default_std_mps
-        return np.diag([sx * sx, sy * sy])
+        return _diag_cov(q.dist_long_rms_m if q else math.nan,
+                         q.dist_lat_rms_m if q else math.nan, default_std_m)
+
+    def velocity_covariance(self, default_std_mps: Optional[float] = None) -> np.ndarray:
+        """2x2 [(m/s)^2] in the radar frame: [0,0] = VrelLong_rms^2, [1,1] = VrelLat_rms^2;
+        NaN (or ``default_std_mps``^2) per invalid/unknown axis as :meth:`position_covariance`."""
+        q = self.quality
+        return _diag_cov(q.vrel_long_rms_mps if q else math.nan,
+                         q.vrel_lat_rms_mps if q else math.nan, default_std_mps)
+
+
+def _diag_cov(sx: float, sy: float, default_std: Optional[float]) -> np.ndarray:
+    fill = math.nan if default_std is None else float(default_std)
+    sx = sx if math.isfinite(sx) else fill
+    sy = sy if math.isfinite(sy) else fill
+    return np.diag([sx * sx, sy * sy])
 
 
 @dataclasses.dataclass
@@ -411,20 +439,29 @@ class CycleAssembler:
     :param expect_extended: the same for 0x60D (RadarCfg SendExtInfo).
     :param sensor_id: RadarCfg_SensorID (0..7).
     :param on_problem: called as ``on_problem(kind, detail)`` for every anomaly (short frame,
-        lost cycles, orphan or duplicate frames, ...); the node logs these throttled.
+        lost cycles, sensor reset, orphan or duplicate frames, undefined MeasState, ...); the node
+        logs these throttled.
+    :param reset_jump_cycles: a MeasCounter step implying more lost cycles than this (forward, or
+        backward = a step above ``65536 - reset_jump_cycles``) is a sensor reset: counted in
+        ``stats["resets"]``, not in ``lost_cycles`` (:data:`RESET_JUMP_CYCLES`).
     """
 
     def __init__(self, expect_quality: bool = True, expect_extended: bool = True,
-                 sensor_id: int = 0, on_problem: Optional[ProblemCallback] = None):
+                 sensor_id: int = 0, on_problem: Optional[ProblemCallback] = None,
+                 reset_jump_cycles: int = RESET_JUMP_CYCLES):
         if not 0 <= sensor_id <= 7:
             raise ValueError("sensor_id must be in 0..7, got %r" % sensor_id)
+        if not 0 < reset_jump_cycles < MEAS_COUNTER_MODULO - 1:
+            raise ValueError("reset_jump_cycles must be in 1..65534, got %r" % reset_jump_cycles)
         self.sensor_id = sensor_id
+        self.reset_jump_cycles = int(reset_jump_cycles)
         self.expected = {QUALITY_ID: bool(expect_quality), EXTENDED_ID: bool(expect_extended)}
         self._on_problem = on_problem or (lambda kind, detail: None)
         self._open: Optional[_OpenCycle] = None
         self._last_counter: Optional[int] = None
         self.stats = {"frames": 0, "unknown_ids": 0, "short_frames": 0, "orphan_frames": 0,
-                      "duplicate_ids": 0, "lost_cycles": 0, "incomplete_cycles": 0, "cycles": 0}
+                      "duplicate_ids": 0, "lost_cycles": 0, "resets": 0,
+                      "undefined_meas_states": 0, "incomplete_cycles": 0, "cycles": 0}
 
     def _problem(self, kind: str, detail: str):
         self._on_problem(kind, detail)
@@ -460,6 +497,11 @@ class CycleAssembler:
             step = (status.meas_counter - self._last_counter) % MEAS_COUNTER_MODULO
             if step == 0:
                 self._problem("repeated_counter", "MeasCounter %d repeated" % status.meas_counter)
+            elif step - 1 > self.reset_jump_cycles:
+                self.stats["resets"] += 1
+                self._problem("sensor_reset", "MeasCounter jumped %d -> %d: sensor reset, not "
+                              "counted as lost cycles" % (self._last_counter,
+                                                          status.meas_counter))
             else:
                 lost = step - 1
             if lost:
@@ -476,6 +518,10 @@ class CycleAssembler:
         if base_id != GENERAL_ID and not self.expected[base_id]:
             self.expected[base_id] = True
             self._problem("expecting", "0x%03X frames seen: waiting for them from now on" % base_id)
+        if base_id == QUALITY_ID and frame.meas_state >= MeasState.RESERVED_6:
+            self.stats["undefined_meas_states"] += 1
+            self._problem("undefined_meas_state", "object %d has Obj_MeasState %d (undefined)"
+                          % (frame.obj_id, int(frame.meas_state)))
         cyc = self._open
         if cyc is None or cyc.published:
             self.stats["orphan_frames"] += 1

@@ -5,9 +5,10 @@ interface (``socketcan`` on the car, ``virtual`` in tests, ``pcan``, ``kvaser``.
 format :class:`can.LogReader` reads (candump ``.log``, Vector ``.asc``, ``.blf``, ``.csv``...).
 """
 
+import math
 import threading
 import time
-from typing import Callable, Iterable, Iterator, Optional, Tuple
+from typing import Callable, Iterable, Iterator, Optional, Tuple, Type
 
 import can
 
@@ -129,9 +130,35 @@ class RadarCanReader:
             self.process(msg, stamp)
             last = stamp
             n += 1
-        if last is not None:
-            self.flush(last + 1e9, 0.0)   # the log ended: publish what is left
+        # The log ended: publish what is left (also after a resumed run that got no frames).
+        self.flush(math.inf, 0.0)
         return n
+
+
+def run_supervised(target: Callable[[], None], stop: threading.Event,
+                   on_crash: Callable[[BaseException, int], None], backoff_s: float = 1.0,
+                   fatal: Tuple[Type[BaseException], ...] = ()) -> int:
+    """Run ``target()`` until it returns or ``stop`` is set; restart it after any exception.
+
+    One unexpected exception (a bug, a driver raising an unlisted type, a publish failing) must
+    not end a reader thread for good. Each crash calls ``on_crash(exc, restarts_so_far)`` and
+    then waits ``backoff_s`` on ``stop`` (at least 0.05 s: never a busy loop; a stop request ends
+    the wait at once). Exceptions of the ``fatal`` types (e.g. rospy's ROSInterruptException at
+    shutdown) are re-raised. Returns the number of restarts.
+    """
+    backoff_s = max(float(backoff_s), 0.05)
+    restarts = 0
+    while not stop.is_set():
+        try:
+            target()
+            return restarts
+        except fatal:
+            raise
+        except Exception as exc:      # noqa: BLE001 - the point is to survive anything
+            restarts += 1
+            on_crash(exc, restarts)
+            stop.wait(backoff_s)
+    return restarts
 
 
 def wall_clock() -> float:

@@ -39,8 +39,17 @@ LIDAR_ID_SPAN = 2 ** 32 - LIDAR_ID_BASE
 #: Existence confidence of a coasting lidar track (confirmed, but not seen in this update); the
 #: tracker gives no probability, so a fixed, modest value like the radar's class confidence.
 COASTING_EXISTENCE = 0.5
-#: Velocity variance [(m/s)^2] of an object whose velocity is unknown (e.g. camera-only).
+#: Velocity variance [(m/s)^2] of an object whose velocity is unknown (e.g. camera-only), and per
+#: axis of a radar object whose velocity rms is invalid or unknown.
 UNKNOWN_VELOCITY_VAR = 100.0
+#: Position variance [m^2] per axis of a radar object whose position rms is invalid (raw 31) or
+#: unknown (no 0x60C frame): 20 m std, twice the largest valid rms (10 m), so such an object is
+#: kept but never trusted, and a covariance trace >= this value marks it (rotation-invariant: the
+#: largest valid trace is 2 * 10^2 = 200 m^2). A matched camera object's position replaces it.
+UNKNOWN_POSITION_VAR = 400.0
+#: Existence confidence of a radar object whose Obj_ProbOfExist is "invalid" (raw 0): nothing
+#: above the lowest class (< 25 %, 0.0), so any ``~min_existence`` > 0 drops it.
+INVALID_EXISTENCE = 0.0
 
 #: ARS408 Obj_Class -> V2X class.
 RADAR_CLASS_TO_V2X = {ObjClass.POINT: ObjectClass.UNKNOWN, ObjClass.CAR: ObjectClass.VEHICLE,
@@ -59,7 +68,10 @@ class RadarDetection:
     :param position_cov: 2x2 [m^2], radar axes (x = DistLong).
     :param ground_velocity: (vx, vy) [m/s] over ground in radar axes, None if not compensated.
     :param velocity_cov: 2x2 [(m/s)^2], radar axes.
+    :param existence: probability of existence [0, 1]; NaN = the radar says invalid.
     :param yaw: orientation [rad] in the radar frame.
+
+    NaN on a covariance axis (its row and column) = that rms is invalid or unknown.
     """
 
     obj_id: int
@@ -74,13 +86,35 @@ class RadarDetection:
     dimensions: Tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
+def _known_cov(cov, unknown_var: float) -> np.ndarray:
+    """2x2 covariance with each NaN axis (diagonal NaN) replaced by ``unknown_var``, uncorrelated."""
+    c = np.array(cov, dtype=float).reshape(2, 2)
+    for k in (0, 1):
+        if not math.isfinite(c[k, k]):
+            c[k, :], c[:, k] = 0.0, 0.0
+            c[k, k] = unknown_var
+    c[~np.isfinite(c)] = 0.0
+    return c
+
+
+def radar_position_unknown(obj: V2XObject) -> bool:
+    """The object's position covariance carries an invalid/unknown radar rms
+    (:data:`UNKNOWN_POSITION_VAR`)."""
+    return float(np.trace(obj.position_cov)) >= UNKNOWN_POSITION_VAR
+
+
 def radar_to_v2x(det: RadarDetection, t_global_radar: RigidTransform) -> V2XObject:
-    """One radar detection moved into the global frame."""
+    """One radar detection moved into the global frame.
+
+    Invalid is down-weighted, never made believable: an unknown position rms axis gets
+    :data:`UNKNOWN_POSITION_VAR`, an unknown velocity rms axis :data:`UNKNOWN_VELOCITY_VAR`, an
+    invalid existence :data:`INVALID_EXISTENCE`.
+    """
     p = t_global_radar.apply(np.asarray(det.position, dtype=float))
     rot2 = t_global_radar.rotation[:2, :2]
     if det.ground_velocity is not None:
         vel = t_global_radar.rotate([det.ground_velocity[0], det.ground_velocity[1], 0.0])[:2]
-        vel_cov = rotate_covariance(rot2, det.velocity_cov)
+        vel_cov = rotate_covariance(rot2, _known_cov(det.velocity_cov, UNKNOWN_VELOCITY_VAR))
     else:
         vel, vel_cov = np.zeros(2), np.eye(2) * UNKNOWN_VELOCITY_VAR
     cls = RADAR_CLASS_TO_V2X.get(ObjClass(det.radar_class), ObjectClass.UNKNOWN)
@@ -88,11 +122,13 @@ def radar_to_v2x(det: RadarDetection, t_global_radar: RigidTransform) -> V2XObje
         object_id=int(det.obj_id), stamp_s=det.stamp_s, classification=cls,
         # The ARS408 gives no class confidence: a fixed, modest one when it names a class.
         classification_confidence=0.5 if cls != ObjectClass.UNKNOWN else 0.0,
-        position=p[:2], position_cov=rotate_covariance(rot2, det.position_cov), z=float(p[2]),
+        position=p[:2], z=float(p[2]),
+        position_cov=rotate_covariance(rot2, _known_cov(det.position_cov, UNKNOWN_POSITION_VAR)),
         velocity=vel, velocity_cov=vel_cov,
         yaw=math.remainder(det.yaw + t_global_radar.yaw, math.tau),
         dimensions=tuple(float(d) for d in det.dimensions), source_sensors=Sensor.RADAR,
-        existence_confidence=float(min(max(det.existence, 0.0), 1.0)))
+        existence_confidence=(float(min(max(det.existence, 0.0), 1.0))
+                              if math.isfinite(det.existence) else INVALID_EXISTENCE))
 
 
 class CameraIdAssigner:
@@ -145,7 +181,10 @@ def _greedy_matches(a: Sequence[V2XObject], b: Sequence[V2XObject], gate_m: floa
 
 def fuse(radar: Sequence[V2XObject], camera: Sequence[V2XObject],
          gate_m: float = 1.5) -> List[V2XObject]:
-    """Greedy nearest-neighbour fusion of camera objects into radar objects (global frame)."""
+    """Greedy nearest-neighbour fusion of camera objects into radar objects (global frame).
+
+    A radar object whose position rms is invalid/unknown (:func:`radar_position_unknown`) takes
+    the matched camera object's position, covariance and measurement time."""
     matches = _greedy_matches(radar, camera, gate_m,
                               lambda r, c: _compatible(r.classification, c.classification))
     used_c = set(matches.values())
@@ -161,6 +200,9 @@ def fuse(radar: Sequence[V2XObject], camera: Sequence[V2XObject],
                                                   if r.classification == c.classification else 0)
             o.source_sensors = Sensor(int(r.source_sensors) | int(c.source_sensors))
             o.existence_confidence = max(r.existence_confidence, c.existence_confidence)
+            if radar_position_unknown(r) and np.trace(c.position_cov) < np.trace(r.position_cov):
+                o.stamp_s, o.position, o.position_cov = (c.stamp_s, c.position.copy(),
+                                                         c.position_cov.copy())
             if all(v == 0 for v in o.dimensions[2:]) and c.dimensions[2] > 0:
                 o.dimensions = (o.dimensions[0], o.dimensions[1], c.dimensions[2])
         out.append(o)

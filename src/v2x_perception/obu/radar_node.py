@@ -2,6 +2,7 @@
 
 import threading
 import time
+import traceback
 
 import rospy
 import tf2_ros
@@ -9,7 +10,8 @@ from nav_msgs.msg import Odometry
 
 from v2x_perception.msg import RadarObjectArray
 from v2x_perception.obu import can_io
-from v2x_perception.obu.ars408 import CycleAssembler, EgoMotion, MountPose
+from v2x_perception.obu.ars408 import (RESET_JUMP_CYCLES, CycleAssembler, EgoMotion,
+                                       MountPose)
 from v2x_perception.node_runner import run_node
 from v2x_perception.obu.ros_conversions import (mount_transform, radar_cycle_to_msg,
                                                 rigid_from_transform, transform_stamped)
@@ -19,7 +21,9 @@ class RadarNode:
     """Publishes ``radar/objects`` (RadarObjectArray, radar frame) per cycle.
 
     Live: ``~interface``/``~channel``/``~bitrate``. Replay: ``~log_file`` (any python-can log
-    format), paced on the ROS clock (simulated time works) at ``~replay_rate``.
+    format), paced on the ROS clock (simulated time works) at ``~replay_rate``. An unexpected
+    exception in the reader restarts it after ``~restart_backoff_s`` (counted in
+    ``reader_restarts``, logged throttled with the exception); a replay resumes where it stopped.
     """
 
     def __init__(self):
@@ -33,10 +37,14 @@ class RadarNode:
         self.replay_start = float(rospy.get_param("~replay_start_time_s", 0.0))
         self.cycle_timeout = float(rospy.get_param("~cycle_timeout_s", 0.2))
         self.ego_timeout = float(rospy.get_param("~ego_timeout_s", 0.5))
+        self.restart_backoff = max(float(rospy.get_param("~restart_backoff_s", 1.0)), 0.05)
+        self.reader_restarts = 0
         self.assembler = CycleAssembler(
             expect_quality=bool(rospy.get_param("~expect_quality", True)),
             expect_extended=bool(rospy.get_param("~expect_extended", True)),
-            sensor_id=int(rospy.get_param("~sensor_id", 0)), on_problem=self._on_problem)
+            sensor_id=int(rospy.get_param("~sensor_id", 0)), on_problem=self._on_problem,
+            reset_jump_cycles=int(rospy.get_param("~meas_counter_reset_jump",
+                                                  RESET_JUMP_CYCLES)))
         self.reader = can_io.RadarCanReader(self.assembler, self._on_cycle, self._on_problem)
         self.pub = rospy.Publisher("radar/objects", RadarObjectArray, queue_size=10)
         self.tf_buffer = tf2_ros.Buffer()
@@ -53,6 +61,7 @@ class RadarNode:
         self._ego = None            # (stamp_s, EgoMotion)
         self._stop = threading.Event()
         self._bus = None
+        self._frames = None         # the replay's frame iterator (kept across restarts)
         self._last_log = {}         # problem kind -> wall time of its last log line
         rospy.Subscriber("odom", Odometry, self._on_odom, queue_size=10)
         rospy.on_shutdown(self._shutdown)
@@ -63,16 +72,31 @@ class RadarNode:
 
     def _run(self):
         try:
-            if self.log_file:
-                self._replay()
-            else:
-                self._live()
+            can_io.run_supervised(self._replay if self.log_file else self._live, self._stop,
+                                  self._on_reader_crash, self.restart_backoff,
+                                  fatal=(rospy.ROSInterruptException,))
         except rospy.ROSInterruptException:
             pass
-        except Exception as exc:    # never die silently in a thread
-            rospy.logerr("ars408_radar: reader stopped: %s: %s", type(exc).__name__, exc)
+
+    def _on_reader_crash(self, exc, restarts):
+        self.reader_restarts = restarts
+        rospy.logdebug("ars408_radar: reader crash:\n%s", traceback.format_exc())
+        now = time.monotonic()
+        if now - self._last_log.get("reader_crash", -1e9) >= 5.0:
+            self._last_log["reader_crash"] = now
+            rospy.logerr("ars408_radar: reader failed (%d restart(s) so far): %s: %s; restarting "
+                         "in %.2f s", restarts, type(exc).__name__, exc, self.restart_backoff)
+
+    def _close_bus(self):
+        bus, self._bus = self._bus, None
+        if bus is not None:
+            try:
+                bus.shutdown()
+            except Exception:
+                pass
 
     def _live(self):
+        self._close_bus()          # a restart reopens the bus
         while not self._stop.is_set():
             try:
                 self._bus = can_io.open_bus(self.interface, self.channel, self.bitrate)
@@ -88,6 +112,11 @@ class RadarNode:
                             cycle_timeout_s=self.cycle_timeout)
 
     def _replay(self):
+        if self._frames is not None:            # restarted after a crash: resume
+            n = self.reader.run_replay(self._frames)
+            rospy.loginfo("ars408_radar: replay resumed and finished, %d more frames, stats %s",
+                          n, self.assembler.stats)
+            return
         # Wait for a valid ROS clock (simulated time is 0 until /clock arrives); whoever drives
         # the clock may also be the one writing the log.
         while not self._stop.is_set() and rospy.get_time() <= 0.0:
@@ -100,19 +129,15 @@ class RadarNode:
         start = self.replay_start if self.replay_start > 0.0 else None
         rospy.loginfo("ars408_radar: replaying %s at %s speed", self.log_file,
                       "%gx" % self.replay_rate if self.replay_rate > 0 else "full")
-        frames = can_io.paced(messages, self.replay_rate, rospy.get_time, rospy.sleep, start,
-                              self._stop)
-        n = self.reader.run_replay(frames)
+        self._frames = can_io.paced(messages, self.replay_rate, rospy.get_time, rospy.sleep,
+                                    start, self._stop)
+        n = self.reader.run_replay(self._frames)
         rospy.loginfo("ars408_radar: replay finished, %d frames, stats %s", n,
                       self.assembler.stats)
 
     def _shutdown(self):
         self._stop.set()
-        if self._bus is not None:
-            try:
-                self._bus.shutdown()
-            except Exception:
-                pass
+        self._close_bus()
 
     # --- ego motion and mount ---
 

@@ -85,12 +85,35 @@ def set_pose(pose, rigid: RigidTransform) -> None:
         float(v) for v in q)
 
 
+#: RadarReturn covariance sentinel: a diagonal element [0] (x) or [4] (y) of -1 = that axis's rms
+#: is unknown (no 0x60C frame: both axes) or invalid (the radar's rms raw 31).
+UNKNOWN_VARIANCE = -1.0
+
+
 def _cov3(cov2) -> list:
-    if cov2 is None:
-        return [-1.0] + [0.0] * 8
+    """2x2 radar-frame covariance (NaN on unknown axes, or None) -> the 3x3 row-major message
+    field, -1 on each unknown axis' diagonal element and 0 in its row and column."""
     c = np.zeros((3, 3))
+    if cov2 is None:
+        cov2 = np.full((2, 2), np.nan)
     c[:2, :2] = cov2
+    for k in (0, 1):
+        if not math.isfinite(c[k, k]):
+            c[k, :2] = 0.0
+            c[:2, k] = 0.0
+            c[k, k] = UNKNOWN_VARIANCE
+    c[~np.isfinite(c)] = 0.0
     return c.ravel().tolist()
+
+
+def _cov2_from_msg(values) -> np.ndarray:
+    """The message's 3x3 covariance -> 2x2 with NaN on the axes marked -1 (unknown)."""
+    c = np.asarray(values, dtype=float).reshape(3, 3)[:2, :2].copy()
+    for k in (0, 1):
+        if c[k, k] < 0:
+            c[k, :] = np.nan
+            c[:, k] = np.nan
+    return c
 
 
 def radar_cycle_to_msg(cycle: RadarCycle, frame_id: str, stamp, ego: EgoMotion = None,
@@ -123,7 +146,10 @@ def radar_cycle_to_msg(cycle: RadarCycle, frame_id: str, stamp, ego: EgoMotion =
         ret.velocity_covariance = _cov3(obj.velocity_covariance() if q else None)
         if q is not None:
             m.measurement_state = int(q.meas_state)
-            m.existence_probability = q.prob_of_exist
+            # Raw 0 "invalid" -> -1 (as "no 0x60C frame", told apart by has_quality); raw 1..7 ->
+            # 0, 0.25, ... 0.999: the raw class is recoverable (existence_class_raw).
+            m.existence_probability = (q.prob_of_exist if math.isfinite(q.prob_of_exist)
+                                       else -1.0)
             m.orientation_std = (math.radians(q.orientation_rms_deg)
                                  if math.isfinite(q.orientation_rms_deg) else -1.0)
         else:
@@ -143,23 +169,49 @@ def radar_cycle_to_msg(cycle: RadarCycle, frame_id: str, stamp, ego: EgoMotion =
     return msg
 
 
-def radar_msg_to_detections(msg: RadarObjectArray, default_position_std_m: float = 1.0,
-                            default_velocity_std_mps: float = 1.0):
-    """RadarObjectArray -> :class:`RadarDetection` list (radar frame)."""
+#: existence_probability (lower bound of the class) -> Obj_ProbOfExist raw 1..7.
+_EXISTENCE_CLASSES = {0.0: 1, 0.25: 2, 0.5: 3, 0.75: 4, 0.9: 5, 0.99: 6, 0.999: 7}
+
+
+def existence_class_raw(m: RadarObject):
+    """Obj_ProbOfExist raw class 0..7 of a published RadarObject, None without a 0x60C frame
+    (0 = "invalid", published as existence_probability -1 with has_quality true)."""
+    if not m.has_quality:
+        return None
+    if m.existence_probability < 0:
+        return 0
+    p = float(m.existence_probability)
+    return min(_EXISTENCE_CLASSES.items(), key=lambda kv: abs(kv[0] - p))[1]
+
+
+def radar_msg_to_detections(msg: RadarObjectArray, default_position_std_m: float = None,
+                            default_velocity_std_mps: float = None):
+    """RadarObjectArray -> :class:`RadarDetection` list (radar frame).
+
+    Unknown stays unknown: a covariance axis marked -1 becomes NaN, an invalid existence (-1 with
+    a 0x60C frame) NaN; :func:`radar_to_v2x` decides what the V2X list makes of them. Without a
+    0x60C frame (the radar not configured to send it) the existence is a neutral 0.5.
+    ``default_*_std`` (None: keep NaN) fill unknown axes, for callers that want a fixed value.
+    """
     stamp = msg.header.stamp.to_sec()
     out = []
     for m in msg.objects:
         r = m.radar_return
-        pc = np.asarray(r.position_covariance).reshape(3, 3)[:2, :2]
-        if pc[0, 0] < 0:
-            pc = np.eye(2) * default_position_std_m ** 2
-        vc = np.asarray(r.velocity_covariance).reshape(3, 3)[:2, :2]
-        if vc[0, 0] < 0:
-            vc = np.eye(2) * default_velocity_std_mps ** 2
+        pc = _cov2_from_msg(r.position_covariance)
+        vc = _cov2_from_msg(r.velocity_covariance)
+        for cov, std in ((pc, default_position_std_m), (vc, default_velocity_std_mps)):
+            if std is not None:
+                for k in (0, 1):
+                    if math.isnan(cov[k, k]):
+                        cov[k, :], cov[:, k] = 0.0, 0.0
+                        cov[k, k] = std * std
         vel = (r.ground_velocity.x, r.ground_velocity.y) if r.velocity_compensated else None
         cls = ObjClass(m.object_class) if m.object_class in ObjClass._value2member_map_ \
             else ObjClass.POINT
-        existence = m.existence_probability if m.existence_probability >= 0 else 0.5
+        if m.existence_probability >= 0:
+            existence = float(m.existence_probability)
+        else:
+            existence = math.nan if m.has_quality else 0.5
         out.append(RadarDetection(m.id, stamp, (r.position.x, r.position.y, r.position.z), pc,
                                   vel, vc, cls, existence, m.orientation,
                                   (m.dimensions.length, m.dimensions.width, m.dimensions.height)))
