@@ -42,6 +42,19 @@ def env(sid=1, seq=10, ts=NOW, payload=b'hello', **kw):
                     payload=payload, **kw)
 
 
+def count_verifications(monkeypatch):
+    """A one-element list counting the ECDSA verifications from now on."""
+    calls = [0]
+    verify = envelope.verify_signature
+
+    def counting(*args):
+        calls[0] += 1
+        return verify(*args)
+
+    monkeypatch.setattr(envelope, 'verify_signature', counting)
+    return calls
+
+
 def wait_until(condition, timeout_s=30.0):
     deadline = time.monotonic() + timeout_s
     while not condition() and time.monotonic() < deadline:
@@ -294,14 +307,7 @@ def test_pending_segments_expire():
 # Item 4: the cheap checks before the signature -------------------------------------------
 
 def test_replayed_and_stale_datagrams_cost_no_verification(keys, monkeypatch):
-    calls = [0]
-    verify = envelope.verify_signature
-
-    def counting(*args):
-        calls[0] += 1
-        return verify(*args)
-
-    monkeypatch.setattr(envelope, 'verify_signature', counting)
+    calls = count_verifications(monkeypatch)
     p = SecurityPolicy(security.TrustStore.load(keys), own_station_id=RSU,
                        started_ns=NOW - 10**9)
     s = signer(keys, 1)
@@ -333,14 +339,7 @@ def test_a_forging_source_spends_its_verification_budget_then_is_dropped_unverif
     cost a verification each up to its burst, then none (verify_budget) until its budget refills;
     another source's valid lists are verified and accepted all along."""
     from v2x_perception.rsu.transport import FailureBudget
-    calls = [0]
-    verify = envelope.verify_signature
-
-    def counting(*args):
-        calls[0] += 1
-        return verify(*args)
-
-    monkeypatch.setattr(envelope, 'verify_signature', counting)
+    calls = count_verifications(monkeypatch)
     clock = [0.0]
     rx = SecureLink(UdpEndpoint('127.0.0.1', 0), RSU, None,
                     SecurityPolicy(security.TrustStore.load(keys), own_station_id=RSU,
