@@ -166,10 +166,6 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
     static_sub_ = nh.subscribe(static_topic, 2, &OccupancyPredictionRos::staticCallback, this);
   if (pnh.param("use_v2x", true))
     v2x_sub_ = nh.subscribe("rsu/objects", 5, &OccupancyPredictionRos::v2xCallback, this);
-  OccupancyPredictorParams layer_params = predictor_params_;
-  layer_params.horizon_max_s = 0.0;  // the V2X layer: horizon 0 only
-  layer_params.mode = PredictionMode::kTracked;
-  v2x_layer_predictor_params_ = layer_params;
   dynamic_sub_ = nh.subscribe("dynamic_grid", 10, &OccupancyPredictionRos::dynamicCallback, this);
   ROS_INFO("occupancy_prediction: %zu horizons up to %.1f s (%s), update every %.2f s, display %.1f s", h.size(),
            predictor_params_.horizon_max_s,
@@ -187,54 +183,45 @@ void OccupancyPredictionRos::staticCallback(const nav_msgs::OccupancyGrid::Const
     return;
   }
   static_grid_ = msg;
-  static_resampled_ = false;
 }
 
 void OccupancyPredictionRos::updateStaticLayer(const GridGeometry& g, const std::string& frame,
                                                const ros::Time& stamp)
 {
-  const size_t n = g.size();
   if (!static_grid_)
   {
-    static_p_.assign(n, std::numeric_limits<float>::quiet_NaN());
+    static_p_.assign(g.size(), std::numeric_limits<float>::quiet_NaN());
     return;
   }
-  GridGeometry sg;
-  fromMapMetaData(*static_grid_, sg);  // validated on arrival
-  const bool same_frame = static_grid_->header.frame_id.empty() || static_grid_->header.frame_id == frame;
-  if (same_frame && sameGeometry(sg, g))
-  {
-    static_p_.resize(n);
-    for (size_t i = 0; i < n; ++i)
-      static_p_[i] = bandProbability(static_grid_->data[i]);
-    return;
-  }
-  // Another geometry or frame (Gmapping's map): resampled, and only again when the map, the
-  // geometry or the transform changes.
+  // The static grid on the dynamic grid (same geometry: a copy; Gmapping's map: the cell under
+  // each centre, via tf when the frames differ), again only when the map, the geometry or the
+  // transform changed since the last time.
   Eigen::Isometry2d T = Eigen::Isometry2d::Identity();
-  if (!same_frame)
+  const std::string& static_frame = static_grid_->header.frame_id;
+  if (!static_frame.empty() && static_frame != frame)
   {
     geometry_msgs::TransformStamped tf;
     std::string error;
-    if (!lookupTransformNear(tf_buffer_, static_grid_->header.frame_id, frame, stamp, tf_timeout_s_, 0.5, tf, error))
+    if (!lookupTransformNear(tf_buffer_, static_frame, frame, stamp, tf_timeout_s_, 0.5, tf, error))
     {
       ROS_WARN_THROTTLE(5.0, "occupancy_prediction: no transform %s -> %s for the static layer (%s); last one used",
-                        frame.c_str(), static_grid_->header.frame_id.c_str(), error.c_str());
-      if (static_p_.size() == n)
-        return;
-      static_p_.assign(n, std::numeric_limits<float>::quiet_NaN());
+                        frame.c_str(), static_frame.c_str(), error.c_str());
+      if (static_p_.size() != g.size())
+        static_p_.assign(g.size(), std::numeric_limits<float>::quiet_NaN());
       return;
     }
     T = planar(tf.transform);
   }
-  if (static_resampled_ && static_p_.size() == n && T.isApprox(static_from_grid_, 1e-9))
+  if (static_cache_.map == static_grid_ && sameGeometry(static_cache_.geometry, g) &&
+      T.isApprox(static_cache_.static_from_grid, 1e-9) && static_p_.size() == g.size())
     return;
-  std::vector<float> src(sg.size());
-  for (size_t i = 0; i < src.size(); ++i)
-    src[i] = bandProbability(static_grid_->data[i]);
-  resampleNearest(sg, src, g, T, static_p_);
-  static_from_grid_ = T;
-  static_resampled_ = true;
+  GridGeometry sg;
+  fromMapMetaData(*static_grid_, sg);  // validated on arrival
+  resampleNearest(sg, static_grid_->data, g, T, int8_t{ -1 }, static_bands_);
+  static_p_.resize(g.size());
+  for (size_t i = 0; i < static_p_.size(); ++i)
+    static_p_[i] = bandProbability(static_bands_[i]);
+  static_cache_ = { static_grid_, g, T };
 }
 
 void OccupancyPredictionRos::v2xCallback(const V2XObjectList::ConstPtr& msg)
@@ -327,7 +314,7 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: dynamic_grid frame changed (%s -> %s): V2X objects reset",
                       grid_frame_.c_str(), msg->header.frame_id.c_str());
     fusion_.reset();
-    static_resampled_ = false;
+    static_cache_ = {};
   }
   grid_frame_ = msg->header.frame_id;
   if (stamp - last_update_s_ < update_period_s_ - 1e-6)
@@ -340,8 +327,11 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
       ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: dynamic_grid changed size (%dx%d -> %dx%d); predicting on the new one",
                          predictor_->geometry().width, predictor_->geometry().height, g.width, g.height);
     predictor_ = std::make_unique<OccupancyPredictor>(g, predictor_params_);
-    v2x_layer_predictor_ = std::make_unique<OccupancyPredictor>(g, v2x_layer_predictor_params_);
-    static_resampled_ = false;
+    OccupancyPredictorParams now_only = predictor_params_;  // the V2X layer: horizon 0 only
+    now_only.horizon_max_s = 0.0;
+    now_only.mode = PredictionMode::kTracked;
+    v2x_layer_predictor_ = std::make_unique<OccupancyPredictor>(g, now_only);
+    free_p_.assign(g.size(), 0.0f);
   }
   const size_t n = g.size();
   dynamic_p_.resize(n);
@@ -380,8 +370,7 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
   if (v2x_grid_pub_.getNumSubscribers() > 0)
   {
     // Over free space (0), so the layer shows the V2X objects alone.
-    const std::vector<float> free(n, 0.0f);
-    const std::string err = v2x_layer_predictor_->predict(free, v2x_only, v2x_bands_);
+    const std::string err = v2x_layer_predictor_->predict(free_p_, v2x_only, v2x_bands_);
     if (err.empty())
     {
       nav_msgs::OccupancyGrid out;

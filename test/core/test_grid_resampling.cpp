@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include "v2x_perception/core/grid_resampling.hpp"
 
@@ -34,7 +36,7 @@ TEST(GridResampling, sameGeometryIsACopy)
   const GridGeometry g = geometry(0.05, 30, 20, -1.0, 2.0);
   const std::vector<float> src = indexValues(g);
   std::vector<float> out;
-  resampleNearest(g, src, g, Eigen::Isometry2d::Identity(), out);
+  resampleNearest(g, src, g, Eigen::Isometry2d::Identity(), -1.0f, out);
   EXPECT_EQ(out, src);
 }
 
@@ -47,7 +49,7 @@ TEST(GridResampling, finerOffsetAndRotatedGridsLookUpTheCellUnderEachCentre)
   T.rotate(0.4);
   T.translation() = Eigen::Vector2d(0.3, -0.2);
   std::vector<float> out;
-  resampleNearest(src, values, dst, T, out);
+  resampleNearest(src, values, dst, T, std::numeric_limits<float>::quiet_NaN(), out);
   int inside = 0, outside = 0;
   for (int y = 0; y < dst.height; ++y)
     for (int x = 0; x < dst.width; ++x)
@@ -79,6 +81,17 @@ TEST(GridResampling, wrongSizeIsRejected)
 {
   const GridGeometry g = geometry(0.05, 3, 3, 0, 0);
   std::vector<float> out;
-  EXPECT_THROW(resampleNearest(g, std::vector<float>(4), g, Eigen::Isometry2d::Identity(), out),
+  EXPECT_THROW(resampleNearest(g, std::vector<float>(4), g, Eigen::Isometry2d::Identity(), 0.0f, out),
                std::invalid_argument);
+}
+
+TEST(GridResampling, bandsResampleAsBytesWithUnknownOutside)
+{
+  const GridGeometry src = geometry(0.1, 4, 2, 0.0, 0.0);
+  const std::vector<int8_t> bands{ 0, 20, 40, 70, 100, -1, 0, 100 };
+  const GridGeometry dst = geometry(0.05, 10, 2, 0.0, 0.0);  // 0.5 m wide: one source cell past the end
+  std::vector<int8_t> out;
+  resampleNearest(src, bands, dst, Eigen::Isometry2d::Identity(), int8_t{ -1 }, out);
+  // Both destination rows lie in the source's first row (0.1 m tall).
+  EXPECT_EQ(out, (std::vector<int8_t>{ 0, 0, 20, 20, 40, 40, 70, 70, -1, -1, 0, 0, 20, 20, 40, 40, 70, 70, -1, -1 }));
 }

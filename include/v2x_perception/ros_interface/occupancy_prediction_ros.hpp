@@ -67,12 +67,16 @@ private:
   ObjectExtractor extractor_;
   ObjectTracker tracker_;
   OccupancyPredictorParams predictor_params_;
-  OccupancyPredictorParams v2x_layer_predictor_params_;  //!< horizon 0 only
   std::unique_ptr<OccupancyPredictor> predictor_, v2x_layer_predictor_;
   V2XObjectFusion fusion_;
   nav_msgs::OccupancyGrid::ConstPtr static_grid_;
-  bool static_resampled_ = false;  //!< static_p_ holds static_grid_ on the current geometry
-  Eigen::Isometry2d static_from_grid_ = Eigen::Isometry2d::Identity();
+  //! What static_p_ was computed from: the map, the dynamic grid's geometry, the transform.
+  struct StaticCache
+  {
+    nav_msgs::OccupancyGrid::ConstPtr map;
+    GridGeometry geometry;
+    Eigen::Isometry2d static_from_grid = Eigen::Isometry2d::Identity();
+  } static_cache_;
   std::string grid_frame_;           //!< frame of the last dynamic_grid
   double tf_timeout_s_ = 0.05;
 
@@ -80,7 +84,8 @@ private:
   double display_horizon_s_ = 5.0;
   double last_update_s_ = -1e300;
   size_t display_index_ = 0;
-  std::vector<float> dynamic_p_, static_p_;
+  std::vector<float> dynamic_p_, static_p_, free_p_;
+  std::vector<int8_t> static_bands_;  //!< the static grid resampled onto the dynamic grid
   std::vector<std::vector<int8_t>> bands_, v2x_bands_;
 };
 
