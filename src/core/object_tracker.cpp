@@ -9,6 +9,9 @@
 // Eigen
 #include <Eigen/Eigenvalues>
 
+// v2x_perception
+#include "v2x_perception/core/association.hpp"
+
 namespace v2x_perception
 {
 std::string ObjectTrackerParams::validate() const
@@ -66,8 +69,8 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
   for (size_t j = 0; j < detections.size(); ++j)
     r[j] = measurementCovariance(detections[j]);
 
-  // Global nearest neighbour: every gated pair, best first.
-  std::vector<std::tuple<double, size_t, size_t>> pairs;
+  // Global nearest neighbour over every gated pair.
+  std::vector<CandidatePair> pairs;
   for (size_t i = 0; i < tracks_.size(); ++i)
     for (size_t j = 0; j < detections.size(); ++j)
     {
@@ -75,15 +78,20 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
       if (d2 <= params_.gate_chi2)
         pairs.emplace_back(d2, i, j);
     }
-  std::sort(pairs.begin(), pairs.end());
-  std::vector<char> track_used(tracks_.size(), 0), det_used(detections.size(), 0);
-  for (const auto& [d2, i, j] : pairs)
+  const std::vector<int> match = greedyAssign(pairs, tracks_.size(), detections.size());
+  std::vector<char> det_used(detections.size(), 0);
+  for (size_t i = 0; i < tracks_.size(); ++i)
   {
-    (void)d2;
-    if (track_used[i] || det_used[j])
-      continue;
-    track_used[i] = det_used[j] = 1;
     Track& t = tracks_[i];
+    if (match[i] < 0)
+    {
+      ++t.misses;
+      if (t.state == TrackState::kConfirmed)
+        t.state = TrackState::kCoasting;
+      continue;
+    }
+    const size_t j = static_cast<size_t>(match[i]);
+    det_used[j] = 1;
     t.filter.update(detections[j].centroid_m, r[j]);
     t.last_detection = detections[j];
     t.last_hit_stamp_s = stamp_s;
@@ -92,14 +100,6 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
     if (t.state != TrackState::kTentative || t.hits >= params_.confirm_hits)
       t.state = TrackState::kConfirmed;
   }
-  for (size_t i = 0; i < tracks_.size(); ++i)
-    if (!track_used[i])
-    {
-      Track& t = tracks_[i];
-      ++t.misses;
-      if (t.state == TrackState::kConfirmed)
-        t.state = TrackState::kCoasting;
-    }
   // Deletion: too many misses, or the position is no longer known well enough.
   const double max_var = params_.max_position_std_m * params_.max_position_std_m;
   tracks_.erase(std::remove_if(tracks_.begin(), tracks_.end(),

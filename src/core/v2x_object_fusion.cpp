@@ -10,6 +10,9 @@
 // Eigen
 #include <Eigen/Dense>
 
+// v2x_perception
+#include "v2x_perception/core/association.hpp"
+
 namespace v2x_perception
 {
 std::string V2XObjectFusionParams::validate() const
@@ -172,7 +175,7 @@ std::vector<FusedObject> V2XObjectFusion::fuse(double stamp_s, const GridGeometr
   }
 
   // Global nearest neighbour, as the tracker associates its detections.
-  std::vector<std::tuple<double, size_t, size_t>> pairs;
+  std::vector<CandidatePair> pairs;
   for (size_t i = 0; i < lidar_tracks.size(); ++i)
     for (size_t j = 0; j < moved.size(); ++j)
     {
@@ -183,17 +186,11 @@ std::vector<FusedObject> V2XObjectFusion::fuse(double stamp_s, const GridGeometr
       if (d2 <= params_.gate_chi2)
         pairs.emplace_back(d2, i, j);
     }
-  std::sort(pairs.begin(), pairs.end());
-  std::vector<int> match_of_track(lidar_tracks.size(), -1);
+  const std::vector<int> match_of_track = greedyAssign(pairs, lidar_tracks.size(), moved.size());
   std::vector<char> report_used(moved.size(), 0);
-  for (const auto& [d2, i, j] : pairs)
-  {
-    (void)d2;
-    if (match_of_track[i] >= 0 || report_used[j])
-      continue;
-    match_of_track[i] = static_cast<int>(j);
-    report_used[j] = 1;
-  }
+  for (int j : match_of_track)
+    if (j >= 0)
+      report_used[j] = 1;
 
   // Reports in the gate of a track that another report matched: absorbed into that track.
   std::vector<std::vector<size_t>> absorbed(lidar_tracks.size());
