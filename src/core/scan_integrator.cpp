@@ -90,16 +90,16 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
       ++stats.ignored;
       continue;
     }
-    const double ex = sx + r * c * inv_res, ey = sy + r * s * inv_res;
-    // An end point this far (a bogus range_max, a huge pose) is no cell of any grid, and its
-    // cast to int would be undefined.
-    if (r < hit_limit && !(std::abs(ex) < kMaxCellCoordinate && std::abs(ey) < kMaxCellCoordinate))
-    {
-      ++stats.ignored;
-      continue;
-    }
     if (r < hit_limit)
     {
+      const double ex = sx + r * c * inv_res, ey = sy + r * s * inv_res;
+      // An end point this far (a bogus range_max) is no cell of any grid, and its cast to int
+      // would be undefined.
+      if (!(std::abs(ex) < kMaxCellCoordinate && std::abs(ey) < kMaxCellCoordinate))
+      {
+        ++stats.ignored;
+        continue;
+      }
       const int cx = static_cast<int>(std::floor(ex)), cy = static_cast<int>(std::floor(ey));
       if (g.contains({ cx, cy }))
         grid.observeHit(g.linear(cx, cy));
