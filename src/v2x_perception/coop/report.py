@@ -19,6 +19,7 @@ Metrics (scenario time t = 0 when the pedestrian is still inside the door):
   tracks within 1 m of it; goal 0.
 """
 
+import functools
 import json
 import math
 
@@ -40,15 +41,22 @@ def load(prefix):
     return rec
 
 
+@functools.lru_cache(maxsize=1)
+def scene():
+    """The scenario of the cooperative scene (loaded once: truth_at runs per track update)."""
+    from v2x_perception.coop.scene import SCENARIO
+    from v2x_perception.sim.scenario import load_scenario
+    return load_scenario(SCENARIO)
+
+
 def first_hits(pose=None):
     """Scenario time of the first scan whose beams hit the pedestrian, seen from ``pose``."""
-    from v2x_perception.coop.scene import SCENARIO
-    from v2x_perception.sim.scenario import load_scenario, with_ego_pose
+    from v2x_perception.sim.scenario import with_ego_pose
     from v2x_perception.sim.simulator import Simulator
-    scene = load_scenario(SCENARIO)
+    scene_ = scene()
     if pose is not None:
-        scene = with_ego_pose(scene, pose)
-    sim = Simulator(scene)
+        scene_ = with_ego_pose(scene_, pose)
+    sim = Simulator(scene_)
     for i in range(sim.num_scans):
         frame = sim.frame(sim.scan_time(i))
         k = frame.primitive_labels.index("pedestrian:" + PEDESTRIAN)
@@ -58,9 +66,7 @@ def first_hits(pose=None):
 
 
 def truth_at(t_s):
-    from v2x_perception.coop.scene import SCENARIO
-    from v2x_perception.sim.scenario import load_scenario
-    states = load_scenario(SCENARIO).pedestrian_states(t_s)
+    states = scene().pedestrian_states(t_s)
     s = next(s for s in states if str(s.id) == PEDESTRIAN)
     return float(s.position[0]), float(s.position[1])
 
@@ -189,17 +195,15 @@ def render(runs, metrics, png_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
-    from v2x_perception.coop.scene import A_POSE, B_POSE, SCENARIO
+    from v2x_perception.coop.scene import A_POSE, B_POSE
     from v2x_perception.grid_report import BAND_COLOURS
-    from v2x_perception.sim.scenario import load_scenario
 
-    scene = load_scenario(SCENARIO)
     values = [-1, 0, 20, 40, 70, 100]
     cmap = ListedColormap([BAND_COLOURS[v] for v in values])
     fig, axes = plt.subplots(1, 3, figsize=(18, 6.2))
 
     def world(ax):
-        for seg in scene.world.segments:
+        for seg in scene().world.segments:
             ax.plot([seg.x1_m, seg.x2_m], [seg.y1_m, seg.y2_m],
                     color="black" if seg.kind == "wall" else "dimgray",
                     lw=2.0 if seg.kind == "wall" else 1.0)
@@ -213,16 +217,16 @@ def render(runs, metrics, png_path):
     for label, pose, colour in (("A", A_POSE, "tab:blue"), ("B", B_POSE, "tab:orange")):
         ax.plot(pose[0], pose[1], marker=(3, 0, pose[2] - 90), ms=14, color=colour)
         ax.annotate("vehicle " + label, (pose[0], pose[1] + 0.6), color=colour)
-    rec_v2x = load(runs["v2x"]["A"])
-    t_snap = rec_v2x["snapshot"].get("prediction", {}).get("t", 5.0)
-    xs = np.linspace(0.0, scene.duration_s, 60)
+    records = {mode: load(runs[mode]["A"]) for mode in ("lidar", "v2x")}
+    t_snap = records["v2x"]["snapshot"].get("prediction", {}).get("t", 5.0)
+    xs = np.linspace(0.0, scene().duration_s, 60)
     path = np.array([truth_at(t) for t in xs])
     ax.plot(path[:, 0], path[:, 1], ":", color="green")
     truth(ax, t_snap)
     ax.set_title("scene at t = %.1f s: the van hides the pedestrian from A" % t_snap)
 
     for ax, (mode, title) in zip(axes[1:], (("lidar", "A without V2X"), ("v2x", "A with V2X (RSU objects)"))):
-        rec = load(runs[mode]["A"])
+        rec = records[mode]
         snap = rec["snapshot"].get("prediction")
         data = rec["arrays"].get("prediction")
         world(ax)
@@ -238,8 +242,8 @@ def render(runs, metrics, png_path):
                 k = int(np.argmin(np.abs(hs - h)))
                 layer = data[k]
                 if np.any(layer >= 40):
-                    ax.contour(np.linspace(extent[0], extent[1], info["width"]),
-                               np.linspace(extent[2], extent[3], info["height"]),
+                    ax.contour(ox + (np.arange(info["width"]) + 0.5) * info["resolution"],
+                               oy + (np.arange(info["height"]) + 0.5) * info["resolution"],
                                (layer >= 40).astype(float), levels=[0.5], colors=[colour],
                                linewidths=1.2)
                 ax.plot([], [], color=colour, label="predicted >= 40 at %.0f s" % hs[k])
