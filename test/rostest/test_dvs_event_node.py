@@ -46,42 +46,58 @@ class TestDvsEventNode(unittest.TestCase):
         self.pub.publish(msg)
 
     def test_moving_bar_then_bad_input_then_carla_stream(self):
-        # 1) first frame sets the references: an empty window
-        self.publish(frame(10), 100.0)
-        self.assertTrue(self.counts.wait_for_count(1, 60))
-        self.assertEqual(list(self.counts.snapshot()[0].data), [0, 0])
+        # 1) first frame sets the references: an empty window. A node's publisher may count a new
+        # subscriber a moment after the subscriber counts it (the first outputs lost, seen on a
+        # loaded machine): the same frame goes out again until each output topic has delivered,
+        # and later outputs are indexed from there (base).
+        collectors = (self.images, self.counts, self.events)
+        for k in range(40):
+            self.publish(frame(10), 100.0 + 0.001 * k)
+            if wait_for(lambda: all(c.snapshot() for c in collectors), timeout_s=1.5):
+                break
+        self.assertTrue(all(c.snapshot() for c in collectors), "no output for the first frames")
+        base = {c.topic: len(c.snapshot()) for c in collectors}
+        self.assertEqual(list(self.counts.snapshot()[-1].data), [0, 0])
+
+        def nth(collector, k):
+            """The k-th output (0-based) after the first frames."""
+            return collector.snapshot()[base[collector.topic] + k]
+
+        def wait_nth(collector, k):
+            return collector.wait_for_count(base[collector.topic] + k + 1, 60)
+
         # 2) the bar moves 3 px right: ON at columns 20-22, OFF at 10-12
         self.publish(frame(13), 100.1)
         # three topics, each in its own connection: wait for all three
-        for collector in (self.images, self.counts, self.events):
-            self.assertTrue(collector.wait_for_count(2, 60), collector.topic)
-        img = image_to_numpy(self.images.snapshot()[1])
-        self.assertEqual(self.images.snapshot()[1].encoding, "bgr8")
+        for collector in collectors:
+            self.assertTrue(wait_nth(collector, 0), collector.topic)
+        img = image_to_numpy(nth(self.images, 0))
+        self.assertEqual(nth(self.images, 0).encoding, "bgr8")
         blue = np.nonzero(img[:, :, 0].max(axis=0) > 0)[0].tolist()
         red = np.nonzero(img[:, :, 2].max(axis=0) > 0)[0].tolist()
         self.assertEqual(blue, [20, 21, 22])
         self.assertEqual(red, [10, 11, 12])
-        on, off = self.counts.snapshot()[1].data
+        on, off = nth(self.counts, 0).data
         self.assertEqual((on, off), (3 * H * 5, 3 * H * 5))   # 5 thresholds of 0.3 per pixel
-        ev = events_from_pointcloud2(self.events.snapshot()[1])
+        ev = events_from_pointcloud2(nth(self.events, 0))
         self.assertEqual(len(ev), on + off)
         # 3) a bad encoding is dropped (throttled error), the node keeps going
         bad = Image(height=2, width=2, encoding="yuv422", step=4, data=bytes(8))
         self.pub.publish(bad)
         # 4) the scene stands still: after the window (0.25 s) the counts fall back to zero
         self.publish(frame(13), 100.2)
-        self.assertTrue(self.counts.wait_for_count(3, 60))
+        self.assertTrue(wait_nth(self.counts, 1))
         self.publish(frame(13), 100.5)
-        self.assertTrue(self.counts.wait_for_count(4, 60))
-        self.assertEqual(list(self.counts.snapshot()[3].data), [0, 0])
+        self.assertTrue(wait_nth(self.counts, 2))
+        self.assertEqual(list(nth(self.counts, 2).data), [0, 0])
         # 5) Carla's event stream (PointCloud2 x, y, t [ns], pol) into the same image
         carla = Events(np.array([5, 6, 7], np.uint16), np.array([1, 1, 2], np.uint16),
                        np.array([100.55, 100.56, 100.57]), np.array([True, False, True]))
         msg = pointcloud2_msg(None, carla_point_array(carla))
         msg.header.stamp = rospy.Time.from_sec(100.6)
         self.pub_carla.publish(msg)
-        self.assertTrue(self.counts.wait_for_count(5, 60))
-        self.assertEqual(list(self.counts.snapshot()[4].data), [2, 1])
+        self.assertTrue(wait_nth(self.counts, 3))
+        self.assertEqual(list(nth(self.counts, 3).data), [2, 1])
 
 
 if __name__ == "__main__":
