@@ -49,8 +49,8 @@
     <node pkg="v2x_perception" type="obu_node" name="obu" output="$(arg output)">
       <param name="station_id" value="$(arg station_id)"/>
       <param name="global_frame" value="map"/>
-      <!-- Pedestrians every 100 ms (AutowareV2X's CPM period), not the ETSI floor of 500 ms. -->
-      <param name="pedestrian_max_unsent_s" value="0.1"/>
+      <!-- A pedestrian's new track leaves at once (at most every 100 ms, T_GenCpmMin). -->
+      <param name="send_on_vru_update" value="true"/>
     </node>
     <include file="$(find v2x_perception)/launch/obu_link.launch">
       <arg name="station_id" value="$(arg station_id)"/>

@@ -69,7 +69,10 @@ class ObuNode:
             speed_change_mps=float(rospy.get_param("~speed_threshold_mps", 0.5)),
             heading_min_speed_mps=float(rospy.get_param("~heading_min_speed_mps", 0.5)),
             n_gen=int(rospy.get_param("~n_gen", 3)),
-            pedestrian_max_unsent_s=float(rospy.get_param("~pedestrian_max_unsent_s", 0.5)))
+            pedestrian_max_unsent_s=float(rospy.get_param("~pedestrian_max_unsent_s", 0.5)),
+            send_on_vru_update=bool(rospy.get_param("~send_on_vru_update", False)))
+        # The rules also run the moment a section delivers, not only at the next check.
+        self.check_on_new_data = bool(rospy.get_param("~check_on_new_data", True))
         self.policy = SendRatePolicy(cfg)
         if check > cfg.min_interval_s:
             rospy.logwarn("obu: ~check_period_s %.3f > ~min_interval_s: ETSI wants T_CheckCamGen"
@@ -78,6 +81,7 @@ class ObuNode:
                                          float(rospy.get_param("~max_object_age_s", 0.5)),
                                          float(rospy.get_param("~fusion_gate_m", 1.5)))
         self._lock = threading.Lock()
+        self._send_lock = threading.Lock()  # one rule check at a time (timer and callbacks)
         self._ego = None       # (stamp_s, position (2,), yaw, velocity global (2,), cov 2x2)
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
@@ -113,6 +117,7 @@ class ObuNode:
         objs = [radar_to_v2x(d, t) for d in radar_msg_to_detections(msg)]
         objs = [o for o in objs if o.existence_confidence >= self.min_existence]
         self.builder.update_radar(msg.header.stamp.to_sec(), objs)
+        self._on_new_data()
 
     def _on_camera(self, msg):
         if msg.header.frame_id != self.global_frame:
@@ -122,6 +127,7 @@ class ObuNode:
             return
         olist = object_list_from_msg(msg)
         self.builder.update_camera(msg.header.stamp.to_sec(), olist.objects)
+        self._on_new_data()
 
     def _on_tracks(self, msg):
         tracks, bad = [], []
@@ -140,8 +146,20 @@ class ObuNode:
             return
         self.builder.update_lidar(msg.header.stamp.to_sec(),
                                   [lidar_to_v2x(tr, t, self.lidar_bias_std) for tr in tracks])
+        self._on_new_data()
+
+    def _on_new_data(self):
+        if self.check_on_new_data:
+            self._check()
 
     def _on_timer(self, event):
+        self._check()
+
+    def _check(self):
+        with self._send_lock:
+            self._check_locked()
+
+    def _check_locked(self):
         now = rospy.get_time()
         with self._lock:
             ego = self._ego
@@ -155,7 +173,8 @@ class ObuNode:
             pos = pos + vel * max(0.0, now - stamp)
         olist = self.builder.build(now, EgoState(pos, yaw, vel, cov))
         olist.station_type = StationType.PASSENGER_CAR
-        peds = pedestrian_ids(olist, self.vru_max_size_m)
+        stamps = {o.object_id: o.stamp_s for o in olist.objects}
+        peds = {i: stamps[i] for i in pedestrian_ids(olist, self.vru_max_size_m)}
         decision = self.policy.step(now, pos, vel, peds)
         if not decision.send:
             return

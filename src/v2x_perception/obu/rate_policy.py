@@ -44,6 +44,7 @@ class RatePolicyConfig:
     heading_min_speed_mps: float = 0.5
     n_gen: int = 3
     pedestrian_max_unsent_s: float = 0.5
+    send_on_vru_update: bool = False
 
     def validate(self) -> "RatePolicyConfig":
         if not 0.0 < self.min_interval_s <= self.max_interval_s:
@@ -60,7 +61,7 @@ class RatePolicyConfig:
 @dataclasses.dataclass(frozen=True)
 class SendDecision:
     """Whether to send now, and why (``first``, ``distance``, ``heading``, ``speed``, ``timer``,
-    ``pedestrian``)."""
+    ``pedestrian``, ``vru_update``)."""
 
     send: bool
     reasons: Tuple[str, ...] = ()
@@ -81,6 +82,7 @@ class SendRatePolicy:
         self._last_vel = np.zeros(2)
         self._timer_count = 0
         self._ped_ref: Dict[Hashable, float] = {}   # id -> last sent (or first seen) [s]
+        self._ped_sent_meas: Dict[Hashable, float] = {}  # id -> measurement time last sent [s]
 
     @property
     def last_sent_s(self) -> Optional[float]:
@@ -89,12 +91,15 @@ class SendRatePolicy:
     def decide(self, now_s: float, position, velocity,
                pedestrian_ids: Iterable[Hashable] = ()) -> SendDecision:
         """Evaluate the rules at ``now_s`` for the ego ``position`` (x, y) [m] and ``velocity``
-        (vx, vy) [m/s] (any fixed frame) and the ids of the pedestrians in the list."""
+        (vx, vy) [m/s] (any fixed frame) and the ids of the pedestrians in the list (or a dict
+        ``{id: measurement time [s]}``, which ``send_on_vru_update`` needs)."""
         cfg = self.config
         peds = list(pedestrian_ids)
+        measured = pedestrian_ids if isinstance(pedestrian_ids, dict) else {}
         for pid in list(self._ped_ref):
             if pid not in peds:
                 del self._ped_ref[pid]          # gone: forget it
+                self._ped_sent_meas.pop(pid, None)
         for pid in peds:
             self._ped_ref.setdefault(pid, now_s)
         if self._last_t is None:
@@ -120,6 +125,9 @@ class SendRatePolicy:
             reasons.append("timer")
         if any(now_s - t >= cfg.pedestrian_max_unsent_s - _EPS for t in self._ped_ref.values()):
             reasons.append("pedestrian")
+        if cfg.send_on_vru_update and any(t > self._ped_sent_meas.get(pid, -math.inf)
+                                          for pid, t in measured.items()):
+            reasons.append("vru_update")
         return SendDecision(bool(reasons), tuple(reasons))
 
     def mark_sent(self, now_s: float, position, velocity, decision: SendDecision,
@@ -141,11 +149,13 @@ class SendRatePolicy:
         self._last_vel = np.asarray(velocity, dtype=float)[:2].copy()
         for pid in pedestrian_ids:
             self._ped_ref[pid] = now_s
+        if isinstance(pedestrian_ids, dict):
+            self._ped_sent_meas.update(pedestrian_ids)
 
     def step(self, now_s: float, position, velocity,
              pedestrian_ids: Iterable[Hashable] = ()) -> SendDecision:
         """:meth:`decide` and, if it says send, :meth:`mark_sent` (the sender sends everything)."""
-        peds = list(pedestrian_ids)
+        peds = pedestrian_ids if isinstance(pedestrian_ids, dict) else list(pedestrian_ids)
         decision = self.decide(now_s, position, velocity, peds)
         if decision.send:
             self.mark_sent(now_s, position, velocity, decision, peds)
