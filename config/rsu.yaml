@@ -13,7 +13,11 @@ replay_window: 256          # per-station anti-replay window (reordering tolerat
 max_datagram_bytes: 65000   # largest datagram sent or accepted [bytes] (UDP max 65507)
 diagnostics_period_s: 1.0   # /diagnostics publishing period [s]
 
-cycle_hz: 10.0              # fusion + filter + send cycle rate [Hz]
+cycle_hz: 10.0              # fusion + filter + send cycle rate [Hz]: at least this often
+cycle_on_arrival: true      # also run a cycle as soon as an OBU list arrives (lowest latency); false =
+                            # strictly every 1 / cycle_hz (the load figures of the README)
+min_cycle_interval_s: 0.02  # on arrival, not sooner than this (nor than twice the last cycle's duration)
+                            # after the last cycle started [s]; <= 1 / cycle_hz
 expiry_s: 1.0               # an OBU silent this long has its objects dropped [s]
 frame_id: map               # frame of the OBU lists and of rsu/fused_objects
 vehicle_frame_id: base_link # frame_id of the lists/advisories sent to vehicles (their local frame)

@@ -402,7 +402,8 @@ def measure(args, n_obus, n_objects):
         rsu = h.node(script, 'rsu', uri, {
             'station_id': RSU_ID, 'bind_address': '127.0.0.1', 'port': rsu_port,
             'private_key': security.private_key_path(keys, RSU_ID), 'trust_store': keys,
-            'cycle_hz': args.rate, 'expiry_s': 1.0, 'range': {'default': {'radius_m': 60.0}},
+            # The fixed-rate cycle: its capacity, as the README's figures describe it.
+            'cycle_hz': args.rate, 'cycle_on_arrival': False, 'expiry_s': 1.0, 'range': {'default': {'radius_m': 60.0}},
             'obu_addresses': {str(sid): '127.0.0.1:%d' % s.getsockname()[1]
                               for s, sid in socks.items()}})
         h.probe('rsu_probe', uri, [('/diagnostics', 'DiagnosticArray')])

@@ -18,7 +18,8 @@ the child exits when its stdin closes (the parent ended).
 Protocol. Messages are framed pickles (protocol 5, the arrays' memory out of band): the pickle's
 length (uint64) and the number of buffers (uint32), the buffers' lengths (uint64 each), the pickle,
 the buffers, all little-endian. Parent to child (stdin): ``b'?'`` asks for everything received;
-``b'S'`` and a framed send job, ``('send', msg_type, payloads, addr, destination_id, type_hash)``,
+``b'W'`` asks for the same, answered as soon as anything is received (at once if something is
+held; a ``?`` that comes first answers it, then itself); ``b'S'`` and a framed send job, ``('send', msg_type, payloads, addr, destination_id, type_hash)``,
 ``('broadcast', msg_type, payload, addrs, type_hash)`` or the object lists of many receivers
 (:meth:`LinkProcess.send_lists`), is encoded, signed and sent at once (the child reads its stdin
 before its socket). Child to parent (stdout): each ``?`` is answered with a frame of ``(items,
@@ -163,6 +164,25 @@ class LinkProcess:
         if self._write(b'?'):
             self._pending += 1
 
+    def request_arrival(self):
+        """Ask for everything received, answered when the first message arrives: then
+        :meth:`answer_ready` returns True (and :meth:`collect` reads it with the rest)."""
+        if self._write(b'W'):
+            self._pending += 1
+
+    def answer_ready(self, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` for an answer to be readable; False on timeout, or at once
+        when nothing is asked (the child down)."""
+        proc = self.proc
+        if not self._pending or proc is None or proc.stdout.closed:
+            time.sleep(max(0.0, timeout_s))
+            return False
+        try:
+            return bool(select.select([proc.stdout.fileno()], [], [], max(0.0, timeout_s))[0])
+        except (OSError, ValueError):  # closed meanwhile
+            time.sleep(max(0.0, timeout_s))
+            return False
+
     def send(self, msg_type: int, payloads: List[bytes], addr, destination_id: int = 0,
              type_hash: int = 0) -> bool:
         """Hand the segments of one message to the child, which signs and sends them
@@ -297,6 +317,7 @@ def serve(config: Dict, requests, answers):
     others: List[Tuple] = []
     rejects: Dict[str, Tuple[str, str, Tuple]] = {}
     superseded = 0
+    arrival_asked = False  # a 'W' is not answered yet
     receive_errors = 0  # received lists whose handling raised (counted, the child goes on)
     send_failures = 0
     segmented = 0  # object lists sent in more than one datagram
@@ -397,10 +418,20 @@ def serve(config: Dict, requests, answers):
 
     def handle(buf: bytearray) -> int:
         """Run the complete commands at the start of ``buf``; returns the bytes used."""
+        nonlocal arrival_asked
         pos = 0
         while pos < len(buf):
             if buf[pos] == ord('?'):
+                if arrival_asked:
+                    arrival_asked = False
+                    answer()
                 answer()
+                pos += 1
+            elif buf[pos] == ord('W'):
+                if held or others or arrival_asked:
+                    answer()
+                else:
+                    arrival_asked = True
                 pos += 1
             elif buf[pos] == ord('S'):
                 p = pos + 1 + _FRAME_HEAD.size
@@ -466,6 +497,9 @@ def serve(config: Dict, requests, answers):
                     receive_errors += 1
                     rejects['receive_error'] = ('receive_error', '%s: %s' % (
                         type(e).__name__, e), addr)
+            if arrival_asked and (held or others):
+                arrival_asked = False
+                answer()
 
 
 def main(argv: Optional[List[str]] = None):

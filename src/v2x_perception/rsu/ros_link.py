@@ -180,6 +180,12 @@ class LinkNode:
         :meth:`drain` (the child prepares them meanwhile)."""
         self.process.request()
 
+    def wait_for_arrival(self, timeout_s: float) -> bool:
+        """With ``link_process``: wait up to ``timeout_s`` until a message has been received
+        (the next :meth:`drain` delivers it); False on timeout."""
+        self.process.request_arrival()
+        return self.process.answer_ready(timeout_s)
+
     def count(self, key: str, n: int = 1):
         with self._lock:
             self.extra_counters[key] = self.extra_counters.get(key, 0) + n

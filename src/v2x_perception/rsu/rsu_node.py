@@ -8,6 +8,7 @@ import gc
 import math
 import os
 import threading
+import time
 
 # Before numpy loads: idle BLAS threads spinning on the second core slow the fusion down.
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
@@ -92,13 +93,20 @@ class RsuNode:
         self.last_cycle_ms = 0.0
         self.missed_cycles = 0
         self.period_s = 1.0 / float(rospy.get_param('~cycle_hz', 10.0))
+        # A cycle as soon as a list arrives (not sooner than min_cycle_interval_s, nor than
+        # twice the last cycle's duration, after the last one), and at least every period.
+        self.on_arrival = bool(rospy.get_param('~cycle_on_arrival', True))
+        self.min_interval_s = float(rospy.get_param('~min_cycle_interval_s', 0.02))
+        if not 0.0 <= self.min_interval_s <= self.period_s:
+            raise ValueError('~min_cycle_interval_s must be in [0, 1 / ~cycle_hz]')
         self.source_ids = list_codec.SourceIdTails()
         # Receiving, verifying, signing and sending a hundred lists per cycle each way needs
         # a core of its own: the link runs in a child process.
         self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT, link_process=True)
         self.link.status_values = self._status_values
-        self.timer = rospy.Timer(rospy.Duration(self.period_s), self._cycle)
         self.link.start()
+        self._loop_thread = threading.Thread(target=self._loop, name='rsu-cycle', daemon=True)
+        self._loop_thread.start()
         # The modules and messages loaded so far live as long as the node: kept out of the
         # collector, a full collection scans only what the cycles allocate (up to 30 ms -> 5 ms).
         gc.freeze()
@@ -123,14 +131,34 @@ class RsuNode:
     def _range(self, sid):
         return self.ranges.get(sid, self.default_range)
 
-    def _cycle(self, event):
-        if event.last_real is not None:  # timer ticks skipped because a cycle overran
-            late = (event.current_real - event.last_real).to_sec() / self.period_s
-            self.missed_cycles += max(int(round(late)) - 1, 0)
-        try:
-            self._run_cycle()
-        except Exception as e:  # one bad cycle must not stop the RSU
-            rospy.logerr_throttle(5.0, 'rsu: cycle failed: %s' % e)
+    def _loop(self):
+        """The cycles, on wall time (the RSU's clock is GNSS time, never a simulated one)."""
+        period = self.period_s
+        next_due = time.monotonic() + period
+        last_start = -math.inf
+        while not rospy.is_shutdown():
+            if self.on_arrival:
+                if self.link.wait_for_arrival(next_due - time.monotonic()):
+                    gap = min(period, max(self.min_interval_s, 2e-3 * self.last_cycle_ms))
+                    time.sleep(max(0.0, last_start + gap - time.monotonic()))
+            else:
+                time.sleep(max(0.0, next_due - time.monotonic()))
+            if rospy.is_shutdown():
+                break
+            start = time.monotonic()
+            try:
+                self._run_cycle()
+            except Exception as e:  # one bad cycle must not stop the RSU
+                rospy.logerr_throttle(5.0, 'rsu: cycle failed: %s' % e)
+            last_start, end = start, time.monotonic()
+            if self.on_arrival:
+                next_due = start + period
+                self.missed_cycles += int((end - start) / period)
+            else:
+                next_due += period
+                while next_due <= end:  # ticks skipped because the cycle overran
+                    next_due += period
+                    self.missed_cycles += 1
 
     def _run_cycle(self):
         wall = rospy.get_time()
@@ -143,8 +171,10 @@ class RsuNode:
             objects = self.store.all_objects(include_ego=self.include_ego)
         fused = self.fuser.fuse(objects, t)
         # Ask the receiver now and at the end of the cycle: each answer is prepared while this
-        # cycle still works, so the next drain only waits for the last few ms.
-        self.link.prefetch()
+        # cycle still works, so the next drain only waits for the last few ms (on arrival the
+        # next cycle's wait asks instead).
+        if not self.on_arrival:
+            self.link.prefetch()
         signal = self.optimizer.step(t, fused.batch)
         signal_msg = self._signal_msg(now, signal)
         self.signal_pub.publish(signal_msg)
@@ -201,7 +231,8 @@ class RsuNode:
         if self.send_signal and receivers:
             # The same state for everyone: one signed datagram (destination 0) sent to all.
             self.link.broadcast(MsgType.SIGNAL_STATE, signal_msg, [r[0] for r in receivers])
-        self.link.prefetch()
+        if not self.on_arrival:
+            self.link.prefetch()
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
 
