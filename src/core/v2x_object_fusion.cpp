@@ -59,18 +59,26 @@ bool V2XObjectFusion::isEcho(const V2XObjectInput& r) const
                      [&](const std::string& id) { return id.compare(0, own.size(), own) == 0; });
 }
 
-void V2XObjectFusion::addReports(const std::vector<V2XObjectInput>& reports)
+size_t V2XObjectFusion::addReports(const std::vector<V2XObjectInput>& reports)
 {
+  size_t news = 0;
   for (const V2XObjectInput& r : reports)
   {
     if (isEcho(r))
       continue;
     auto it = reports_.find(r.key);
     if (it == reports_.end())
+    {
       reports_.emplace(r.key, r);
+      ++news;
+    }
     else if (r.measurement_time_s >= it->second.measurement_time_s)
+    {
+      news += r.measurement_time_s > it->second.measurement_time_s;
       it->second = r;
+    }
   }
+  return news;
 }
 
 Eigen::Vector2d V2XObjectFusion::footprintSize(const V2XObjectInput& r) const

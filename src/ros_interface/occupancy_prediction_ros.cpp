@@ -1,6 +1,7 @@
 #include "v2x_perception/ros_interface/occupancy_prediction_ros.hpp"
 
 // STL
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -147,6 +148,7 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   update_period_s_ = pnh.param("update_period_s", update_period_s_);
   display_horizon_s_ = pnh.param("display_horizon_s", display_horizon_s_);
   tf_timeout_s_ = pnh.param("tf_timeout_s", tf_timeout_s_);
+  update_on_v2x_ = pnh.param("update_on_v2x", update_on_v2x_);
   if (!(update_period_s_ >= 0.0 && std::isfinite(update_period_s_)))
     throw std::invalid_argument("occupancy_prediction: update_period_s must be >= 0");
   const std::vector<double> h = predictor_params_.horizons();
@@ -288,7 +290,20 @@ void OccupancyPredictionRos::v2xCallback(const V2XObjectList::ConstPtr& msg)
   if (rejected)
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: %zu of %zu V2X objects with non-finite fields dropped", rejected,
                       msg->objects.size());
-  fusion_.addReports(reports);
+  const size_t news = fusion_.addReports(reports);
+  if (!update_on_v2x_ || news == 0 || !predictor_ || last_update_s_ < -1e299)
+    return;
+  // At the list's stamp, after every output already published (1 us later at least: one stamp,
+  // one output): the lidar tracks moved there as the tracker predicts them, so the V2X objects
+  // need not wait for the next grid.
+  const double stamp = std::max(msg->header.stamp.toSec(), last_output_s_ + 1e-6);
+  std::vector<Track> moved = tracker_.tracks();
+  const double psd = tracker_.params().white_acceleration_psd_m2ps3;
+  for (Track& t : moved)
+    t.filter.predict(stamp, psd);
+  std_msgs::Header header = grid_header_;
+  header.stamp.fromSec(stamp);
+  publishUpdate(header, grid_info_, moved, false);
 }
 
 void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg)
@@ -307,7 +322,7 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
                       last_update_s_, stamp);
     tracker_.reset();
     fusion_.reset();
-    last_update_s_ = -1e300;
+    last_update_s_ = last_output_s_ = -1e300;
   }
   if (msg->header.frame_id != grid_frame_ && !grid_frame_.empty())
   {
@@ -340,9 +355,20 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
   updateStaticLayer(g, msg->header.frame_id, msg->header.stamp);
 
   tracker_.update(stamp, extractor_.extract(g, dynamic_p_));
+  grid_header_ = msg->header;
+  grid_info_ = msg->info;
+  publishUpdate(msg->header, msg->info, tracker_.tracks(), true);
+}
+
+void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const nav_msgs::MapMetaData& info,
+                                           const std::vector<Track>& lidar_tracks, bool publish_tracks)
+{
+  const GridGeometry& g = predictor_->geometry();
+  const double stamp = header.stamp.toSec();
+  last_output_s_ = stamp;
   std::vector<PredictionObject> lidar_objects;
-  lidar_objects.reserve(tracker_.tracks().size());
-  for (const Track& t : tracker_.tracks())
+  lidar_objects.reserve(lidar_tracks.size());
+  for (const Track& t : lidar_tracks)
   {
     PredictionObject o;
     o.velocity_mps = t.filter.velocity();
@@ -353,7 +379,7 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     o.offset_m = t.filter.position() - t.last_detection.centroid_m;
     lidar_objects.push_back(std::move(o));
   }
-  const std::vector<FusedObject> fused = fusion_.fuse(stamp, g, tracker_.tracks(), lidar_objects);
+  const std::vector<FusedObject> fused = fusion_.fuse(stamp, g, lidar_tracks, lidar_objects);
   std::vector<PredictionObject> objects, v2x_only;
   std::vector<bool> moving;
   for (const FusedObject& f : fused)
@@ -365,7 +391,10 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     if (f.source == kSourceV2X)
       v2x_only.push_back(f.prediction);
   }
-  publishTracks(msg->header, fused, moving);
+  // The tracks only at the tracker's updates: each one a measurement (the OBU forwards them as
+  // such), not a state moved to a V2X list's stamp.
+  if (publish_tracks)
+    publishTracks(header, fused, lidar_tracks, moving);
 
   if (v2x_grid_pub_.getNumSubscribers() > 0)
   {
@@ -374,8 +403,8 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     if (err.empty())
     {
       nav_msgs::OccupancyGrid out;
-      out.header = msg->header;
-      out.info = msg->info;
+      out.header = header;
+      out.info = info;
       out.data = v2x_bands_[0];
       v2x_grid_pub_.publish(out);
     }
@@ -393,19 +422,19 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
   if (want_grid)
   {
     nav_msgs::OccupancyGrid out;
-    out.header = msg->header;
-    out.info = msg->info;
+    out.header = header;
+    out.info = info;
     out.data = bands_[display_index_];
     grid_pub_.publish(out);
   }
   if (want_prediction)
   {
     PredictedOccupancy out;
-    out.header = msg->header;
-    out.info = msg->info;
+    out.header = header;
+    out.info = info;
     out.mode = predictor_params_.mode == PredictionMode::kPaperExact ? PredictedOccupancy::MODE_PAPER_EXACT :
                                                                        PredictedOccupancy::MODE_TRACKED;
-    out.data.reserve(n * bands_.size());
+    out.data.reserve(g.size() * bands_.size());
     for (size_t k = 0; k < bands_.size(); ++k)
     {
       out.horizons_s.push_back(static_cast<float>(predictor_->horizons()[k]));
@@ -416,7 +445,7 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
 }
 
 void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const std::vector<FusedObject>& objects,
-                                           const std::vector<bool>& moving)
+                                           const std::vector<Track>& lidar_tracks, const std::vector<bool>& moving)
 {
   const GridGeometry& g = predictor_->geometry();
   TrackedObjectArray arr;
@@ -436,7 +465,7 @@ void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const
     o.state = static_cast<uint8_t>(fo.state);
     if (fo.lidar_index >= 0)
     {
-      const Track& t = tracker_.tracks()[fo.lidar_index];
+      const Track& t = lidar_tracks[fo.lidar_index];
       o.age_s = t.ageS(now);
       o.hits = static_cast<uint32_t>(t.hits);
     }

@@ -132,8 +132,9 @@ TEST(V2XObjectFusion, oldReportsAreDroppedAndOlderUpdatesIgnored)
   V2XObjectFusionParams p;
   p.max_age_s = 1.0;
   V2XObjectFusion f(p);
-  f.addReports({ report("1:1", 5.0, 1.0, 0.0) });
-  f.addReports({ report("1:1", 4.0, 2.0, 0.0) });  // older than what is held: ignored
+  EXPECT_EQ(f.addReports({ report("1:1", 5.0, 1.0, 0.0) }), 1u);  // a new key: news
+  EXPECT_EQ(f.addReports({ report("1:1", 4.0, 2.0, 0.0) }), 0u);  // older than what is held: ignored
+  EXPECT_EQ(f.addReports({ report("1:1", 5.0, 1.0, 0.0) }), 0u);  // the RSU repeating it: no news
   std::vector<FusedObject> out = f.fuse(5.0, grid(), {}, {});
   ASSERT_EQ(out.size(), 1u);
   EXPECT_NEAR(out[0].position_m.x(), 1.0, 1e-12);
@@ -241,7 +242,7 @@ TEST(V2XObjectFusion, echoesOfTheOwnStationAreDropped)
   EXPECT_FALSE(f.isEcho(mixed));
   EXPECT_FALSE(f.isEcho(other));
   EXPECT_FALSE(f.isEcho(bare));
-  f.addReports({ echo, mixed, other, bare });
+  EXPECT_EQ(f.addReports({ echo, mixed, other, bare }), 3u);  // the echo is no news
   EXPECT_EQ(f.reportCount(), 3u);
 }
 

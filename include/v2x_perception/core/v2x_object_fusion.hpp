@@ -125,8 +125,9 @@ public:
   bool isEcho(const V2XObjectInput& report) const;
 
   /*! Reports received (any order); a report older than what is held for its key, and echoes of
-   * this vehicle's own objects, are ignored. */
-  void addReports(const std::vector<V2XObjectInput>& reports);
+   * this vehicle's own objects, are ignored. Returns how many are news: a new key, or a newer
+   * measurement than the one held (an RSU repeats its objects every cycle). */
+  size_t addReports(const std::vector<V2XObjectInput>& reports);
 
   /*!
    * The objects at a grid update: one per lidar track (fused where associated) and one per

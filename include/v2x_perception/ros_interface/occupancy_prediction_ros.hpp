@@ -32,6 +32,10 @@ namespace v2x_perception
  * at the list's stamp). Every `~update_period_s` of grid time it extracts the dynamic objects,
  * tracks them, brings in the V2X objects (V2XObjectFusion: associated ones fused, the others
  * tracks of their own) and predicts the occupancy at 0, `~horizon_step_s`, ..., `~horizon_max_s`.
+ * With `~update_on_v2x` a V2X list with news updates the occupancy outputs at once too, at the
+ * list's stamp: the lidar tracks moved there by their motion model, so a pedestrian that only
+ * the RSU reports does not wait for the next grid update (`tracked_objects` stays at the grid
+ * updates).
  * Publishes `tracked_objects` (TrackedObjectArray), `tracked_objects_markers` (MarkerArray),
  * `predicted_occupancy` (PredictedOccupancy), `predicted_grid` (the layer nearest
  * `~display_horizon_s`) and `v2x_grid` (the V2X-only objects at horizon 0).
@@ -56,8 +60,13 @@ private:
   void v2xCallback(const V2XObjectList::ConstPtr& msg);
   /*! The static layer on the dynamic grid `g` (frame `frame`) at `stamp`, into static_p_. */
   void updateStaticLayer(const GridGeometry& g, const std::string& frame, const ros::Time& stamp);
+  /*! Fusion with the V2X objects, prediction and the occupancy outputs at `header.stamp`, from
+   * `lidar_tracks` (the tracker's, or copies moved to the stamp) on the grid `info` of the last
+   * update; `tracked_objects` too if `publish_tracks`. */
+  void publishUpdate(const std_msgs::Header& header, const nav_msgs::MapMetaData& info,
+                     const std::vector<Track>& lidar_tracks, bool publish_tracks);
   void publishTracks(const std_msgs::Header& header, const std::vector<FusedObject>& objects,
-                     const std::vector<bool>& moving);
+                     const std::vector<Track>& lidar_tracks, const std::vector<bool>& moving);
 
   ros::Subscriber dynamic_sub_, static_sub_, v2x_sub_;
   ros::Publisher tracks_pub_, markers_pub_, prediction_pub_, grid_pub_, v2x_grid_pub_;
@@ -82,7 +91,11 @@ private:
 
   double update_period_s_ = 0.2;
   double display_horizon_s_ = 5.0;
-  double last_update_s_ = -1e300;
+  double last_update_s_ = -1e300;    //!< stamp of the last grid update (the tracker's time)
+  double last_output_s_ = -1e300;    //!< stamp of the last output (grid or V2X update)
+  bool update_on_v2x_ = true;
+  std_msgs::Header grid_header_;     //!< header of the last grid update
+  nav_msgs::MapMetaData grid_info_;  //!< its geometry
   size_t display_index_ = 0;
   std::vector<float> dynamic_p_, static_p_, free_p_;
   std::vector<int8_t> static_bands_;  //!< the static grid resampled onto the dynamic grid

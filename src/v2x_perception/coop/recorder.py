@@ -2,7 +2,8 @@
 
 A rospy node on the vehicle's own master. Per update of the occupancy prediction it keeps the
 highest band of ``predicted_grid`` (the prediction nodelet's ``~display_horizon_s`` set to 0:
-horizon 0) within ``~radius_m`` of every ground-truth pedestrian, the wall time at which the
+horizon 0) within ``~radius_m`` of every ground-truth pedestrian (interpolated between two scans
+for an update on a V2X list), the wall time at which the
 update's ``predicted_occupancy`` arrived, and the tracks (id, source, position, V2X source ids);
 it also keeps every
 ``rsu/objects`` and ``obu/object_list`` (stamps, arrival, objects), and at scenario time
@@ -15,6 +16,7 @@ PredictedOccupancy only the stamp is read, but for the snapshot: a recorder that
 per update would take the CPU the measured nodes need.
 """
 
+import bisect
 import json
 import os
 import struct
@@ -62,6 +64,7 @@ class SceneRecorder:
         self._types = {"prediction": PredictedOccupancy, "grid": OccupancyGrid}
         self.lock = threading.Lock()
         self.truth = {}          # stamp ns -> [(id, x, y)]
+        self.truth_stamps = []   # its keys, sorted
         self.pending = []        # predictions waiting for their ground truth
         self.rec = {"predictions": [], "tracks": [], "rsu_objects": [], "obu_lists": []}
         self.snapshot = {}
@@ -92,7 +95,10 @@ class SceneRecorder:
     def _on_truth(self, msg):
         peds = [(p.id, p.position.x, p.position.y) for p in msg.pedestrians]
         with self.lock:
-            self.truth[msg.header.stamp.to_nsec()] = peds
+            stamp = msg.header.stamp.to_nsec()
+            if stamp not in self.truth:
+                bisect.insort(self.truth_stamps, stamp)
+            self.truth[stamp] = peds
             self._flush()
         if msg.header.stamp.to_sec() >= self.end_time_s and not self.done:
             self.done = True
@@ -123,11 +129,26 @@ class SceneRecorder:
                 self.snapshot["prediction"] = (t, data, [float(h) for h in msg.horizons_s],
                                                _info_dict(msg.info))
 
+    def _truth_at(self, stamp):
+        """Pedestrians at ``stamp`` [ns]: the scan's ground truth, or between two scans (an
+        update on a V2X list) interpolated linearly; None until the truth after it arrived."""
+        peds = self.truth.get(stamp)
+        if peds is not None:
+            return peds
+        k = bisect.bisect(self.truth_stamps, stamp)
+        if k == 0 or k == len(self.truth_stamps):
+            return None
+        t0, t1 = self.truth_stamps[k - 1], self.truth_stamps[k]
+        w = (stamp - t0) / (t1 - t0)
+        after = {pid: (x, y) for pid, x, y in self.truth[t1]}
+        return [(pid, x + w * (after[pid][0] - x), y + w * (after[pid][1] - y))
+                for pid, x, y in self.truth[t0] if pid in after]
+
     def _flush(self):
         """Scores the predictions whose ground truth has arrived."""
         keep = []
         for stamp, info, layer0 in self.pending:
-            peds = self.truth.get(stamp)
+            peds = self._truth_at(stamp)
             if peds is None:
                 keep.append((stamp, info, layer0))
                 continue

@@ -10,11 +10,16 @@ Metrics (scenario time t = 0 when the pedestrian is still inside the door):
   Goal: gain >= hidden_s - 0.5 s.
 * ``position_error_m``: A's V2X-fed track (source V2X, alone or fused) nearest the pedestrian
   against the truth at the update's stamp (the V2X state moved to it); goal p95 <= 0.5 m.
-* ``latency_s``: B's scan stamp -> A's prediction holding the object, for every update of A's
-  prediction that holds the pedestrian while A cannot see it: the RSU list A had then (its
-  fusion stamp), the newest list of B that arrived before that fusion (B's recorder), the
-  pedestrian's measurement time in it (B's scan stamp). ROS time is wall time on every station
-  (``~wall_epoch_s``). Goal p95 <= 0.3 s.
+* ``latency_s``: B's scan stamp -> A's prediction holding the object, per measurement: for each
+  scan of B whose track of the pedestrian reaches A while A cannot see it, the arrival of A's
+  first ``predicted_occupancy`` that holds the pedestrian and is built on it (or a newer one).
+  Which measurement an update of A is built on: the RSU list it used (its fusion stamp), the
+  newest list of B published before that fusion (B's recorder), the pedestrian's measurement
+  time in it (B's scan stamp). ROS time is wall time on every station (``~wall_epoch_s``).
+  Goal p95 <= 0.3 s.
+* ``information_age_s``: for every update of A holding the pedestrian while hidden, its arrival
+  minus the scan stamp of B's measurement it is built on (the latency plus the time since B's
+  last measurement: B's tracks update every 0.2 s).
 * ``duplicates``: updates of A's tracks, once A sees the pedestrian itself, with two or more
   tracks within 1 m of it; goal 0.
 """
@@ -100,31 +105,52 @@ def position_errors(rec_a):
     return errors
 
 
-def latencies(rec_a, rec_b, until_t):
-    """B's scan stamp -> A's prediction, while A cannot see the pedestrian (t < until_t)."""
+def _measurements_used(rec_a, rec_b, until_t):
+    """``(prediction, B's measurement time)`` for every update of A's prediction that holds
+    the pedestrian while A cannot see it (t < until_t): the RSU list it used (the newest fused
+    no later than the prediction's stamp that had arrived before it: exact for an update on a
+    V2X list, stamped at that list; for a grid update perhaps an older list than it had, so
+    never too new), the newest list of B published before that fusion, the pedestrian's
+    measurement time in it (B's scan stamp)."""
     epoch = rec_a["epoch_s"]
     rsu = sorted(rec_a["rsu_objects"], key=lambda r: r["wall"])
     b_lists = sorted(rec_b["obu_lists"], key=lambda r: r["wall"])
-    tracks = {round(u["t"], 3): u for u in rec_a["tracks"]}
     out = []
     for p in rec_a["predictions"]:
-        if p["t"] >= until_t or p["band_near"].get(PEDESTRIAN, -2) < BAND_HOLD or p["wall"] is None:
+        if p["t"] >= until_t or p["band_near"].get(PEDESTRIAN, -2) < BAND_HOLD or p.get("wall") is None:
             continue
-        upd = tracks.get(round(p["t"], 3))
-        used_before = upd["wall"] if upd else p["wall"]
-        lists = [r for r in rsu if r["wall"] < used_before]
+        lists = [r for r in rsu if r["wall"] < p["wall"] and r["t"] <= p["t"] + 1e-5]
         if not lists:
             continue
-        fusion_wall = lists[-1]["t"] + epoch
+        fusion_wall = max(lists, key=lambda r: r["t"])["t"] + epoch
         b_before = [r for r in b_lists if r["wall"] < fusion_wall]
         if not b_before:
             continue
         x, y = truth_at(p["t"])
         peds = [o for o in b_before[-1]["objects"] if math.hypot(o["x"] - x, o["y"] - y) < 2.0]
-        if not peds:
-            continue
-        out.append(p["wall"] - epoch - max(o["t_meas"] for o in peds))
+        if peds:
+            out.append((p, max(o["t_meas"] for o in peds)))
     return out
+
+
+def latencies(rec_a, rec_b, until_t):
+    """B's scan stamp -> A's prediction holding the object, per measurement: for each scan of B
+    whose track of the pedestrian reached A while A cannot see it, the arrival of the first
+    ``predicted_occupancy`` of A built on it (or on a newer one)."""
+    epoch = rec_a["epoch_s"]
+    used = _measurements_used(rec_a, rec_b, until_t)
+    out = []
+    for t_meas in sorted({m for _, m in used}):
+        out.append(min(p["wall"] for p, m in used if m >= t_meas) - epoch - t_meas)
+    return out
+
+
+def information_ages(rec_a, rec_b, until_t):
+    """Age of B's measurement in each update of A's prediction that holds the pedestrian while
+    A cannot see it: its arrival minus that measurement's scan stamp (latency plus the time
+    since B's last measurement; B's tracks update every 0.2 s)."""
+    epoch = rec_a["epoch_s"]
+    return [p["wall"] - epoch - m for p, m in _measurements_used(rec_a, rec_b, until_t)]
 
 
 def duplicate_frames(rec_a, from_t):
@@ -149,6 +175,7 @@ def evaluate(runs):
     gain = t_lidar - t_v2x
     pos = position_errors(v2x_a)
     lat = latencies(v2x_a, v2x_b, seen_a)
+    ages = information_ages(v2x_a, v2x_b, seen_a)
     dup, dup_frames = duplicate_frames(v2x_a, seen_a)
     goals = {
         "v2x_gain": gain >= hidden - GOAL_GAIN_SLACK_S,
@@ -164,6 +191,7 @@ def evaluate(runs):
         "goal_v2x_gain_s": ">= %.2f" % (hidden - GOAL_GAIN_SLACK_S),
         "position_error_m": _stats(pos), "goal_position_error_p95_m": GOAL_POSITION_P95_M,
         "latency_s": _stats(lat), "goal_latency_p95_s": GOAL_LATENCY_P95_S,
+        "information_age_s": _stats(ages),
         "duplicate_frames": dup, "frames_after_a_sees_it": dup_frames,
         "updates": {"lidar_run_A": len(lidar_a["predictions"]), "v2x_run_A": len(v2x_a["predictions"]),
                     "rsu_lists_at_A": len(v2x_a["rsu_objects"]), "obu_lists_of_B": len(v2x_b["obu_lists"])},
@@ -186,6 +214,7 @@ def summary(m):
         % (fmt(m["position_error_m"]), m["goal_position_error_p95_m"], ok[g["position_error_p95"]]),
         "  latency B scan -> A prediction [s]: %s (goal p95 <= %.2f) %s"
         % (fmt(m["latency_s"]), m["goal_latency_p95_s"], ok[g["latency_p95"]]),
+        "  age of B's measurement in A's updates [s]: %s" % fmt(m["information_age_s"]),
         "  duplicates once A sees it: %d of %d updates (goal 0) %s"
         % (m["duplicate_frames"], m["frames_after_a_sees_it"], ok[g["no_duplicates"]])])
 
