@@ -119,6 +119,24 @@ def test_pedestrian_rule_silent_when_fast_enough():
     assert all("pedestrian" not in r for _, r in sends[1:])
 
 
+def test_vru_update_rule_sends_a_remeasured_pedestrian_at_once():
+    """send_on_vru_update: a pedestrian measured again since its last send goes out at the next
+    check (at most every min_interval_s); without a new measurement only the 500 ms rule."""
+    cfg = RatePolicyConfig(send_on_vru_update=True)
+    policy = SendRatePolicy(cfg)
+    assert policy.step(0.0, (0, 0), (0, 0), {7: 0.0}).reasons == ("first",)
+    assert not policy.step(0.05, (0, 0), (0, 0), {7: 0.04}).send   # within min_interval_s
+    assert policy.step(0.2, (0, 0), (0, 0), {7: 0.04}).reasons == ("vru_update",)
+    assert not policy.step(0.4, (0, 0), (0, 0), {7: 0.04}).send    # nothing new
+    assert policy.step(0.7, (0, 0), (0, 0), {7: 0.04}).reasons == ("pedestrian",)
+    assert policy.step(0.8, (0, 0), (0, 0), {7: 0.04, 9: 0.75}).reasons == ("vru_update",)
+    # Off (the default, ETSI): the same measurements wait for the 500 ms rule.
+    plain = SendRatePolicy(RatePolicyConfig())
+    plain.step(0.0, (0, 0), (0, 0), {7: 0.0})
+    assert not plain.step(0.2, (0, 0), (0, 0), {7: 0.15}).send
+    assert plain.step(0.5, (0, 0), (0, 0), {7: 0.45}).reasons == ("pedestrian",)
+
+
 def test_config_validation():
     with pytest.raises(ValueError):
         RatePolicyConfig(min_interval_s=2.0, max_interval_s=1.0).validate()

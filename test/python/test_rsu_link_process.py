@@ -209,6 +209,37 @@ def test_asked_ahead_and_again_gives_two_answers_each_time(keys):
         endpoint.close()
 
 
+def test_arrival_request_is_answered_by_the_first_list_or_by_the_next_request(keys):
+    """The RSU's cycle on arrival: request_arrival() is answered as soon as a list arrives
+    (not before: nothing is ready while the socket is silent), with the list; a collect()
+    that comes first answers it (empty) and itself."""
+    endpoint = UdpEndpoint('127.0.0.1', 0)
+    receiver = wait_open(LinkProcess(endpoint, keys[0], {'own_station_id': RSU}, 65000,
+                                     {MsgType.OBJECT_LIST_UP: LIST_HASH}))
+    sender = obu(keys[0], 1)
+    try:
+        receiver.request_arrival()
+        assert not receiver.answer_ready(0.3)  # silence: no answer
+        answers = receiver.collect(timeout_s=10.0)
+        assert [len(a[0]) for a in answers] == [0, 0]
+        receiver.request_arrival()
+        send_list(sender, endpoint.address, batch(3, 1, 0), 1)
+        assert receiver.answer_ready(10.0)
+        answers = receiver.collect(timeout_s=10.0)
+        assert len(answers) == 2 and len(answers[0][0]) == 1 and not answers[1][0]
+        assert answers[0][0][0][0][0].station_id == 1
+        # Sent before the request (held by then, or arriving after): answered with it.
+        send_list(sender, endpoint.address, batch(2, 1, 1), 2)
+        receiver.request_arrival()
+        assert receiver.answer_ready(10.0)
+        got = [item for a in receiver.collect(timeout_s=10.0) for item in a[0]]
+        assert len(got) == 1 and receiver.restarts == 0
+    finally:
+        receiver.close()
+        endpoint.close()
+        sender.endpoint.close()
+
+
 def receive_all(link, count, timeout_s=30.0):
     """Envelopes received by ``link`` until ``count`` messages are complete."""
     got = []

@@ -8,6 +8,8 @@ A pedestrian walks at 1 m/s in +Y of the map. Phases, one grid every 0.2 s of st
 2. the ego's lidar sees it too (a disc of dynamic cells in dynamic_grid): one track, lidar + V2X,
    never two tracks for the one pedestrian;
 3. the RSU stops: after v2x_max_age_s the track is lidar only again;
+4. a list between two grids updates the occupancy outputs at once (``update_on_v2x``), stamped at
+   the list; a list that repeats what is held (same measurement time) does not;
 plus bad input: a list in an unknown frame and an object with a NaN position are dropped, the
 rest of the list is used and the nodelet keeps running.
 """
@@ -117,11 +119,15 @@ class TestV2XPrediction(unittest.TestCase):
     def setUpClass(cls):
         cls.lock = threading.Lock()
         cls.tracks, cls.predictions, cls.v2x_grids = {}, {}, {}
+        cls.prediction_count = {}
 
         def keep(store):
             def cb(msg):
+                key = round(msg.header.stamp.to_sec(), 3)
                 with cls.lock:
-                    store[round(msg.header.stamp.to_sec(), 3)] = msg
+                    store[key] = msg
+                    if store is cls.predictions:
+                        cls.prediction_count[key] = cls.prediction_count.get(key, 0) + 1
             return cb
 
         cls.subs = [rospy.Subscriber("tracked_objects", TrackedObjectArray, keep(cls.tracks), queue_size=50),
@@ -169,15 +175,33 @@ class TestV2XPrediction(unittest.TestCase):
                 break
             k += 1
         cls.last_stamp = T0 + k * DT
+        # Phase 4, no grid: news, a repeat of it, news again (one connection: in order).
+        t_v = cls.last_stamp + DT / 2
+        cls.v2x_pub.publish(v2x_list(t_v, [v2x_object(90, t_v, 2.0, -2.0)]))
+        cls.v2x_pub.publish(v2x_list(t_v + 0.02, [v2x_object(90, t_v, 2.0, -2.0)]))
+        cls.v2x_pub.publish(v2x_list(t_v + 0.04, [v2x_object(90, t_v + 0.04, 2.0, -1.96)]))
+        cls.v2x_stamps = (t_v, t_v + 0.02, t_v + 0.04)
+        key = round(t_v + 0.04, 3)
+        assert wait_for(lambda: key in cls.predictions and key in cls.v2x_grids, timeout_s=30), \
+            "no update on the V2X list at %.2f s" % (t_v + 0.04)
 
     @classmethod
     def _step(cls, k, v2x, lidar):
         t = T0 + k * DT
-        if v2x:
-            cls.v2x_pub.publish(v2x_list(t, [v2x_object(17, t, *truth(t))]))
-        cls.grid_pub.publish(grid_msg(t, truth(t) if lidar else None))
         key = round(t, 3)
-        ok = wait_for(lambda: key in cls.tracks and key in cls.predictions and key in cls.v2x_grids, timeout_s=30)
+
+        def count():
+            with cls.lock:
+                return cls.prediction_count.get(key, 0)
+        if v2x:
+            # The list first (its own update at its stamp, update_on_v2x), then the grid: lists
+            # and grids travel on different connections.
+            before = count()
+            cls.v2x_pub.publish(v2x_list(t, [v2x_object(17, t, *truth(t))]))
+            assert wait_for(lambda: count() > before, timeout_s=30), "no update on the list at %.1f s" % t
+        before = count()
+        cls.grid_pub.publish(grid_msg(t, truth(t) if lidar else None))
+        ok = wait_for(lambda: key in cls.tracks and count() > before and key in cls.v2x_grids, timeout_s=30)
         assert ok, "no update for the grid at %.1f s" % t
 
     def objects(self, stamp):
@@ -241,6 +265,21 @@ class TestV2XPrediction(unittest.TestCase):
             self.assertEqual(len(objs), 1, "frame %.1f: %s" % (t, objs))
             self.assertEqual(objs[0].source, TrackedObject.SOURCE_LIDAR)
             self.assertEqual(list(objs[0].v2x_source_ids), [])
+
+    def test_a_v2x_list_with_news_updates_the_occupancy_at_once(self):
+        news, repeat, news_again = self.v2x_stamps
+        with self.lock:
+            preds, grids, tracks = dict(self.predictions), dict(self.v2x_grids), dict(self.tracks)
+        for t, y in ((news, -2.0), (news_again, -1.96)):
+            self.assertIn(round(t, 3), preds, "no prediction at the list's stamp %.2f" % t)
+            pred = preds[round(t, 3)]
+            self.assertEqual(pred.header.stamp, rospy.Time.from_sec(t))
+            self.assertGreaterEqual(max_band_near(layer(pred, 0.0), 2.0, y), 70)
+            v2x_grid = np.asarray(grids[round(t, 3)].data, np.int8).reshape(SIZE, SIZE)
+            self.assertGreaterEqual(max_band_near(v2x_grid, 2.0, y), 70)
+            # The tracks stay at the grid updates (each a measurement).
+            self.assertNotIn(round(t, 3), tracks)
+        self.assertNotIn(round(repeat, 3), preds, "a repeated report is no news")
 
     def test_bad_lists_and_objects_are_dropped_the_rest_used(self):
         objs = self.objects(self.last_stamp)
