@@ -55,6 +55,7 @@ camera_detector:
 obu:
   global_frame: map             # frame of the sent object list
   check_period_s: 0.02          # how often the send rules are evaluated [s] (<= min_interval_s)
+  check_on_new_data: true       # also evaluate them the moment radar, camera or lidar tracks deliver
   min_interval_s: 0.1           # T_GenCamMin [s]
   max_interval_s: 1.0           # T_GenCamMax [s]
   distance_threshold_m: 4.0     # send after this ego travel [m]
@@ -63,6 +64,8 @@ obu:
   heading_min_speed_mps: 0.5    # below this speed [m/s] the heading is not compared
   n_gen: 3                      # N_GenCam: timer sends before T_GenCam returns to the maximum
   pedestrian_max_unsent_s: 0.5  # CPM: send all pedestrians when one is unsent this long [s]
+  send_on_vru_update: false     # also send when a pedestrian was measured again since its last send
+                                # (at most every min_interval_s; not an ETSI rule)
   vru_max_size_m: 2.0           # lidar-only objects (tracks: no class) no larger than this [m], or of unknown
                                 # size, count as pedestrians for the rule above (class stays unknown); 0 = off
   lidar_centroid_bias_std_m: 0.15  # added to lidar tracks' position std per axis [m]: the near-side arc's

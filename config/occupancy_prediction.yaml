@@ -5,6 +5,7 @@ use_static_layer: true        # combine with the static layer; false = the dynam
 static_grid_topic: static_grid  # topic of the static layer: the dynamic grid's static_grid, or prob_map
                               # (Gmapping's map converted); another geometry / frame is resampled via tf
 use_v2x: true                 # subscribe rsu/objects (the RSU's V2XObjectList, any frame, via tf)
+update_on_v2x: true           # a V2X list with news updates the occupancy outputs at once, at its stamp
 tf_timeout_s: 0.05            # s (wall) to wait for a transform of a V2X list or of the static layer
 update_period_s: 0.2          # s of grid time between updates (extraction, tracking, prediction); 0 = every grid
 display_horizon_s: 5.0        # s; predicted_grid shows the horizon nearest to this

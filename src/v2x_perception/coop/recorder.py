@@ -9,7 +9,9 @@ it also keeps every
 ``rsu/objects`` and ``obu/object_list`` (stamps, arrival, objects), and at scenario time
 ``~snapshot_t_s`` the whole prediction, ``prob_grid`` and ``v2x_grid`` for the picture. When the
 ground truth reaches ``~end_time_s`` (ROS time) it writes ``<~output_prefix>.json`` and
-``<~output_prefix>.npz`` and exits.
+``<~output_prefix>.npz`` and exits. With ``~record_perception`` false (vehicle B) it keeps only
+``obu/object_list``: its prediction is not in the measured chain, and unsubscribed it costs the
+vehicle nothing.
 
 Grids are read with ``deserialize_numpy`` (no per-cell Python objects); of the large
 PredictedOccupancy only the stamp is read, but for the snapshot: a recorder that decoded 4 MB
@@ -71,14 +73,16 @@ class SceneRecorder:
         self.done = False
         rospy.Subscriber("ground_truth", GroundTruth, self._on_truth, queue_size=100)
         self.occupancy_arrival = {}   # stamp ns -> wall time predicted_occupancy arrived
+        rospy.Subscriber("obu/object_list", V2XObjectList, self._on_list("obu_lists"),
+                         queue_size=50)
+        if not rospy.get_param("~record_perception", True):
+            return  # only what this vehicle sends (vehicle B): its prediction costs nothing then
         rospy.Subscriber("predicted_grid", rospy.AnyMsg, self._on_prediction, queue_size=20,
                          buff_size=2 ** 24)
         rospy.Subscriber("predicted_occupancy", rospy.AnyMsg, self._on_occupancy, queue_size=20,
                          buff_size=2 ** 26)
         rospy.Subscriber("tracked_objects", TrackedObjectArray, self._on_tracks, queue_size=50)
         rospy.Subscriber("rsu/objects", V2XObjectList, self._on_list("rsu_objects"), queue_size=50)
-        rospy.Subscriber("obu/object_list", V2XObjectList, self._on_list("obu_lists"),
-                         queue_size=50)
         for topic in ("prob_grid", "v2x_grid"):
             rospy.Subscriber(topic, rospy.AnyMsg, self._on_grid(topic), queue_size=5,
                              buff_size=2 ** 24)

@@ -14,8 +14,8 @@ Metrics (scenario time t = 0 when the pedestrian is still inside the door):
   scan of B whose track of the pedestrian reaches A while A cannot see it, the arrival of A's
   first ``predicted_occupancy`` that holds the pedestrian and is built on it (or a newer one).
   Which measurement an update of A is built on: the RSU list it used (its fusion stamp), the
-  newest list of B published before that fusion (B's recorder), the pedestrian's measurement
-  time in it (B's scan stamp). ROS time is wall time on every station (``~wall_epoch_s``).
+  newest list of B built before that fusion (its stamp), the pedestrian's measurement time in it
+  (B's scan stamp). ROS time is wall time on every station (``~wall_epoch_s``).
   Goal p95 <= 0.3 s.
 * ``information_age_s``: for every update of A holding the pedestrian while hidden, its arrival
   minus the scan stamp of B's measurement it is built on (the latency plus the time since B's
@@ -110,11 +110,13 @@ def _measurements_used(rec_a, rec_b, until_t):
     the pedestrian while A cannot see it (t < until_t): the RSU list it used (the newest fused
     no later than the prediction's stamp that had arrived before it: exact for an update on a
     V2X list, stamped at that list; for a grid update perhaps an older list than it had, so
-    never too new), the newest list of B published before that fusion, the pedestrian's
-    measurement time in it (B's scan stamp)."""
+    never too new), the newest list of B built before that fusion (by its stamp: ROS time is
+    wall time on every station; B's recorder may hear it later than the RSU does), the
+    pedestrian's measurement time in it (B's scan stamp). A list on its way (a few ms) while
+    the RSU fuses counts as included: the next cycle, at most min_cycle_interval_s later, has it."""
     epoch = rec_a["epoch_s"]
     rsu = sorted(rec_a["rsu_objects"], key=lambda r: r["wall"])
-    b_lists = sorted(rec_b["obu_lists"], key=lambda r: r["wall"])
+    b_lists = sorted(rec_b["obu_lists"], key=lambda r: r["t"])
     out = []
     for p in rec_a["predictions"]:
         if p["t"] >= until_t or p["band_near"].get(PEDESTRIAN, -2) < BAND_HOLD or p.get("wall") is None:
@@ -122,8 +124,8 @@ def _measurements_used(rec_a, rec_b, until_t):
         lists = [r for r in rsu if r["wall"] < p["wall"] and r["t"] <= p["t"] + 1e-5]
         if not lists:
             continue
-        fusion_wall = max(lists, key=lambda r: r["t"])["t"] + epoch
-        b_before = [r for r in b_lists if r["wall"] < fusion_wall]
+        fusion_t = max(r["t"] for r in lists)
+        b_before = [r for r in b_lists if r["t"] < fusion_t]
         if not b_before:
             continue
         x, y = truth_at(p["t"])

@@ -102,11 +102,14 @@ def run(mode, out_dir, work, duration_s):
             for ext in ('.json', '.npz'):
                 if os.path.exists(prefix + ext):
                     os.remove(prefix + ext)
+            # B's recorder keeps only what B sends (the report needs no more of it): B's
+            # prediction, unsubscribed, then costs the machine nothing.
             h.node('v2x_scene_recorder', 'scene_recorder', uris[name], {
                 'output_prefix': prefix, 'end_time_s': epoch + duration_s - 0.1,
-                'epoch_s': epoch, 'snapshot_t_s': SNAPSHOT_T_S})
+                'epoch_s': epoch, 'snapshot_t_s': SNAPSHOT_T_S, 'record_perception': name == 'A'})
         for name, _, _ in vehicles:
-            _wait(lambda: _subscribed(uris[name], ['/ground_truth', '/predicted_occupancy']),
+            _wait(lambda: _subscribed(uris[name], ['/ground_truth', '/predicted_occupancy']
+                                      if name == 'A' else ['/ground_truth', '/obu/object_list']),
                   30.0, 'recorder of %s' % name, h)
         if time.time() > epoch - 0.5:
             raise RuntimeError('start-up took longer than the scene\'s lead time')
