@@ -135,16 +135,41 @@ def _measurements_used(rec_a, rec_b, until_t):
     return out
 
 
+def _first_predictions(rec_a, rec_b, until_t):
+    """``(B's measurement time, A's first prediction built on it or a newer one)``, per
+    measurement (see :func:`_measurements_used`)."""
+    used = _measurements_used(rec_a, rec_b, until_t)
+    return [(t_meas, min((p for p, m in used if m >= t_meas), key=lambda p: p["wall"]))
+            for t_meas in sorted({m for _, m in used})]
+
+
 def latencies(rec_a, rec_b, until_t):
     """B's scan stamp -> A's prediction holding the object, per measurement: for each scan of B
     whose track of the pedestrian reached A while A cannot see it, the arrival of the first
     ``predicted_occupancy`` of A built on it (or on a newer one)."""
     epoch = rec_a["epoch_s"]
-    used = _measurements_used(rec_a, rec_b, until_t)
-    out = []
-    for t_meas in sorted({m for _, m in used}):
-        out.append(min(p["wall"] for p, m in used if m >= t_meas) - epoch - t_meas)
-    return out
+    return [p["wall"] - epoch - t_meas for t_meas, p in _first_predictions(rec_a, rec_b, until_t)]
+
+
+def latency_stages(rec_a, rec_b, until_t):
+    """Medians of the latency's stages per measurement [s]: B's scan -> B's list (its stamp:
+    grid, tracker, OBU), -> the first RSU fusion after it, -> that list's arrival at A's
+    recorder, -> A's prediction."""
+    epoch = rec_a["epoch_s"]
+    stages = {"b_scan_to_b_list": [], "b_list_to_rsu_fusion": [], "rsu_fusion_to_a": [],
+              "a_list_to_a_prediction": []}
+    for t_meas, p in _first_predictions(rec_a, rec_b, until_t):
+        b = min((r["t"] for r in rec_b["obu_lists"]
+                 if any(abs(o["t_meas"] - t_meas) < 1e-6 for o in r["objects"])), default=None)
+        r = min((r for r in rec_a["rsu_objects"] if b is not None and r["t"] > b),
+                key=lambda r: r["t"], default=None)
+        if r is None:
+            continue
+        for key, value in (("b_scan_to_b_list", b - t_meas), ("b_list_to_rsu_fusion", r["t"] - b),
+                           ("rsu_fusion_to_a", r["wall"] - epoch - r["t"]),
+                           ("a_list_to_a_prediction", p["wall"] - r["wall"])):
+            stages[key].append(value)
+    return {k: float(np.median(v)) if v else math.nan for k, v in stages.items()}
 
 
 def information_ages(rec_a, rec_b, until_t):
@@ -194,6 +219,7 @@ def evaluate(runs):
         "position_error_m": _stats(pos), "goal_position_error_p95_m": GOAL_POSITION_P95_M,
         "latency_s": _stats(lat), "goal_latency_p95_s": GOAL_LATENCY_P95_S,
         "information_age_s": _stats(ages),
+        "latency_stage_medians_s": latency_stages(v2x_a, v2x_b, seen_a),
         "duplicate_frames": dup, "frames_after_a_sees_it": dup_frames,
         "updates": {"lidar_run_A": len(lidar_a["predictions"]), "v2x_run_A": len(v2x_a["predictions"]),
                     "rsu_lists_at_A": len(v2x_a["rsu_objects"]), "obu_lists_of_B": len(v2x_b["obu_lists"])},
@@ -216,6 +242,8 @@ def summary(m):
         % (fmt(m["position_error_m"]), m["goal_position_error_p95_m"], ok[g["position_error_p95"]]),
         "  latency B scan -> A prediction [s]: %s (goal p95 <= %.2f) %s"
         % (fmt(m["latency_s"]), m["goal_latency_p95_s"], ok[g["latency_p95"]]),
+        "  latency stages (medians) [ms]: %s" % ", ".join(
+            "%s %.0f" % (k, 1e3 * v) for k, v in m["latency_stage_medians_s"].items()),
         "  age of B's measurement in A's updates [s]: %s" % fmt(m["information_age_s"]),
         "  duplicates once A sees it: %d of %d updates (goal 0) %s"
         % (m["duplicate_frames"], m["frames_after_a_sees_it"], ok[g["no_duplicates"]])])
