@@ -14,6 +14,14 @@ seed_probability: 0.4         # p; dynamic cells at or above it form objects (0.
 min_cells: 2                  # cells; smaller clusters are noise
 connectivity: 8               # 4 or 8 neighbours
 max_gap_cells: 2              # cells; seed cells this far apart still form one object (lidar arcs have gaps)
+object_radius_m: 0.25         # m; round objects (pedestrians) are completed from their visible arc: a disc of this
+                              # radius fitted to the cells is the object (centre and footprint); 0 = cells as seen
+max_fit_extent: 2.0           # only clusters within this times object_radius_m of their centroid are completed
+min_fit_cells: 6              # cells; smaller clusters are not completed
+sensor_frame: base_link       # frame at the lidar (its origin, via tf at the grid's stamp): round objects are completed
+                              # away from it; "" = unknown (the side from the fit alone)
+max_fit_rms_m: 0.04           # m; a fit with a larger RMS distance of the cells from the circle, or whose other
+                              # side fits nearly as well, is no arc: the cluster stays as seen
 # Tracking (constant-velocity Kalman filter, global nearest neighbour association)
 white_acceleration_psd_m2ps3: 0.0005 # m^2/s^3 per axis; smaller = smoother velocity, slower to follow speed changes
 initial_velocity_std_mps: 1.0       # m/s, prior std of each velocity component of a new track
@@ -24,6 +32,8 @@ confirm_hits: 3                     # associated detections before a track is co
 max_misses: 5                       # consecutive misses before a confirmed track is deleted
 max_tentative_misses: 1             # consecutive misses before a tentative track is deleted
 max_position_std_m: 1.0             # m; tracks with a larger position std are deleted
+max_init_speed_mps: 15.0            # m/s; a new track missed at its second update continues with a detection within
+                                    # this speed times the time since (two-point initialisation); 0 = off
 # Prediction
 mode: tracked                 # tracked (estimated velocity) or paper_exact (known speed and direction, the paper)
 horizon_max_s: 30.0           # s, last horizon (the paper: 30)

@@ -20,6 +20,20 @@ ConstantVelocityFilter::ConstantVelocityFilter(const Eigen::Vector2d& position_m
   p_.bottomRightCorner<2, 2>() = velocity_std_mps * velocity_std_mps * Eigen::Matrix2d::Identity();
 }
 
+ConstantVelocityFilter ConstantVelocityFilter::fromTwoPoints(const Eigen::Vector2d& p0, const Eigen::Matrix2d& r0,
+                                                             double t0, const Eigen::Vector2d& p1,
+                                                             const Eigen::Matrix2d& r1, double t1)
+{
+  const double dt = t1 - t0;
+  ConstantVelocityFilter f(p1, r1, 1.0, t1);
+  f.x_.tail<2>() = (p1 - p0) / dt;
+  // v = (p1 - p0) / dt: cov(p1, v) = R1 / dt, cov(v) = (R0 + R1) / dt^2.
+  f.p_.topRightCorner<2, 2>() = r1 / dt;
+  f.p_.bottomLeftCorner<2, 2>() = r1 / dt;
+  f.p_.bottomRightCorner<2, 2>() = (r0 + r1) / (dt * dt);
+  return f;
+}
+
 void ConstantVelocityFilter::predict(double stamp_s, double q)
 {
   const double dt = stamp_s - stamp_s_;

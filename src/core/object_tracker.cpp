@@ -35,6 +35,8 @@ std::string ObjectTrackerParams::validate() const
     return "max_tentative_misses must be >= 0";
   if (!positive(max_position_std_m))
     return "max_position_std_m must be > 0";
+  if (!(max_init_speed_mps >= 0.0 && std::isfinite(max_init_speed_mps)))
+    return "max_init_speed_mps must be >= 0";
   return "";
 }
 
@@ -100,6 +102,42 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
     if (t.state != TrackState::kTentative || t.hits >= params_.confirm_hits)
       t.state = TrackState::kConfirmed;
   }
+  // Two-point initialisation of tracks born at the previous update that missed now: the nearest
+  // free detection within reach at max_init_speed_mps continues each (nearest pairs first).
+  if (params_.max_init_speed_mps > 0.0)
+  {
+    std::vector<CandidatePair> reach;
+    for (size_t i = 0; i < tracks_.size(); ++i)
+    {
+      const Track& t = tracks_[i];
+      const double dt = stamp_s - t.last_hit_stamp_s;
+      if (t.state != TrackState::kTentative || t.hits != 1 || t.misses != 1 || !(dt > 0.0))
+        continue;
+      for (size_t j = 0; j < detections.size(); ++j)
+      {
+        const double d = (detections[j].centroid_m - t.last_detection.centroid_m).norm();
+        if (!det_used[j] && d <= params_.max_init_speed_mps * dt)
+          reach.emplace_back(d * d, i, j);
+      }
+    }
+    const std::vector<int> cont = greedyAssign(reach, tracks_.size(), detections.size());
+    for (size_t i = 0; i < tracks_.size(); ++i)
+    {
+      if (cont[i] < 0)
+        continue;
+      Track& t = tracks_[i];
+      const size_t j = static_cast<size_t>(cont[i]);
+      det_used[j] = 1;
+      t.filter = ConstantVelocityFilter::fromTwoPoints(t.last_detection.centroid_m, measurementCovariance(t.last_detection),
+                                                       t.last_hit_stamp_s, detections[j].centroid_m, r[j], stamp_s);
+      t.last_detection = detections[j];
+      t.last_hit_stamp_s = stamp_s;
+      ++t.hits;
+      t.misses = 0;
+      if (t.hits >= params_.confirm_hits)
+        t.state = TrackState::kConfirmed;
+    }
+  }
   // Deletion: too many misses, or the position is no longer known well enough.
   const double max_var = params_.max_position_std_m * params_.max_position_std_m;
   tracks_.erase(std::remove_if(tracks_.begin(), tracks_.end(),
@@ -118,11 +156,14 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
   for (size_t j = 0; j < detections.size(); ++j)
     if (!det_used[j])
     {
-      Track t{ next_id_++, TrackState::kTentative,
-               ConstantVelocityFilter(detections[j].centroid_m, r[j], params_.initial_velocity_std_mps, stamp_s) };
-      t.hits = 1;
-      t.first_stamp_s = t.last_hit_stamp_s = stamp_s;
-      t.last_detection = detections[j];
+      Track t{ next_id_++,
+               TrackState::kTentative,
+               ConstantVelocityFilter(detections[j].centroid_m, r[j], params_.initial_velocity_std_mps, stamp_s),
+               1,
+               0,
+               stamp_s,
+               stamp_s,
+               detections[j] };
       if (params_.confirm_hits <= 1)
         t.state = TrackState::kConfirmed;
       tracks_.push_back(std::move(t));

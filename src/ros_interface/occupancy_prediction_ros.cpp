@@ -31,6 +31,10 @@ ObjectExtractorParams extractorParams(const ros::NodeHandle& pnh)
   p.min_cells = pnh.param("min_cells", p.min_cells);
   p.connectivity = pnh.param("connectivity", p.connectivity);
   p.max_gap_cells = pnh.param("max_gap_cells", p.max_gap_cells);
+  p.object_radius_m = pnh.param("object_radius_m", p.object_radius_m);
+  p.max_fit_extent = pnh.param("max_fit_extent", p.max_fit_extent);
+  p.min_fit_cells = pnh.param("min_fit_cells", p.min_fit_cells);
+  p.max_fit_rms_m = pnh.param("max_fit_rms_m", p.max_fit_rms_m);
   return p;
 }
 
@@ -46,6 +50,7 @@ ObjectTrackerParams trackerParams(const ros::NodeHandle& pnh)
   p.max_misses = pnh.param("max_misses", p.max_misses);
   p.max_tentative_misses = pnh.param("max_tentative_misses", p.max_tentative_misses);
   p.max_position_std_m = pnh.param("max_position_std_m", p.max_position_std_m);
+  p.max_init_speed_mps = pnh.param("max_init_speed_mps", p.max_init_speed_mps);
   return p;
 }
 
@@ -149,6 +154,7 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   display_horizon_s_ = pnh.param("display_horizon_s", display_horizon_s_);
   tf_timeout_s_ = pnh.param("tf_timeout_s", tf_timeout_s_);
   update_on_v2x_ = pnh.param("update_on_v2x", update_on_v2x_);
+  sensor_frame_ = pnh.param("sensor_frame", sensor_frame_);
   if (!(update_period_s_ >= 0.0 && std::isfinite(update_period_s_)))
     throw std::invalid_argument("occupancy_prediction: update_period_s must be >= 0");
   const std::vector<double> h = predictor_params_.horizons();
@@ -354,7 +360,22 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     dynamic_p_[i] = bandProbability(msg->data[i]);
   updateStaticLayer(g, msg->header.frame_id, msg->header.stamp);
 
-  tracker_.update(stamp, extractor_.extract(g, dynamic_p_));
+  // The lidar's position: the hidden half of a pedestrian lies away from it.
+  Eigen::Vector2d sensor;
+  bool have_sensor = false;
+  if (!sensor_frame_.empty())
+  {
+    geometry_msgs::TransformStamped tf;
+    std::string error;
+    have_sensor = lookupTransformNear(tf_buffer_, msg->header.frame_id, sensor_frame_, msg->header.stamp,
+                                      tf_timeout_s_, 0.5, tf, error);
+    if (have_sensor)
+      sensor = Eigen::Vector2d(tf.transform.translation.x, tf.transform.translation.y);
+    else
+      ROS_WARN_THROTTLE(5.0, "occupancy_prediction: no transform %s -> %s (%s): objects completed without the "
+                        "sensor's position", sensor_frame_.c_str(), msg->header.frame_id.c_str(), error.c_str());
+  }
+  tracker_.update(stamp, extractor_.extract(g, dynamic_p_, have_sensor ? &sensor : nullptr));
   grid_header_ = msg->header;
   grid_info_ = msg->info;
   publishUpdate(msg->header, msg->info, tracker_.tracks(), true);
@@ -375,7 +396,7 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
     o.velocity_covariance_m2ps2 = t.filter.velocityCovariance();
     o.position_covariance_m2 = t.filter.positionCovariance();
     o.position_velocity_covariance_m2ps = t.filter.covariance().topRightCorner<2, 2>();
-    o.cells = t.last_detection.cells;
+    o.cells = t.last_detection.footprint.empty() ? t.last_detection.cells : t.last_detection.footprint;
     o.offset_m = t.filter.position() - t.last_detection.centroid_m;
     lidar_objects.push_back(std::move(o));
   }

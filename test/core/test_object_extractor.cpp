@@ -34,7 +34,9 @@ TEST(ObjectExtractor, separatesClustersAndComputesWeightedCentroid)
   p[g.linear(20, 20)] = 0.9f;
   p[g.linear(30, 5)] = 0.39f;  // below the seed probability
   p[g.linear(31, 5)] = std::numeric_limits<float>::quiet_NaN();
-  const auto objects = ObjectExtractor(ObjectExtractorParams()).extract(g, p);
+  ObjectExtractorParams params;
+  params.object_radius_m = 0.0;  // the cells as seen (completion: the tests below)
+  const auto objects = ObjectExtractor(params).extract(g, p);
   ASSERT_EQ(objects.size(), 2u);
   const DetectedObject& a = objects[0];
   ASSERT_EQ(a.cells.size(), 6u);
@@ -55,6 +57,125 @@ TEST(ObjectExtractor, separatesClustersAndComputesWeightedCentroid)
   EXPECT_GE(a.covariance_m2(1, 1), g.resolution_m * g.resolution_m / 12.0);
   EXPECT_NEAR(objects[1].centroid_m.x(), 0.5 * (g.centreX(40) + g.centreX(41)), 1e-9);
   EXPECT_NEAR(objects[1].centroid_m.y(), g.centreY(30), 1e-9);
+}
+
+namespace
+{
+/*! What a 2D lidar at `sensor` sees of a disc (centre, radius): the cell of each beam's first
+ * hit, beams every `step_deg`; cells with `gap_from`..`gap_to` beams left out (an occlusion). */
+std::vector<float> lidarArc(const GridGeometry& g, const Eigen::Vector2d& sensor, const Eigen::Vector2d& centre,
+                            double radius, double step_deg = 0.5, int gap_from = -1, int gap_to = -1)
+{
+  std::vector<float> p(g.size(), 0.0f);
+  const Eigen::Vector2d to = centre - sensor;
+  const double dist = to.norm(), bearing = std::atan2(to.y(), to.x());
+  const double half = std::asin(radius / dist);
+  int beam = 0;
+  for (double a = bearing - half; a <= bearing + half; a += step_deg * M_PI / 180.0, ++beam)
+  {
+    if (beam >= gap_from && beam <= gap_to)
+      continue;
+    const Eigen::Vector2d u(std::cos(a), std::sin(a));
+    const double b = u.dot(to), disc = b * b - (dist * dist - radius * radius);
+    if (disc < 0.0)
+      continue;
+    const Eigen::Vector2d hit = sensor + (b - std::sqrt(disc)) * u;
+    const CellIndex c = g.cellOf(hit.x(), hit.y());
+    if (g.contains(c))
+      p[g.linear(c)] = 0.875f;
+  }
+  return p;
+}
+
+GridGeometry wideGrid()
+{
+  GridGeometry g;
+  g.resolution_m = 0.05;
+  g.width = g.height = 400;  // 20 m x 20 m about the origin
+  g.origin_x_m = g.origin_y_m = -10.0;
+  return g;
+}
+}  // namespace
+
+TEST(ObjectExtractor, aPedestriansArcIsCompletedAboutItsTrueCentre)
+{
+  // The near-side arc's centroid sits ~2 r / pi toward the sensor; the fitted disc does not.
+  const GridGeometry g = wideGrid();
+  const Eigen::Vector2d centre(1.03, -0.41);
+  for (double dist : { 2.5, 5.0, 8.0 })
+    for (double deg : { 0.0, 70.0, 135.0, 250.0 })
+    {
+      const Eigen::Vector2d sensor =
+          centre + dist * Eigen::Vector2d(std::cos(deg * M_PI / 180.0), std::sin(deg * M_PI / 180.0));
+      const auto objects = ObjectExtractor(ObjectExtractorParams()).extract(g, lidarArc(g, sensor, centre, 0.25));
+      ASSERT_EQ(objects.size(), 1u) << "at " << dist << " m, " << deg << " deg";
+      const DetectedObject& o = objects[0];
+      ASSERT_TRUE(o.completed) << dist << " m, " << deg << " deg";
+      EXPECT_LT((o.centroid_m - centre).norm(), 0.03) << dist << " m, " << deg << " deg";
+      // The disc of a pedestrian: pi r^2 / res^2 ~ 79 cells, all within r of the centre.
+      EXPECT_NEAR(static_cast<double>(o.footprint.size()), M_PI * 0.25 * 0.25 / (0.05 * 0.05), 12.0);
+      for (const FootprintCell& c : o.footprint)
+        EXPECT_LE(std::hypot(g.centreX(c.x) - o.centroid_m.x(), g.centreY(c.y) - o.centroid_m.y()), 0.25 + 1e-9);
+      // The visible cells stay as seen, and their centroid is the biased one.
+      double sx = 0.0, sy = 0.0, m = 0.0;
+      for (const FootprintCell& c : o.cells)
+      {
+        sx += c.probability * g.centreX(c.x);
+        sy += c.probability * g.centreY(c.y);
+        m += c.probability;
+      }
+      EXPECT_GT((Eigen::Vector2d(sx / m, sy / m) - centre).norm(), 0.1);
+    }
+}
+
+TEST(ObjectExtractor, withTheSensorsPositionArcsAreCompletedAwayFromIt)
+{
+  const GridGeometry g = wideGrid();
+  const Eigen::Vector2d centre(1.03, -0.41), sensor(-3.0, 0.5);
+  const ObjectExtractor ex{ ObjectExtractorParams() };
+  // The whole arc: the fit, as without the sensor.
+  const auto arc = ex.extract(g, lidarArc(g, sensor, centre, 0.25), &sensor);
+  ASSERT_EQ(arc.size(), 1u);
+  EXPECT_TRUE(arc[0].completed);
+  EXPECT_LT((arc[0].centroid_m - centre).norm(), 0.03);
+  // The cells on the other side of the same circle (as if seen from behind): no arc facing the
+  // sensor, left as seen.
+  const Eigen::Vector2d behind = 2.0 * centre - sensor;
+  const auto back = ex.extract(g, lidarArc(g, behind, centre, 0.25), &sensor);
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_FALSE(back[0].completed);
+}
+
+TEST(ObjectExtractor, anArcBrokenByAGapIsOneObject)
+{
+  // A pole in front of the pedestrian hides the middle of its arc (~19 cm): two clusters, one
+  // pedestrian (a 2.5 cm grid, so that each piece has enough cells to be fitted).
+  GridGeometry g = wideGrid();
+  g.resolution_m = 0.025;
+  g.origin_x_m = g.origin_y_m = -5.0;
+  const Eigen::Vector2d centre(0.0, 2.0), sensor(0.0, -1.5);
+  const std::vector<float> p = lidarArc(g, sensor, centre, 0.25, 0.25, 12, 24);
+  ObjectExtractorParams off;
+  off.object_radius_m = 0.0;
+  ASSERT_EQ(ObjectExtractor(off).extract(g, p).size(), 2u);
+  const auto objects = ObjectExtractor(ObjectExtractorParams()).extract(g, p);
+  ASSERT_EQ(objects.size(), 1u);
+  EXPECT_TRUE(objects[0].completed);
+  EXPECT_LT((objects[0].centroid_m - centre).norm(), 0.04);
+}
+
+TEST(ObjectExtractor, largerObjectsStayAsSeen)
+{
+  // A car's side, 2 m of cells in a row: no round object, the centroid and cells as seen.
+  const GridGeometry g = wideGrid();
+  std::vector<float> p(g.size(), 0.0f);
+  for (int x = 100; x < 140; ++x)
+    p[g.linear(x, 200)] = 0.875f;
+  const auto objects = ObjectExtractor(ObjectExtractorParams()).extract(g, p);
+  ASSERT_EQ(objects.size(), 1u);
+  EXPECT_FALSE(objects[0].completed);
+  EXPECT_EQ(objects[0].footprint.size(), objects[0].cells.size());
+  EXPECT_NEAR(objects[0].centroid_m.x(), 0.5 * (g.centreX(100) + g.centreX(139)), 1e-9);
 }
 
 TEST(ObjectExtractor, connectivityDecidesDiagonalNeighbours)
@@ -106,4 +227,7 @@ TEST(ObjectExtractor, validateNamesTheField)
   p = ObjectExtractorParams();
   p.seed_probability = 0.0;
   EXPECT_NE(p.validate().find("seed_probability"), std::string::npos);
+  p = ObjectExtractorParams();
+  p.object_radius_m = -0.1;
+  EXPECT_NE(p.validate().find("object_radius_m"), std::string::npos);
 }

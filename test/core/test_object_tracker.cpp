@@ -103,6 +103,40 @@ TEST(ObjectTracker, farDetectionIsGatedIntoANewTrack)
   EXPECT_NEAR(byId(tracker, id)->filter.position().norm(), 0.0, 0.05);
 }
 
+TEST(ObjectTracker, fastObjectsAreTrackedFromTheirSecondDetection)
+{
+  // A 4 m/s cyclist and a 12 m/s car, 0.2 s updates, seeded noise: 0.8 m and 2.4 m per update lie
+  // outside the gate of a new track's 1 m/s prior; two-point initialisation continues them.
+  for (double speed : { 4.0, 12.0 })
+  {
+    std::mt19937 rng(3);
+    std::normal_distribution<double> n(0.0, 0.02);
+    ObjectTracker tracker{ ObjectTrackerParams() };
+    for (int k = 0; k <= 10; ++k)
+      tracker.update(0.2 * k, { det(-5.0 + speed * 0.2 * k + n(rng), 1.0 + n(rng)) });
+    ASSERT_EQ(tracker.tracks().size(), 1u) << speed << " m/s";
+    const Track& t = tracker.tracks()[0];
+    EXPECT_EQ(t.hits, 11) << speed << " m/s";
+    EXPECT_EQ(t.state, TrackState::kConfirmed);
+    EXPECT_NEAR(t.filter.velocity().x(), speed, 0.2) << speed << " m/s";
+    EXPECT_NEAR(t.filter.velocity().y(), 0.0, 0.2);
+  }
+  // Off: the cyclist's every detection starts a new track.
+  ObjectTrackerParams off;
+  off.max_init_speed_mps = 0.0;
+  ObjectTracker tracker(off);
+  for (int k = 0; k <= 4; ++k)
+    tracker.update(0.2 * k, { det(-5.0 + 0.8 * k, 1.0) });
+  for (const Track& t : tracker.tracks())
+    EXPECT_EQ(t.hits, 1);
+  // Beyond max_init_speed_mps (20 m/s): no continuation.
+  ObjectTracker fast{ ObjectTrackerParams() };
+  fast.update(0.0, { det(0.0, 0.0) });
+  fast.update(0.2, { det(4.0, 0.0) });
+  ASSERT_EQ(fast.tracks().size(), 2u);
+  EXPECT_EQ(fast.tracks()[0].hits + fast.tracks()[1].hits, 2);
+}
+
 TEST(ObjectTracker, trackWithTooLargeCovarianceIsDeleted)
 {
   ObjectTrackerParams p;

@@ -25,6 +25,15 @@ public:
   ConstantVelocityFilter(const Eigen::Vector2d& position_m, const Eigen::Matrix2d& position_covariance_m2,
                          double velocity_std_mps, double stamp_s);
 
+  /*!
+   * Two-point initialisation: the state at the second of two position measurements, the velocity
+   * their difference over the time between them (covariance from both measurements').
+   * @pre stamp1_s > stamp0_s.
+   */
+  static ConstantVelocityFilter fromTwoPoints(const Eigen::Vector2d& p0_m, const Eigen::Matrix2d& r0_m2,
+                                              double stamp0_s, const Eigen::Vector2d& p1_m,
+                                              const Eigen::Matrix2d& r1_m2, double stamp1_s);
+
   /*! Propagates to stamp_s (no-op for stamps not after the current one). */
   void predict(double stamp_s, double white_acceleration_psd_m2ps3);
   /*! Squared Mahalanobis distance of a position measurement (after predict()). */

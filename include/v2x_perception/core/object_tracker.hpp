@@ -33,6 +33,11 @@ struct ObjectTrackerParams
   int max_tentative_misses = 1;
   //! A track whose position standard deviation (largest axis) exceeds this is deleted [m].
   double max_position_std_m = 1.0;
+  //! Two-point initialisation: a track born at the previous update whose next detection lies
+  //! outside the gate (it moves faster than the velocity prior allows: a 4 m/s cyclist goes 0.8 m
+  //! in 0.2 s) takes the nearest unassociated detection within this speed times the time since,
+  //! its velocity from the two [m/s]; 0 = off. 15 m/s covers cars in town.
+  double max_init_speed_mps = 15.0;
 
   std::string validate() const;
 };
@@ -63,8 +68,9 @@ struct Track
 /*!
  * Multi-object tracker: per update, every track is predicted to the stamp, detections are
  * associated by global nearest neighbour (pairs sorted by Mahalanobis distance, gated, each
- * track and detection used once), associated tracks are updated, unassociated detections give
- * tentative tracks; tracks are confirmed after confirm_hits hits and deleted after too many
+ * track and detection used once), associated tracks are updated, a track born at the previous
+ * update and missed now continues with a detection within max_init_speed_mps (two-point
+ * initialisation), the remaining detections give tentative tracks; tracks are confirmed after confirm_hits hits and deleted after too many
  * misses or when their position covariance grows too large.
  */
 class ObjectTracker

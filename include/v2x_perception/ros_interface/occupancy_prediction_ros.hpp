@@ -94,6 +94,7 @@ private:
   double last_update_s_ = -1e300;    //!< stamp of the last grid update (the tracker's time)
   double last_output_s_ = -1e300;    //!< stamp of the last output (grid or V2X update)
   bool update_on_v2x_ = true;
+  std::string sensor_frame_ = "base_link";  //!< the lidar's frame ("" = unknown)
   std_msgs::Header grid_header_;     //!< header of the last grid update
   nav_msgs::MapMetaData grid_info_;  //!< its geometry
   size_t display_index_ = 0;

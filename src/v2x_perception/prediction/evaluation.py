@@ -50,6 +50,13 @@ TOPIC_TRACKS = "/prediction_eval/%s/tracked_objects"
 OBSERVED_MIN_PROBABILITY = 0.4
 OBSERVED_MARGIN_M = 0.1
 ASSOCIATION_GATE_M = 1.0
+#: Two confirmed tracks this close to one observed pedestrian's footprint are one object split in
+#: two [m] (0.6 m from a 0.25 m pedestrian's centre).
+SPLIT_RADIUS_M = 0.35
+#: A confirmed track this close to an observed pedestrian's footprint tracks it [m].
+TRACKED_RADIUS_M = 0.25
+#: ``tracking`` counts a pedestrian once it has been observed for this long [ns].
+TRACKING_AFTER_NS = 1_000_000_000
 STAMP_TOLERANCE_NS = 2_000_000
 
 
@@ -124,6 +131,19 @@ def observed_ids(geometry, dynamic_p, pedestrians):
 def _confirmed(track_msg):
     from v2x_perception.msg import TrackedObject
     return [o for o in track_msg.objects if o.state != TrackedObject.STATE_TENTATIVE]
+
+
+def footprint_distance(p, x, y):
+    """Distance of (x, y) from pedestrian ``p``'s footprint (a GroundTruth PedestrianState), 0
+    inside; of an ellipse measured from the centre minus its radius in that direction."""
+    dx, dy = x - p.position.x, y - p.position.y
+    d = math.hypot(dx, dy)
+    if p.shape != p.SHAPE_ELLIPSE:
+        return max(0.0, d - p.radius)
+    a = math.atan2(dy, dx) - p.yaw
+    sa, sb = p.semi_axis_x, p.semi_axis_y
+    r = sa * sb / math.hypot(sb * math.cos(a), sa * math.sin(a))
+    return max(0.0, d - r)
 
 
 def track_state(o):
@@ -239,8 +259,9 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
     duration_s = (truth_at.stamps[-1] - truth_at.stamps[0]) * 1e-9 if truth else 0.0
 
     scores = {h: {m: _Scores() for m in MODELS} for h in horizons_s}
-    # Brier score of predicting nothing anywhere (the fraction of truly occupied cells): a model
-    # below it adds information, one above it does worse than an empty grid.
+    # Tracking quality of the tracked nodelet, per update and pedestrian observed for >= 1 s.
+    tracking = {}
+    seen_since = {}
     empty_brier = {h: [] for h in horizons_s}
     sigma = math.radians(heading_sigma_deg)
     paper_dir = np.array([math.cos(math.radians(paper_heading_deg)), math.sin(math.radians(paper_heading_deg))])
@@ -263,6 +284,19 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
         paper = paper_at.get_item(t0, period_ns // 2)          # (stamp, (info, layers)) or None
         paper_trk = paper_tracks_at.get(paper[0]) if paper is not None else None
         pairs = associate([c.position_m for c in confirmed], [[p.position.x, p.position.y] for p in gt0.pedestrians])
+        seen_since = {pid: seen_since.get(pid, t0) for pid in seen}
+        for p in gt0.pedestrians:
+            if p.id not in seen or t0 - seen_since[p.id] < TRACKING_AFTER_NS:
+                continue
+            g = tracking.setdefault(p.group or "-", {"frames": 0, "tracked": 0, "split": 0, "speed_errors": []})
+            d = [footprint_distance(p, *c.position_m) for c in confirmed]
+            g["frames"] += 1
+            g["split"] += sum(x < SPLIT_RADIUS_M for x in d) >= 2
+            near = [k for k, x in enumerate(d) if x < TRACKED_RADIUS_M]
+            if near:
+                g["tracked"] += 1
+                k = min(near, key=lambda k: d[k])
+                g["speed_errors"].append(abs(confirmed[k].speed_mps - math.hypot(p.velocity.x, p.velocity.y)))
         paper_confirmed = [track_state(o) for o in _confirmed(paper_trk)] if paper_trk is not None else []
         paper_pairs = associate([c.position_m for c in paper_confirmed],
                                 [[p.position.x, p.position.y] for p in gt0.pedestrians])
@@ -357,6 +391,16 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
                    "footprints at t0 + h of the pedestrians observed in the dynamic layer at t0 (*_all: of "
                    "every pedestrian); Soft-IoU / AUC over samples with non-empty truth"),
         "results": {"%g" % h: {m: scores[h][m].summary() for m in MODELS} for h in horizons_s},
+        "tracking": {
+            "by_group": {name: {"frames": g["frames"], "tracked_fraction": g["tracked"] / g["frames"],
+                                "split_frames": g["split"],
+                                "speed_error_median_mps": (float(np.median(g["speed_errors"]))
+                                                           if g["speed_errors"] else None)}
+                         for name, g in sorted(tracking.items())},
+            "definition": ("per update of the tracked nodelet and pedestrian observed in the dynamic layer in "
+                           "every update of the last %.0f s: tracked = a confirmed track within %.2f m of its "
+                           "footprint (speed error of the nearest), split = two or more within %.2f m"
+                           % (TRACKING_AFTER_NS * 1e-9, TRACKED_RADIUS_M, SPLIT_RADIUS_M))},
         "brier_empty_prediction": {"%g" % h: (float(np.mean(v)) if v else None) for h, v in empty_brier.items()},
     }
 
@@ -379,6 +423,11 @@ def format_table(result, title=""):
     empty = result.get("brier_empty_prediction", {})
     lines.append("Brier of an empty prediction (nothing occupied anywhere): " + ", ".join(
         "%s s: %s" % (h, fmt(v, "%.3e")) for h, v in empty.items()))
+    for name, g in result.get("tracking", {}).get("by_group", {}).items():
+        lines.append("Tracking (this model), %s: observed >= 1 s in %d updates, tracked in %.1f %%, split into "
+                     "two tracks in %d, speed error median %s m/s" % (
+                         name, g["frames"], 100.0 * g["tracked_fraction"], g["split_frames"],
+                         fmt(g["speed_error_median_mps"], "%.2f")))
     return "\n".join(lines)
 
 
