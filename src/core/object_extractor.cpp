@@ -110,15 +110,19 @@ bool ObjectExtractor::complete(const GridGeometry& g, DetectedObject& o, const E
   if (sensor && (m - *sensor).norm() > r)
   {
     // The hidden half lies away from the sensor: the fit from there, kept if it is a circle on
-    // that side (a whole disc seen: about its centroid).
-    if (!enough)
-      return false;
+    // that side (a whole disc seen: about its centroid). Otherwise the cells stay as seen, but
+    // the centre is put 2 r / pi behind them (a half circle's centroid): an estimate that jumps
+    // by that much between a fitted and an unfitted update would split one track in two.
     const Eigen::Vector2d away = (m - *sensor).normalized();
     best = m + (2.0 * r / M_PI) * away;
-    const double cost = fitDisc(g, o.cells, r, 2.0 * r, best);
+    const Eigen::Vector2d behind = best;
+    const double cost = enough ? fitDisc(g, o.cells, r, 2.0 * r, best) : std::numeric_limits<double>::infinity();
     if (!std::isfinite(cost) || std::sqrt(cost / o.mass) > params_.max_fit_rms_m ||
         (best - m).dot(away) < -g.resolution_m)
+    {
+      o.centroid_m = behind;
       return false;
+    }
   }
   else
   {

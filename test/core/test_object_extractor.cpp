@@ -144,6 +144,19 @@ TEST(ObjectExtractor, withTheSensorsPositionArcsAreCompletedAwayFromIt)
   const auto back = ex.extract(g, lidarArc(g, behind, centre, 0.25), &sensor);
   ASSERT_EQ(back.size(), 1u);
   EXPECT_FALSE(back[0].completed);
+  EXPECT_EQ(back[0].footprint.size(), back[0].cells.size());
+  // Two cells (too few to fit): as seen, the centre 2 r / pi behind them, away from the sensor.
+  std::vector<float> p(g.size(), 0.0f);
+  const Eigen::Vector2d front = centre + 0.25 * (sensor - centre).normalized();
+  const CellIndex c = g.cellOf(front.x(), front.y());
+  p[g.linear(c)] = p[g.linear(c.x, c.y + 1)] = 0.875f;
+  const auto piece = ex.extract(g, p, &sensor);
+  ASSERT_EQ(piece.size(), 1u);
+  EXPECT_FALSE(piece[0].completed);
+  EXPECT_EQ(piece[0].footprint.size(), 2u);
+  const Eigen::Vector2d seen(g.centreX(c.x), 0.5 * (g.centreY(c.y) + g.centreY(c.y + 1)));
+  EXPECT_NEAR((piece[0].centroid_m - seen).norm(), 0.5 / M_PI, 1e-9);
+  EXPECT_GT((piece[0].centroid_m - sensor).norm(), (seen - sensor).norm());
 }
 
 TEST(ObjectExtractor, anArcBrokenByAGapIsOneObject)

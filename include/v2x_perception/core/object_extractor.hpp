@@ -24,7 +24,8 @@ struct FootprintCell
 struct DetectedObject
 {
   //! The object's centre [m], grid frame: of a round object completed from its arc (`completed`)
-  //! the fitted disc's centre, else the probability-weighted centre of the cells.
+  //! the fitted disc's centre; of another small cluster with the sensor's position known, the
+  //! cells' weighted centre moved 2 r / pi away from the sensor; else the cells' weighted centre.
   Eigen::Vector2d centroid_m = Eigen::Vector2d::Zero();
   Eigen::Matrix2d covariance_m2 = Eigen::Matrix2d::Identity();  //!< spread of the cells [m^2] (incl. cell extent)
   std::vector<FootprintCell> cells;                             //!< every cell of the cluster
@@ -72,7 +73,8 @@ struct ObjectExtractorParams
  * on |q - c| - r, Gauss-Newton from both sides of the arc, the better fit kept: the arc's hollow
  * side; kept only if its RMS is within max_fit_rms_m and the other side fits at least twice
  * worse), and the disc's cells are the object's footprint. With the sensor's position the side
- * is known: the fit starts behind the cells and must end there. Completed clusters whose centres lie
+ * is known: the fit starts behind the cells and must end there; a cluster that is no arc keeps its
+ * cells, but its centre is put 2 r / pi behind them all the same (no jump between updates). Completed clusters whose centres lie
  * closer than object_radius_m (one pedestrian's arc broken by a gap) are merged and fitted again.
  */
 class ObjectExtractor
