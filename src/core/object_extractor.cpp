@@ -111,8 +111,9 @@ bool ObjectExtractor::complete(const GridGeometry& g, DetectedObject& o, const E
   {
     // The hidden half lies away from the sensor: the fit from there, kept if it is a circle on
     // that side (a whole disc seen: about its centroid). Otherwise the cells stay as seen, but
-    // the centre is put 2 r / pi behind them (a half circle's centroid): an estimate that jumps
-    // by that much between a fitted and an unfitted update would split one track in two.
+    // the centre of a thin cluster (std across it < 0.4 r: a surface) is put 2 r / pi behind
+    // them (a half circle's centroid): an estimate that jumps by that much between a fitted and
+    // an unfitted update would split one track in two.
     const Eigen::Vector2d away = (m - *sensor).normalized();
     best = m + (2.0 * r / M_PI) * away;
     const Eigen::Vector2d behind = best;
@@ -120,7 +121,10 @@ bool ObjectExtractor::complete(const GridGeometry& g, DetectedObject& o, const E
     if (!std::isfinite(cost) || std::sqrt(cost / o.mass) > params_.max_fit_rms_m ||
         (best - m).dot(away) < -g.resolution_m)
     {
-      o.centroid_m = behind;
+      // Only a thin cluster is a surface seen from one side; a filled blob's centre is its own.
+      const double thin_var = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(o.covariance_m2).eigenvalues()(0);
+      if (thin_var < 0.16 * r * r)  // a half circle's arc: std 0.31 r across; a filled disc: 0.5 r
+        o.centroid_m = behind;
       return false;
     }
   }

@@ -157,6 +157,15 @@ TEST(ObjectExtractor, withTheSensorsPositionArcsAreCompletedAwayFromIt)
   const Eigen::Vector2d seen(g.centreX(c.x), 0.5 * (g.centreY(c.y) + g.centreY(c.y + 1)));
   EXPECT_NEAR((piece[0].centroid_m - seen).norm(), 0.5 / M_PI, 1e-9);
   EXPECT_GT((piece[0].centroid_m - sensor).norm(), (seen - sensor).norm());
+  // A filled disc (seen from all sides, or a synthetic grid): no arc, its centre its own.
+  std::vector<float> blob(g.size(), 0.0f);
+  for (int y = 0; y < g.height; ++y)
+    for (int x = 0; x < g.width; ++x)
+      if (std::hypot(g.centreX(x) - centre.x(), g.centreY(y) - centre.y()) <= 0.25)
+        blob[g.linear(x, y)] = 0.875f;
+  const auto filled = ex.extract(g, blob, &sensor);
+  ASSERT_EQ(filled.size(), 1u);
+  EXPECT_LT((filled[0].centroid_m - centre).norm(), 0.01);
 }
 
 TEST(ObjectExtractor, anArcBrokenByAGapIsOneObject)
