@@ -6,7 +6,9 @@ both publish predicted_occupancy at the same stamps in their own mode; the layer
 occupancy alone (the static kerbs and sign post of the window, in static_grid, never appear); and,
 scored against the ground truth with v2x_perception.prediction, the paper's model (which knows the
 pedestrian's 0.1 m/s in +Y) overlaps the true footprint 5 s later while "nothing moves" does not,
-and the tracked model's positions beat "nothing moves" in ADE at 5 s.
+and the tracked model's positions beat "nothing moves" in ADE at 5 s; the pedestrian, completed
+from the lidar's arc (issue 16), is one track centred on the truth (ADE at 1 s < 0.08 m) whose
+horizon-0 footprint overlaps the true disc (Soft-IoU > 0.3; the arc gave 0.09).
 
 The test node waits for the scenario's last ground truth (wall-clock timeout, no fixed sleeps).
 """
@@ -129,6 +131,40 @@ class TestPredictionEval(unittest.TestCase):
                                                                     np.mean(ade["nothing_moves"])), flush=True)
         self.assertLess(np.mean(ade["tracked"]), 0.8 * np.mean(ade["nothing_moves"]))
 
+
+    def test_the_whole_pedestrian_one_track_where_it_is(self):
+        """Issue 16: the track and footprint of the lidar's near-side arc completed to the whole
+        pedestrian: one track, centred on the truth (the arc's centroid sat ~0.2 m toward the
+        lidar), and the horizon-0 footprint overlapping the true disc."""
+        errors_1s, soft_iou, updates = [], [], 0
+        for msg in self.track_msgs:
+            t0 = msg.header.stamp.to_nsec()
+            gt, future = self.truth_at.get(t0), self.truth_at.get(t0 + 1_000_000_000)
+            if gt is None or future is None or stamp_seconds(msg) < START_S + 5.0:
+                continue
+            ped = gt.pedestrians[0]
+            held = [o for o in msg.objects if o.state != TrackedObject.STATE_TENTATIVE]
+            near = [o for o in held if E.footprint_distance(ped, o.position.x, o.position.y) < E.SPLIT_RADIUS_M]
+            self.assertLessEqual(len(near), 1, "%.1f s: %d tracks on one pedestrian" % (stamp_seconds(msg), len(near)))
+            updates += 1
+            if near:
+                o = near[0]
+                v = np.array([o.velocity.x, o.velocity.y]) if o.moving else np.zeros(2)
+                p1 = np.array([o.position.x, o.position.y]) + v
+                f = future.pedestrians[0].position
+                errors_1s.append(float(np.hypot(p1[0] - f.x, p1[1] - f.y)))
+        for msg in self.p["tracked"]:
+            gt = self.truth_at.get(msg.header.stamp.to_nsec())
+            if gt is None or stamp_seconds(msg) < START_S + 5.0:
+                continue
+            truth = E.rasterise_footprints(E.geometry_of(msg.info), gt.pedestrians)
+            soft_iou.append(M.soft_iou(M.band_probability(_layer(msg, 0.0)), truth))
+        self.assertGreaterEqual(updates, 15)
+        self.assertGreaterEqual(len(errors_1s), 0.9 * updates, "the pedestrian is not tracked")
+        print("issue 16: ADE at 1 s %.3f m, Soft-IoU at h = 0 %.3f" % (np.mean(errors_1s), np.mean(soft_iou)),
+              flush=True)
+        self.assertLess(np.mean(errors_1s), 0.08)
+        self.assertGreater(np.mean(soft_iou), 0.3)
 
 if __name__ == "__main__":
     rospy.init_node("test_prediction_eval")
