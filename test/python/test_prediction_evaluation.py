@@ -6,6 +6,8 @@ update. The hand-made "tracked" prediction is the true future footprint at band 
 the dynamic grid at t0 is the footprint at t0. So every score is known in closed form.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -139,3 +141,22 @@ def test_table_lists_every_model_and_horizon(result):
     for title in E.MODEL_TITLES.values():
         assert table.count(title) == 3
     assert "Brier of an empty prediction" in table
+
+
+def test_tracking_counts_updates_after_one_second_of_visibility(result):
+    # Seen from t0 = 1.0 s: counted at 2.0 .. 3.0 s (6 updates), tracked exactly by one track.
+    g = result["tracking"]["by_group"]["-"]
+    assert g["frames"] == 6
+    assert g["tracked_fraction"] == 1.0 and g["split_frames"] == 0
+    assert g["speed_error_median_mps"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_footprint_distance_of_circles_and_ellipses():
+    c = PedestrianState(shape=PedestrianState.SHAPE_CIRCLE, radius=0.25)
+    c.position.x, c.position.y = 1.0, 2.0
+    assert E.footprint_distance(c, 1.1, 2.0) == 0.0                 # inside
+    assert E.footprint_distance(c, 1.0, 2.75) == pytest.approx(0.5)
+    e = PedestrianState(shape=PedestrianState.SHAPE_ELLIPSE, semi_axis_x=0.9, semi_axis_y=0.3,
+                        yaw=math.pi / 2)                            # long axis along map y
+    assert E.footprint_distance(e, 0.0, 1.0) == pytest.approx(0.1)  # 1.0 m along the long axis
+    assert E.footprint_distance(e, 0.5, 0.0) == pytest.approx(0.2)  # 0.5 m across it

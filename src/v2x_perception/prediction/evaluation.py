@@ -285,13 +285,17 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
         paper_trk = paper_tracks_at.get(paper[0]) if paper is not None else None
         pairs = associate([c.position_m for c in confirmed], [[p.position.x, p.position.y] for p in gt0.pedestrians])
         seen_since = {pid: seen_since.get(pid, t0) for pid in seen}
-        for p in gt0.pedestrians:
+        # Each track belongs to the pedestrian whose footprint is nearest (a neighbour's own track
+        # next to a pedestrian is no split of it).
+        owner = [min(range(len(gt0.pedestrians)), key=lambda i: footprint_distance(gt0.pedestrians[i], *c.position_m))
+                 if gt0.pedestrians else -1 for c in confirmed]
+        for i, p in enumerate(gt0.pedestrians):
             if p.id not in seen or t0 - seen_since[p.id] < TRACKING_AFTER_NS:
                 continue
             g = tracking.setdefault(p.group or "-", {"frames": 0, "tracked": 0, "split": 0, "speed_errors": []})
             d = [footprint_distance(p, *c.position_m) for c in confirmed]
             g["frames"] += 1
-            g["split"] += sum(x < SPLIT_RADIUS_M for x in d) >= 2
+            g["split"] += sum(x < SPLIT_RADIUS_M and owner[k] == i for k, x in enumerate(d)) >= 2
             near = [k for k, x in enumerate(d) if x < TRACKED_RADIUS_M]
             if near:
                 g["tracked"] += 1
@@ -399,7 +403,8 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
                          for name, g in sorted(tracking.items())},
             "definition": ("per update of the tracked nodelet and pedestrian observed in the dynamic layer in "
                            "every update of the last %.0f s: tracked = a confirmed track within %.2f m of its "
-                           "footprint (speed error of the nearest), split = two or more within %.2f m"
+                           "footprint (speed error of the nearest), split = two or more within %.2f m that are "
+                           "nearer to it than to any other pedestrian"
                            % (TRACKING_AFTER_NS * 1e-9, TRACKED_RADIUS_M, SPLIT_RADIUS_M))},
         "brier_empty_prediction": {"%g" % h: (float(np.mean(v)) if v else None) for h, v in empty_brier.items()},
     }
