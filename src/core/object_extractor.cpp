@@ -106,6 +106,9 @@ bool ObjectExtractor::complete(const GridGeometry& g, DetectedObject& o, const E
     if (std::hypot(g.centreX(c.x) - m.x(), g.centreY(c.y) - m.y()) > params_.max_fit_extent * r)
       return false;  // larger than one round object
   const bool enough = static_cast<int>(o.cells.size()) >= params_.min_fit_cells;
+  // A fit is a disc if its cells lie on the circle (weighted RMS within max_fit_rms_m).
+  auto onCircle = [&](double cost) { return std::isfinite(cost) && std::sqrt(cost / o.mass) <= params_.max_fit_rms_m; };
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(o.covariance_m2);  // column 0: the thin axis
   Eigen::Vector2d best;
   if (sensor && (m - *sensor).norm() > r)
   {
@@ -115,15 +118,13 @@ bool ObjectExtractor::complete(const GridGeometry& g, DetectedObject& o, const E
     // them (a half circle's centroid): an estimate that jumps by that much between a fitted and
     // an unfitted update would split one track in two.
     const Eigen::Vector2d away = (m - *sensor).normalized();
-    best = m + (2.0 * r / M_PI) * away;
-    const Eigen::Vector2d behind = best;
+    const Eigen::Vector2d behind = m + (2.0 * r / M_PI) * away;
+    best = behind;
     const double cost = enough ? fitDisc(g, o.cells, r, 2.0 * r, best) : std::numeric_limits<double>::infinity();
-    if (!std::isfinite(cost) || std::sqrt(cost / o.mass) > params_.max_fit_rms_m ||
-        (best - m).dot(away) < -g.resolution_m)
+    if (!onCircle(cost) || (best - m).dot(away) < -g.resolution_m)
     {
-      // Only a thin cluster is a surface seen from one side; a filled blob's centre is its own.
-      const double thin_var = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(o.covariance_m2).eigenvalues()(0);
-      if (thin_var < 0.16 * r * r)  // a half circle's arc: std 0.31 r across; a filled disc: 0.5 r
+      // A half circle's arc: std 0.31 r across it; a filled disc (whose centre is its own): 0.5 r.
+      if (eig.eigenvalues()(0) < 0.16 * r * r)
         o.centroid_m = behind;
       return false;
     }
@@ -133,7 +134,6 @@ bool ObjectExtractor::complete(const GridGeometry& g, DetectedObject& o, const E
     if (!enough)
       return false;
     // From both sides of the arc along its thin axis, 2 r / pi off (a half circle's centroid).
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(o.covariance_m2);
     const Eigen::Vector2d n = eig.eigenvectors().col(0);
     Eigen::Vector2d fits[2];
     double costs[2];
@@ -144,12 +144,9 @@ bool ObjectExtractor::complete(const GridGeometry& g, DetectedObject& o, const E
     }
     const int k = costs[1] < costs[0] ? 1 : 0;
     best = fits[k];
-    const double best_cost = costs[k], other_cost = costs[1 - k];
-    // A disc, and on one side only: cells on a circle of radius r (RMS within max_fit_rms_m), and
-    // both fits clearly apart unless they found the same centre (a whole disc seen).
-    if (!std::isfinite(best_cost) || std::sqrt(best_cost / o.mass) > params_.max_fit_rms_m)
-      return false;
-    if ((fits[0] - fits[1]).norm() > 0.5 * r && !(best_cost < 0.5 * other_cost))
+    // A disc, and on one side only: both fits clearly apart unless they found the same centre
+    // (a whole disc seen).
+    if (!onCircle(costs[k]) || ((fits[0] - fits[1]).norm() > 0.5 * r && !(costs[k] < 0.5 * costs[1 - k])))
       return false;
   }
   o.centroid_m = best;
