@@ -157,30 +157,28 @@ class ObuNode:
 
     def _check(self):
         with self._send_lock:
-            self._check_locked()
-
-    def _check_locked(self):
-        now = rospy.get_time()
-        with self._lock:
-            ego = self._ego
-        if ego is None or abs(now - ego[0]) > self.ego_timeout:
-            rospy.logwarn_throttle(5.0, "obu: no global_odom within %.1f s: nothing sent"
-                                   % self.ego_timeout)
-            return
-        stamp, pos, yaw, vel, cov = ego
-        if self.extrapolate:
-            # GPS arrives at 1..20 Hz, the rules are checked at 1 / check_period_s.
-            pos = pos + vel * max(0.0, now - stamp)
-        olist = self.builder.build(now, EgoState(pos, yaw, vel, cov))
-        olist.station_type = StationType.PASSENGER_CAR
-        stamps = {o.object_id: o.stamp_s for o in olist.objects}
-        peds = {i: stamps[i] for i in pedestrian_ids(olist, self.vru_max_size_m)}
-        decision = self.policy.step(now, pos, vel, peds)
-        if not decision.send:
-            return
-        msg = object_list_to_msg(olist)
-        self.pub.publish(msg)
-        rospy.logdebug("obu: sent %d objects (%s)", len(olist.objects), ",".join(decision.reasons))
+            now = rospy.get_time()
+            with self._lock:
+                ego = self._ego
+            if ego is None or abs(now - ego[0]) > self.ego_timeout:
+                rospy.logwarn_throttle(5.0, "obu: no global_odom within %.1f s: nothing sent"
+                                       % self.ego_timeout)
+                return
+            stamp, pos, yaw, vel, cov = ego
+            if self.extrapolate:
+                # GPS arrives at 1..20 Hz, the rules are checked at 1 / check_period_s.
+                pos = pos + vel * max(0.0, now - stamp)
+            olist = self.builder.build(now, EgoState(pos, yaw, vel, cov))
+            olist.station_type = StationType.PASSENGER_CAR
+            stamps = {o.object_id: o.stamp_s for o in olist.objects}
+            peds = {i: stamps[i] for i in pedestrian_ids(olist, self.vru_max_size_m)}
+            decision = self.policy.step(now, pos, vel, peds)
+            if not decision.send:
+                return
+            msg = object_list_to_msg(olist)
+            self.pub.publish(msg)
+            rospy.logdebug("obu: sent %d objects (%s)", len(olist.objects),
+                           ",".join(decision.reasons))
 
 
 def main():
