@@ -8,6 +8,7 @@
 #include <random>
 
 #include "v2x_perception/core/object_extractor.hpp"
+#include "../core/lidar_arc.hpp"
 
 using namespace v2x_perception;
 
@@ -30,19 +31,7 @@ std::vector<float> arcs(const GridGeometry& g, const Eigen::Vector2d& sensor)
   for (int k = 0; k < 10; ++k)
   {
     const double b = bearing(rng), d = dist(rng);
-    const Eigen::Vector2d centre = sensor + d * Eigen::Vector2d(std::cos(b), std::sin(b)), to = centre - sensor;
-    const double half = std::asin(0.25 / d);
-    for (double a = b - half; a <= b + half; a += 0.5 * M_PI / 180.0)
-    {
-      const Eigen::Vector2d u(std::cos(a), std::sin(a));
-      const double proj = u.dot(to), disc = proj * proj - (d * d - 0.25 * 0.25);
-      if (disc < 0.0)
-        continue;
-      const Eigen::Vector2d hit = sensor + (proj - std::sqrt(disc)) * u;
-      const CellIndex c = g.cellOf(hit.x(), hit.y());
-      if (g.contains(c))
-        p[g.linear(c)] = 0.875f;
-    }
+    testing::addLidarArc(g, sensor, sensor + d * Eigen::Vector2d(std::cos(b), std::sin(b)), 0.25, p);
   }
   return p;
 }

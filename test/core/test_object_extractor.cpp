@@ -4,8 +4,10 @@
 #include <limits>
 
 #include "v2x_perception/core/object_extractor.hpp"
+#include "lidar_arc.hpp"
 
 using namespace v2x_perception;
+using v2x_perception::testing::lidarArc;
 
 namespace
 {
@@ -61,32 +63,6 @@ TEST(ObjectExtractor, separatesClustersAndComputesWeightedCentroid)
 
 namespace
 {
-/*! What a 2D lidar at `sensor` sees of a disc (centre, radius): the cell of each beam's first
- * hit, beams every `step_deg`; cells with `gap_from`..`gap_to` beams left out (an occlusion). */
-std::vector<float> lidarArc(const GridGeometry& g, const Eigen::Vector2d& sensor, const Eigen::Vector2d& centre,
-                            double radius, double step_deg = 0.5, int gap_from = -1, int gap_to = -1)
-{
-  std::vector<float> p(g.size(), 0.0f);
-  const Eigen::Vector2d to = centre - sensor;
-  const double dist = to.norm(), bearing = std::atan2(to.y(), to.x());
-  const double half = std::asin(radius / dist);
-  int beam = 0;
-  for (double a = bearing - half; a <= bearing + half; a += step_deg * M_PI / 180.0, ++beam)
-  {
-    if (beam >= gap_from && beam <= gap_to)
-      continue;
-    const Eigen::Vector2d u(std::cos(a), std::sin(a));
-    const double b = u.dot(to), disc = b * b - (dist * dist - radius * radius);
-    if (disc < 0.0)
-      continue;
-    const Eigen::Vector2d hit = sensor + (b - std::sqrt(disc)) * u;
-    const CellIndex c = g.cellOf(hit.x(), hit.y());
-    if (g.contains(c))
-      p[g.linear(c)] = 0.875f;
-  }
-  return p;
-}
-
 GridGeometry wideGrid()
 {
   GridGeometry g;
