@@ -18,6 +18,7 @@ from v2x_perception.rsu.link_process import LinkProcess
 from v2x_perception.rsu.multimaster import DEVEL_SETUP, Harness, free_port
 from v2x_perception.rsu.transport import (SEGMENT_COST_BYTES, SecureLink, SegmentAssembler,
                                           UdpEndpoint)
+from v2x_perception.testing.wait import collect_until_restarted
 
 NOW = 1_700_000_000 * 10**9
 STARTED = NOW - 60 * 10**9
@@ -210,13 +211,7 @@ def test_restarted_link_child_rejects_a_replay(keys):
         wait_until(delivered(b'captured'))
         process.proc.kill()
         process.proc.wait()
-        deadline = time.monotonic() + 30.0
-        while process.restarts == 0 and time.monotonic() < deadline:
-            try:
-                process.collect()
-            except RuntimeError:
-                time.sleep(0.05)
-        assert process.restarts == 1
+        assert collect_until_restarted(process)
         assert time.time_ns() - 2 * 10**9 < envelope.decode(captured).timestamp_ns  # not stale
         raw.send(captured, endpoint.address)
         wait_until(lambda: time.time_ns() > process.accepts_from_ns)

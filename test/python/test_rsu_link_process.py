@@ -15,6 +15,7 @@ from v2x_perception.rsu.batch import ObjectBatch
 from v2x_perception.rsu.envelope import Envelope, MsgType, SecurityPolicy, decode, encode
 from v2x_perception.rsu.link_process import LinkProcess
 from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+from v2x_perception.testing.wait import collect_until_restarted
 from v2x_perception.v2x.objects import EgoState
 
 RSU = 1000
@@ -79,13 +80,7 @@ def collect_until(receiver, done, timeout_s=30.0):
 
 def wait_for_restart(process, timeout_s=30.0):
     """Collect (as the RSU does every cycle) until the child has been restarted once."""
-    deadline = time.monotonic() + timeout_s
-    while process.restarts == 0 and time.monotonic() < deadline:
-        try:
-            process.collect()
-        except RuntimeError:
-            time.sleep(0.05)
-    assert process.restarts == 1
+    assert collect_until_restarted(process, timeout_s)
     wait_open(process)
 
 
