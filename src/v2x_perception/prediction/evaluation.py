@@ -285,15 +285,15 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
         paper_trk = paper_tracks_at.get(paper[0]) if paper is not None else None
         pairs = associate([c.position_m for c in confirmed], [[p.position.x, p.position.y] for p in gt0.pedestrians])
         seen_since = {pid: seen_since.get(pid, t0) for pid in seen}
-        # Each track belongs to the pedestrian whose footprint is nearest (a neighbour's own track
-        # next to a pedestrian is no split of it).
-        owner = [min(range(len(gt0.pedestrians)), key=lambda i: footprint_distance(gt0.pedestrians[i], *c.position_m))
-                 if gt0.pedestrians else -1 for c in confirmed]
+        # dist[i][k]: track k from pedestrian i's footprint. Each track belongs to the pedestrian
+        # nearest to it (a neighbour's own track next to a pedestrian is no split of it).
+        dist = [[footprint_distance(p, *c.position_m) for c in confirmed] for p in gt0.pedestrians]
+        owner = [min(range(len(dist)), key=lambda i: dist[i][k]) for k in range(len(confirmed))] if dist else []
         for i, p in enumerate(gt0.pedestrians):
             if p.id not in seen or t0 - seen_since[p.id] < TRACKING_AFTER_NS:
                 continue
             g = tracking.setdefault(p.group or "-", {"frames": 0, "tracked": 0, "split": 0, "speed_errors": []})
-            d = [footprint_distance(p, *c.position_m) for c in confirmed]
+            d = dist[i]
             g["frames"] += 1
             g["split"] += sum(x < SPLIT_RADIUS_M and owner[k] == i for k, x in enumerate(d)) >= 2
             near = [k for k, x in enumerate(d) if x < TRACKED_RADIUS_M]

@@ -19,7 +19,8 @@ Protocol. Messages are framed pickles (protocol 5, the arrays' memory out of ban
 length (uint64) and the number of buffers (uint32), the buffers' lengths (uint64 each), the pickle,
 the buffers, all little-endian. Parent to child (stdin): ``b'?'`` asks for everything received;
 ``b'W'`` asks for the same, answered as soon as anything is received (at once if something is
-held; a ``?`` that comes first answers it, then itself); ``b'S'`` and a framed send job, ``('send', msg_type, payloads, addr, destination_id, type_hash)``,
+held; a ``?`` that comes first answers it, then itself); ``b'S'`` and a framed send job,
+``('send', msg_type, payloads, addr, destination_id, type_hash)``,
 ``('broadcast', msg_type, payload, addrs, type_hash)`` or the object lists of many receivers
 (:meth:`LinkProcess.send_lists`), is encoded, signed and sent at once (the child reads its stdin
 before its socket). Child to parent (stdout): each ``?`` is answered with a frame of ``(items,
