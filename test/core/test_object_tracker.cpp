@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "v2x_perception/core/object_tracker.hpp"
@@ -8,13 +9,17 @@ using namespace v2x_perception;
 
 namespace
 {
-DetectedObject det(double x, double y)
+/*! A detection at (x, y) of `n` cells in a row (0.05 m cells about the origin), footprint = cells. */
+DetectedObject det(double x, double y, int n = 3)
 {
   DetectedObject d;
   d.centroid_m = Eigen::Vector2d(x, y);
   d.covariance_m2 = 0.01 * Eigen::Matrix2d::Identity();
-  d.cells = { { 0, 0, 1.0f } };
-  d.mass = 1.0;
+  const int cx = static_cast<int>(std::lround(x / 0.05)), cy = static_cast<int>(std::lround(y / 0.05));
+  for (int k = 0; k < n; ++k)
+    d.cells.push_back({ cx - n / 2 + k, cy, 1.0f });
+  d.footprint = d.cells;
+  d.mass = n;
   return d;
 }
 
@@ -42,14 +47,158 @@ TEST(ObjectTracker, birthConfirmCoastDelete)
   tracker.update(0.4, { det(0.04, 0) });
   EXPECT_EQ(byId(tracker, id)->state, TrackState::kConfirmed);
   EXPECT_EQ(byId(tracker, id)->hits, 3);
+  tracker.update(0.6, { det(0.06, 0) });  // confirmed for two updates: may coast max_misses
   // Misses: coasting, then deleted after max_misses + 1.
-  tracker.update(0.6, {});
-  ASSERT_NE(byId(tracker, id), nullptr);
-  EXPECT_EQ(byId(tracker, id)->state, TrackState::kCoasting);
   tracker.update(0.8, {});
   ASSERT_NE(byId(tracker, id), nullptr);
+  EXPECT_EQ(byId(tracker, id)->state, TrackState::kCoasting);
   tracker.update(1.0, {});
+  ASSERT_NE(byId(tracker, id), nullptr);
+  tracker.update(1.2, {});
   EXPECT_EQ(byId(tracker, id), nullptr);
+}
+
+TEST(ObjectTracker, aYoungTrackCoastsOnlyAsLongAsItWasConfirmed)
+{
+  // A fragment's track must not outlive the fragment: confirmed one update ago, gone after one
+  // miss, while a track confirmed for longer coasts.
+  ObjectTracker tracker{ ObjectTrackerParams() };
+  for (int k = 0; k < 3; ++k)
+    tracker.update(0.2 * k, { det(0, 0), det(3.0, 0) });
+  for (int k = 3; k < 10; ++k)
+    tracker.update(0.2 * k, { det(0, 0) });
+  const Track* old_track = tracker.tracks().empty() ? nullptr : &tracker.tracks()[0];
+  ASSERT_NE(old_track, nullptr);
+  const uint32_t old_id = old_track->id;
+  for (int k = 10; k < 13; ++k)
+    tracker.update(0.2 * k, { det(3.0, 0) });  // a new object, confirmed at k = 12
+  ASSERT_EQ(tracker.tracks().size(), 2u);
+  tracker.update(2.6, {});
+  tracker.update(2.8, {});
+  ASSERT_EQ(tracker.tracks().size(), 1u);
+  EXPECT_EQ(tracker.tracks()[0].id, old_id);
+}
+
+TEST(ObjectTracker, oneObjectOneTrack)
+{
+  ObjectTracker tracker{ ObjectTrackerParams() };
+  for (int k = 0; k < 5; ++k)
+    tracker.update(0.2 * k, { det(0, 0) });
+  ASSERT_EQ(tracker.tracks().size(), 1u);
+  // A fragment two cells from the object's footprint and a two-cell remnant 1 m away start no
+  // track; a detection 1 m away does.
+  tracker.update(1.0, { det(0, 0), det(0.0, 0.15), det(1.0, 1.0, 2) });
+  EXPECT_EQ(tracker.tracks().size(), 1u);
+  tracker.update(1.2, { det(0, 0), det(1.0, 0.0) });
+  EXPECT_EQ(tracker.tracks().size(), 2u);
+  // Off: the fragment is an object of its own.
+  ObjectTrackerParams off;
+  off.fragment_gap_cells = -1;
+  off.min_birth_cells = 1;
+  ObjectTracker all(off);
+  for (int k = 0; k < 5; ++k)
+    all.update(0.2 * k, { det(0, 0) });
+  all.update(1.0, { det(0, 0), det(0.0, 0.15), det(1.0, 1.0, 2) });
+  EXPECT_EQ(all.tracks().size(), 3u);
+}
+
+TEST(ObjectTracker, aCoastingTrackNextToOneSeenNowIsDeleted)
+{
+  // Two confirmed tracks 0.4 m apart (a walker and a fragment of it the grid showed for a while):
+  // when only one is seen, the other goes at once; one 1.5 m away coasts.
+  ObjectTracker tracker{ ObjectTrackerParams() };
+  for (int k = 0; k < 8; ++k)
+    tracker.update(0.2 * k, { det(0, 0), det(0.4, 0), det(1.5, 0) });
+  ASSERT_EQ(tracker.tracks().size(), 3u);
+  tracker.update(1.6, { det(0, 0) });
+  ASSERT_EQ(tracker.tracks().size(), 2u);
+  for (const Track& t : tracker.tracks())
+    EXPECT_TRUE(std::abs(t.filter.position().x()) < 0.1 || std::abs(t.filter.position().x() - 1.5) < 0.1)
+        << t.filter.position().transpose();
+}
+
+TEST(ObjectTracker, aPedestrianWhoStopsKeepsItsTrack)
+{
+  // 1.2 m/s in +y for 3 s, then standing: the constant-velocity gate loses it, reacquisition keeps
+  // the same track and its velocity drops to the standstill at once; seeded noise.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 0.02);
+  ObjectTracker tracker{ ObjectTrackerParams() };
+  uint32_t id = 0;
+  for (int k = 0; k <= 30; ++k)
+  {
+    const double t = 0.2 * k, y = 1.2 * std::min(t, 3.0);
+    tracker.update(t, { det(n(rng), y + n(rng)) });
+    if (k == 10)
+    {
+      ASSERT_EQ(tracker.tracks().size(), 1u);
+      id = tracker.tracks()[0].id;
+    }
+    if (k >= 10)
+    {
+      ASSERT_EQ(tracker.tracks().size(), 1u) << t << " s";  // (no tentative one either)
+      EXPECT_EQ(tracker.tracks()[0].id, id) << t << " s";
+    }
+  }
+  EXPECT_LT(tracker.tracks()[0].filter.velocity().norm(), 0.2);
+  // Off: the standing pedestrian becomes a second track while the first coasts on.
+  ObjectTrackerParams off;
+  off.reacquire_distance_m = 0.0;
+  ObjectTracker lost(off);
+  bool two = false;
+  for (int k = 0; k <= 20; ++k)
+  {
+    const double t = 0.2 * k;
+    lost.update(t, { det(0.0, 1.2 * std::min(t, 3.0)) });
+    two = two || lost.tracks().size() == 2u;
+  }
+  EXPECT_TRUE(two);
+}
+
+TEST(ObjectTracker, steadyVelocityFromTheLongestLine)
+{
+  // 0.1 m/s in +y with 2 cm noise (seeded): after 10 s the line's velocity is far better than the
+  // filter's, its reported std covers the error, and it shrinks with the window.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 0.02);
+  ObjectTracker tracker{ ObjectTrackerParams() };
+  double std_at_2s = 0.0;
+  for (int k = 0; k <= 60; ++k)
+  {
+    const double t = 0.2 * k;
+    tracker.update(t, { det(n(rng), 0.1 * t + n(rng)) });
+    const SteadyVelocity s = tracker.steadyVelocity(tracker.tracks()[0]);
+    if (k == 3)
+      EXPECT_FALSE(s.valid) << "0.6 s of history";
+    if (k == 10)
+    {
+      ASSERT_TRUE(s.valid);
+      std_at_2s = std::sqrt(s.covariance_m2ps2(1, 1));
+    }
+  }
+  const Track& t = tracker.tracks()[0];
+  const SteadyVelocity s = tracker.steadyVelocity(t);
+  ASSERT_TRUE(s.valid);
+  EXPECT_NEAR(s.window_s, 10.0, 0.21);
+  const double err = (s.velocity_mps - Eigen::Vector2d(0.0, 0.1)).norm();
+  EXPECT_LT(err, 0.006);
+  EXPECT_LT(err, 3.0 * std::sqrt(s.covariance_m2ps2.trace()));
+  EXPECT_LT(std::sqrt(s.covariance_m2ps2(1, 1)), 0.5 * std_at_2s);
+  EXPECT_LT(std::sqrt(s.covariance_m2ps2(1, 1)), 0.5 * std::sqrt(t.filter.velocityCovariance()(1, 1)));
+  EXPECT_TRUE(tracker.agrees(t, s));
+  SteadyVelocity off = s;
+  off.velocity_mps.x() += 0.5;  // a line the filter contradicts
+  EXPECT_FALSE(tracker.agrees(t, off));
+  // A turn 1.6 s ago: the long windows bend (at their end); a short one holds.
+  for (int k = 61; k <= 68; ++k)
+  {
+    const double time = 0.2 * k;
+    tracker.update(time, { det(0.1 * (time - 12.0) + n(rng), 1.2 + n(rng)) });
+  }
+  const SteadyVelocity turned = tracker.steadyVelocity(tracker.tracks()[0]);
+  ASSERT_TRUE(turned.valid);
+  EXPECT_LE(turned.window_s, 2.5);  // windows of 10, 5, 2.5 s: the first after the turn
+  EXPECT_NEAR(turned.velocity_mps.x(), 0.1, 0.05);
 }
 
 TEST(ObjectTracker, tentativeTrackDiesOnItsFirstMisses)
@@ -164,5 +313,8 @@ TEST(ObjectTracker, validateNamesTheField)
   ObjectTrackerParams p;
   p.gate_chi2 = -1.0;
   EXPECT_NE(p.validate().find("gate_chi2"), std::string::npos);
+  ObjectTrackerParams q;
+  q.min_birth_cells = 0;
+  EXPECT_NE(q.validate().find("min_birth_cells"), std::string::npos);
   EXPECT_THROW(ObjectTracker{ p }, std::invalid_argument);
 }

@@ -27,7 +27,8 @@ struct ObjectTrackerParams
   double gate_chi2 = 9.21;
   //! Hits (associated updates, the first included) after which a track is confirmed.
   int confirm_hits = 3;
-  //! A confirmed track is deleted after this many consecutive misses.
+  //! A confirmed track is deleted after this many consecutive misses, a young one sooner: one
+  //! confirmed k updates ago after k (a fragment's track must not outlive the fragment).
   int max_misses = 5;
   //! A tentative track is deleted after this many consecutive misses.
   int max_tentative_misses = 1;
@@ -38,6 +39,35 @@ struct ObjectTrackerParams
   //! in 0.2 s) takes the nearest unassociated detection within this speed times the time since,
   //! its velocity from the two [m/s]; 0 = off. 15 m/s covers cars in town.
   double max_init_speed_mps = 15.0;
+  //! A confirmed track missed by the gated association takes the nearest free detection within
+  //! this distance of its path from its last detection to its predicted position [m], its velocity
+  //! from the two detections: a pedestrian who stops leaves the constant-velocity gate but is
+  //! still the same object; 0 = off ...
+  double reacquire_distance_m = 0.3;
+  //! ... if the velocity change that implies stays within this acceleration [m/s^2] (a walker
+  //! stops from 1.3 m/s in about 0.3 s; a leftover behind a passing cyclist is no stop).
+  double max_reacquire_acceleration_mps2 = 5.0;
+  //! A free detection whose cells lie within this many cells of the footprint of a detection
+  //! associated in the same update is a fragment of that object (the dynamic layer's leading
+  //! edge of a walker, leftovers of an object that stopped): no track is born from it; < 0 = off.
+  int fragment_gap_cells = 3;
+  //! Detections of fewer cells update tracks but start none: the two-cell remnants an object
+  //! leaves in the dynamic layer when it stops (a pedestrian 20 m away still gives 3 echoes).
+  int min_birth_cells = 3;
+  //! Steady velocity (what the prediction uses): a constant-velocity line fitted to the track's
+  //! detections over the longest window of at most this many seconds [s] ...
+  double steady_window_max_s = 10.0;
+  //! ... and at least this many [s] (shorter: the filter's velocity) ...
+  double steady_window_min_s = 2.0;
+  //! ... over which the detections' RMS distance from the line is within this many
+  //! measurement_std_m (the object did move at constant velocity over it). After seconds of
+  //! tracking the line knows the velocity far better than the filter, whose process noise must
+  //! follow a pedestrian who stops.
+  double steady_residual_sigmas = 2.0;
+  //! A coasting track this near a confirmed track seen in the same update is deleted: it followed
+  //! the same object or a fragment of it [m]; 0 = off. Below the 0.6-0.8 m between the centres of
+  //! two walkers side by side.
+  double coast_merge_distance_m = 0.5;
 
   std::string validate() const;
 };
@@ -48,6 +78,22 @@ enum class TrackState : uint8_t
   kTentative = 0,  //!< born, fewer than confirm_hits hits
   kConfirmed = 1,  //!< confirmed and associated in the last update
   kCoasting = 2,   //!< confirmed, missed in the last update (predicted only)
+};
+
+/*! A detection's centre at its stamp. */
+struct TimedPosition
+{
+  double stamp_s = 0.0;
+  Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+};
+
+/*! Velocity of a constant-velocity line fitted to a track's recent detections. */
+struct SteadyVelocity
+{
+  bool valid = false;  //!< false: no window of steady_window_min_s or more fits a line
+  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d covariance_m2ps2 = Eigen::Matrix2d::Zero();  //!< of the fitted velocity [m^2/s^2]
+  double window_s = 0.0;                                        //!< time spanned by the fit [s]
 };
 
 /*! One tracked object. */
@@ -61,6 +107,9 @@ struct Track
   double first_stamp_s = 0.0;     //!< time of birth [s]
   double last_hit_stamp_s = 0.0;  //!< time of the last associated detection [s]
   DetectedObject last_detection;  //!< footprint and centroid of the last associated detection
+  //! Detections since the motion last changed (reacquired, two-point initialised), at most
+  //! steady_window_max_s old.
+  std::vector<TimedPosition> history;
 
   double ageS(double now_s) const { return now_s - first_stamp_s; }
 };
@@ -70,8 +119,10 @@ struct Track
  * associated by global nearest neighbour (pairs sorted by Mahalanobis distance, gated, each
  * track and detection used once), associated tracks are updated, a track born at the previous
  * update and missed now continues with a detection within max_init_speed_mps (two-point
- * initialisation), the remaining detections give tentative tracks; tracks are confirmed after confirm_hits hits and deleted after too many
- * misses or when their position covariance grows too large.
+ * initialisation), a confirmed track still missed takes a free detection within
+ * reacquire_distance_m, the remaining detections give tentative tracks unless they are fragments
+ * of an associated object; tracks are confirmed after confirm_hits hits and deleted after too
+ * many misses or when their position covariance grows too large. One object gives one track.
  */
 class ObjectTracker
 {
@@ -85,6 +136,13 @@ public:
 
   const std::vector<Track>& tracks() const { return tracks_; }
   const ObjectTrackerParams& params() const { return params_; }
+
+  /*! Constant-velocity fit to the longest steady window of `t`'s history (see the params). */
+  SteadyVelocity steadyVelocity(const Track& t) const;
+  /*! The fit is consistent with the filter's velocity (squared Mahalanobis distance under both
+   * covariances within gate_chi2): where they disagree (a track still settling, a manoeuvre the
+   * window missed), the filter's is used. */
+  bool agrees(const Track& t, const SteadyVelocity& s) const;
 
   /*! Measurement covariance of a detection [m^2]. */
   Eigen::Matrix2d measurementCovariance(const DetectedObject& d) const;
