@@ -646,6 +646,32 @@ struct PlanScratch
   std::vector<Run> runs;
 };
 
+//! At most this share of an object's mass is put back onto its free cells (the rest, where it is
+//! nearly all blocked, is dropped: the static layer shows the obstacle anyway).
+constexpr double kMaxBlockedShare = 0.8;
+
+/*!
+ * Static obstacles in a predicted row: `sum` += the values on blocked cells of [x0, x0 + n)
+ * (`vals` holds cells x0 ..), with `clear` those values zeroed. false if none is blocked.
+ */
+bool blockedInRow(const std::vector<int>& row_start, const std::vector<int>& xs, int y, int x0, int n, float* vals,
+                  bool clear, double& sum)
+{
+  const auto first = xs.begin() + row_start[static_cast<size_t>(y)];
+  const auto last = xs.begin() + row_start[static_cast<size_t>(y) + 1];
+  auto it = std::lower_bound(first, last, x0);
+  if (it == last || *it >= x0 + n)
+    return false;
+  for (; it != last && *it < x0 + n; ++it)
+  {
+    float& v = vals[*it - x0];
+    sum += v;
+    if (clear)
+      v = 0.0f;
+  }
+  return true;
+}
+
 }  // namespace
 
 /*! Per-object plans and scratch, reused across horizons and calls (no allocation in steady state). */
@@ -660,6 +686,8 @@ struct OccupancyPredictor::Workspace
     ObjectLayer layer;
     ShearedGaussian g;
     std::vector<RowSpan> spans;
+    //! Its mass on static obstacles goes to its other cells: theirs are multiplied by this.
+    float redistribute = 1.0f;
   };
   std::vector<Item> items;
   std::vector<float> ns;   //!< 1 - P_s per cell, -1 where unknown (+ kBlock padding)
@@ -667,6 +695,9 @@ struct OccupancyPredictor::Workspace
   std::vector<float> row;  //!< one generated row (+ padding)
   std::vector<int8_t> static_bands;
   std::vector<float> last_static;  //!< the static input the above were computed from
+  //! Static obstacles (P_s >= blocked_static_probability), row by row: the columns of row y are
+  //! blocked_x[blocked_row[y] .. blocked_row[y + 1]), ascending.
+  std::vector<int> blocked_row, blocked_x;
   std::unique_ptr<PlanScratch> plan = std::make_unique<PlanScratch>();
 };
 
@@ -680,6 +711,8 @@ std::string OccupancyPredictorParams::validate() const
     return "horizon_max_s / horizon_step_s must be <= 1000 horizons";
   if (!(prediction_acceleration_psd_m2ps3 >= 0.0 && finite(prediction_acceleration_psd_m2ps3)))
     return "prediction_acceleration_psd_m2ps3 must be >= 0";
+  if (!(blocked_static_probability >= 0.0 && blocked_static_probability <= 1.0))
+    return "blocked_static_probability must be in [0, 1]";
   if (!(min_speed_mps >= 0.0 && finite(min_speed_mps)))
     return "min_speed_mps must be >= 0";
   if (!(standing_speed_sigmas >= 0.0 && finite(standing_speed_sigmas)))
@@ -978,8 +1011,23 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
   w.ns.resize(n + kBlock);
   w.static_bands.resize(n);
   if (!same)
+  {
     prepareStatic(static_probabilities.data(), n, all, w.last_static.data(), w.ns.data(), w.static_bands.data(),
                   bands_);
+    w.blocked_row.assign(static_cast<size_t>(grid.height) + 1, 0);
+    w.blocked_x.clear();
+    const float block = static_cast<float>(params_.blocked_static_probability);
+    if (block > 0.0f)
+      for (int y = 0; y < grid.height; ++y)
+      {
+        const float* ps = static_probabilities.data() + static_cast<size_t>(y) * grid.width;
+        for (int x = 0; x < grid.width; ++x)
+          if (ps[x] >= block)  // (NaN: unknown, never blocked)
+            w.blocked_x.push_back(x);
+        w.blocked_row[static_cast<size_t>(y) + 1] = static_cast<int>(w.blocked_x.size());
+      }
+  }
+  const bool any_blocked = !w.blocked_x.empty();
   if (w.nd.size() != n + kBlock)
     w.nd.assign(n + kBlock, 1.0f);
   w.row.resize(static_cast<size_t>(grid.width) + 2 * kBlock);
@@ -1040,6 +1088,44 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
         it.by1 = it.spans.back().y;
       }
     }
+    // 1b. Mass on static obstacles (walls, parked cars) is taken off them and given to the
+    // object's other cells in proportion: a pedestrian does not walk into a wall; where it would,
+    // it is more likely to be elsewhere.
+    for (size_t o = 0; o < objects.size(); ++o)
+    {
+      Workspace::Item& it = w.items[o];
+      it.redistribute = 1.0f;
+      if (!it.active || !any_blocked)
+        continue;
+      double on_blocked = 0.0, total = 0.0;
+      bool hit = false;
+      if (it.dense)
+      {
+        ObjectLayer& l = it.layer;
+        for (int y = it.by0; y <= it.by1; ++y)
+          hit |= blockedInRow(w.blocked_row, w.blocked_x, y, it.bx0, it.bx1 - it.bx0 + 1,
+                              l.probabilities.data() + static_cast<size_t>(y - l.y0) * l.width + (it.bx0 - l.x0),
+                              false, on_blocked);
+        if (hit)
+          total = l.mass();
+      }
+      else
+      {
+        for (const RowSpan& r : it.spans)
+        {
+          const auto first = w.blocked_x.begin() + w.blocked_row[static_cast<size_t>(r.y)];
+          const auto last = w.blocked_x.begin() + w.blocked_row[static_cast<size_t>(r.y) + 1];
+          const auto b = std::lower_bound(first, last, r.x0);
+          if (b == last || *b >= r.x0 + r.n)
+            continue;  // (most rows: no row generated twice)
+          gaussianRow(r.a0, r.a1, it.g.beta, it.g.q128, r.n, w.row.data());
+          hit |= blockedInRow(w.blocked_row, w.blocked_x, r.y, r.x0, r.n, w.row.data(), false, on_blocked);
+        }
+        total = footprints[o].mass;
+      }
+      if (hit && total > 0.0 && on_blocked > 0.0)
+        it.redistribute = static_cast<float>(total / std::max(total - on_blocked, (1.0 - kMaxBlockedShare) * total));
+    }
     // 2. Which objects share cells (probabilistic OR needed there only).
     for (Workspace::Item& it : w.items)
       it.overlaps = false;
@@ -1056,8 +1142,15 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
     {
       if (!it.active)
         continue;
-      auto apply = [&](int y, int x0, int len, const float* p) {
+      auto apply = [&](int y, int x0, int len, float* p) {
         const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(y) * grid.width + x0;
+        if (it.redistribute != 1.0f)
+        {
+          double unused = 0.0;
+          blockedInRow(w.blocked_row, w.blocked_x, y, x0, len, p, true, unused);
+          for (int i = 0; i < len; ++i)
+            p[i] = std::min(1.0f, p[i] * it.redistribute);
+        }
         if (it.overlaps)
           multiplyNotDynamic(p, len, w.nd.data() + at, min_keep);
         else
@@ -1065,7 +1158,7 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
       };
       if (it.dense)
       {
-        const ObjectLayer& l = it.layer;
+        ObjectLayer& l = it.layer;
         for (int y = it.by0; y <= it.by1; ++y)
           apply(y, it.bx0, it.bx1 - it.bx0 + 1,
                 l.probabilities.data() + static_cast<size_t>(y - l.y0) * l.width + (it.bx0 - l.x0));

@@ -51,6 +51,14 @@ ObjectTrackerParams trackerParams(const ros::NodeHandle& pnh)
   p.max_tentative_misses = pnh.param("max_tentative_misses", p.max_tentative_misses);
   p.max_position_std_m = pnh.param("max_position_std_m", p.max_position_std_m);
   p.max_init_speed_mps = pnh.param("max_init_speed_mps", p.max_init_speed_mps);
+  p.reacquire_distance_m = pnh.param("reacquire_distance_m", p.reacquire_distance_m);
+  p.max_reacquire_acceleration_mps2 = pnh.param("max_reacquire_acceleration_mps2", p.max_reacquire_acceleration_mps2);
+  p.coast_merge_distance_m = pnh.param("coast_merge_distance_m", p.coast_merge_distance_m);
+  p.min_birth_cells = pnh.param("min_birth_cells", p.min_birth_cells);
+  p.steady_window_max_s = pnh.param("steady_window_max_s", p.steady_window_max_s);
+  p.steady_window_min_s = pnh.param("steady_window_min_s", p.steady_window_min_s);
+  p.steady_residual_sigmas = pnh.param("steady_residual_sigmas", p.steady_residual_sigmas);
+  p.fragment_gap_cells = pnh.param("fragment_gap_cells", p.fragment_gap_cells);
   return p;
 }
 
@@ -68,6 +76,7 @@ OccupancyPredictorParams predictorParams(const ros::NodeHandle& pnh)
     throw std::invalid_argument("occupancy_prediction: mode must be 'tracked' or 'paper_exact', not '" + mode + "'");
   p.prediction_acceleration_psd_m2ps3 =
       pnh.param("prediction_acceleration_psd_m2ps3", p.prediction_acceleration_psd_m2ps3);
+  p.blocked_static_probability = pnh.param("blocked_static_probability", p.blocked_static_probability);
   p.min_speed_mps = pnh.param("min_speed_mps", p.min_speed_mps);
   p.standing_speed_sigmas = pnh.param("standing_speed_sigmas", p.standing_speed_sigmas);
   p.paper_speed_mps = pnh.param("paper_speed_mps", p.paper_speed_mps);
@@ -392,10 +401,20 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
   for (const Track& t : lidar_tracks)
   {
     PredictionObject o;
-    o.velocity_mps = t.filter.velocity();
-    o.velocity_covariance_m2ps2 = t.filter.velocityCovariance();
     o.position_covariance_m2 = t.filter.positionCovariance();
-    o.position_velocity_covariance_m2ps = t.filter.covariance().topRightCorner<2, 2>();
+    const SteadyVelocity steady = tracker_.steadyVelocity(t);
+    if (steady.valid && tracker_.agrees(t, steady))
+    {
+      // Seconds of constant velocity: the line through them, not the filter's noisy estimate.
+      o.velocity_mps = steady.velocity_mps;
+      o.velocity_covariance_m2ps2 = steady.covariance_m2ps2;
+    }
+    else
+    {
+      o.velocity_mps = t.filter.velocity();
+      o.velocity_covariance_m2ps2 = t.filter.velocityCovariance();
+      o.position_velocity_covariance_m2ps = t.filter.covariance().topRightCorner<2, 2>();
+    }
     o.cells = t.last_detection.footprint.empty() ? t.last_detection.cells : t.last_detection.footprint;
     o.offset_m = t.filter.position() - t.last_detection.centroid_m;
     lidar_objects.push_back(std::move(o));

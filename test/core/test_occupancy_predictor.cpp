@@ -224,6 +224,70 @@ TEST(OccupancyPredictor, combinesByProbabilisticOrWithStaticLayer)
   EXPECT_EQ(bands[0][g.linear(5, 5)], 40);
 }
 
+TEST(OccupancyPredictor, noOccupancyPredictedIntoWallsItsMassGoesElsewhere)
+{
+  // A pedestrian walking at 0.2 m/s towards a wall (a column of static band-100 cells) 10 cells
+  // ahead: on the wall the prediction adds nothing (its band is the static one), and the mass that
+  // would lie there raises the free cells instead; narrow (splat) and wide (Gaussian) spreads.
+  auto centre = [](int8_t band) {
+    switch (band)
+    {
+      case 20: return 0.15;
+      case 40: return 0.3;
+      case 70: return 0.575;
+      case 100: return 0.875;
+      default: return 0.0;
+    }
+  };
+  for (const double speed_std : { 0.005, 0.05 })
+  {
+    std::vector<std::vector<int8_t>> bands[2];
+    GridGeometry g;
+    for (const double block : { 0.0, 0.75 })
+    {
+      OccupancyPredictorParams p;
+      p.horizon_max_s = 5.0;
+      p.blocked_static_probability = block;
+      OccupancyPredictor pred(grid(100), p);
+      g = pred.geometry();
+      std::vector<float> ps(g.size(), 0.0f);
+      for (int y = 0; y < 100; ++y)
+        ps[g.linear(60, y)] = 1.0f;
+      PredictionObject o;
+      o.cells = disc(50, 50, 5, 0.7f);  // (band 70, near 100: a few % more shows)
+      o.velocity_mps = Eigen::Vector2d(0.2, 0.0);
+      o.velocity_covariance_m2ps2 = speed_std * speed_std * Eigen::Matrix2d::Identity();
+      ASSERT_EQ(pred.predict(ps, { o }, bands[block > 0.0]), "");
+    }
+    const auto& off = bands[0];
+    const auto& on = bands[1];
+    for (size_t k = 0; k < on.size(); ++k)
+    {
+      double free_on = 0.0, free_off = 0.0;
+      for (int y = 0; y < 100; ++y)
+        for (int x = 0; x < 100; ++x)
+        {
+          const size_t i = g.linear(x, y);
+          if (x == 60)
+          {
+            EXPECT_EQ(on[k][i], 100);
+            continue;
+          }
+          free_on += centre(on[k][i]);
+          free_off += centre(off[k][i]);
+        }
+      SCOPED_TRACE(::testing::Message() << "speed std " << speed_std << ", t = " << k << " s");
+      if (k == 0)  // not yet at the wall: the same prediction
+        EXPECT_EQ(on[k], off[k]);
+      else if (k == 2 || k == 3)  // on the wall (the disc spans 11 cells): more on the free cells
+        EXPECT_GT(free_on, free_off + 1.0);
+    }
+  }
+  OccupancyPredictorParams bad;
+  bad.blocked_static_probability = 1.5;
+  EXPECT_NE(bad.validate().find("blocked_static_probability"), std::string::npos);
+}
+
 TEST(OccupancyPredictor, objectsLeavingTheGridAreClippedNotCrashing)
 {
   OccupancyPredictor pred(grid(40), paper(M_PI, 0.01));
@@ -511,6 +575,7 @@ TEST(OccupancyPredictor, fastPathMatchesAStraightforwardReference)
   for (const bool paper_mode : { false, true })
   {
     OccupancyPredictorParams p = paper_mode ? paper(0.5, 0.005) : OccupancyPredictorParams();
+    p.blocked_static_probability = 0.0;  // the combination alone (the redistribution: its own test)
     OccupancyPredictor pred(g, p);
     std::vector<std::vector<int8_t>> bands;
     ASSERT_EQ(pred.predict(ps, objects, bands), "");

@@ -32,7 +32,7 @@ struct OccupancyPredictorParams
   //! Tracked mode: position variance added per axis is psd * t^3 / 3 (white acceleration)
   //! [m^2/s^3]. Smaller than the tracker's: over 30 s the tracker's value would spread a
   //! pedestrian over tens of metres.
-  double prediction_acceleration_psd_m2ps3 = 1e-4;
+  double prediction_acceleration_psd_m2ps3 = 1e-5;
   //! Tracked mode: slower objects are predicted to stand still [m/s] ...
   double min_speed_mps = 0.03;
   //! ... as are objects whose speed is below this many of its standard deviations.
@@ -42,6 +42,10 @@ struct OccupancyPredictorParams
   double paper_heading_rad = 1.5707963267948966;
   //! Paper mode: isotropic spread standard deviation grows by this per second [m/s].
   double paper_spread_growth_mps = 0.005;
+  //! Static cells at or above this probability are obstacles (walls, parked cars; 0.75 = band
+  //! 100): no dynamic occupancy is predicted on them, an object's mass there is spread over its
+  //! other cells in proportion (up to 80 % of it; more is dropped) [p]; 0 = off.
+  double blocked_static_probability = 0.75;
   //! Gaussian kernels are cut at this many standard deviations (then renormalised: mass kept).
   double kernel_radius_sigmas = 3.0;
   //! Object contributions below this are not combined into the banded layers [p]: kernels are
@@ -104,7 +108,8 @@ struct ObjectLayer
  * min_cell_probability (exp of a quadratic along a row is a geometric-like sequence: two
  * multiplications per four cells). Objects combine by probabilistic OR (a buffer only where
  * their windows overlap) and then with the static layer, 1 - (1 - Ps)(1 - Pd), quantized to
- * Table 1 bands in the same pass.
+ * Table 1 bands in the same pass. An object's probability on static obstacles
+ * (blocked_static_probability) is moved onto its other cells first.
  */
 class OccupancyPredictor
 {
