@@ -29,16 +29,29 @@ measurement_std_m: 0.03             # m per axis, centroid noise (plus the weigh
 footprint_covariance_weight: 0.1    # weight of the cluster's own covariance in the measurement covariance
 gate_chi2: 9.21                     # squared Mahalanobis gate (chi^2, 2 dof, 99 %)
 confirm_hits: 3                     # associated detections before a track is confirmed
-max_misses: 5                       # consecutive misses before a confirmed track is deleted
+max_misses: 5                       # consecutive misses before a confirmed track is deleted (one confirmed k updates
+                                    # ago: after min(k, this))
 max_tentative_misses: 1             # consecutive misses before a tentative track is deleted
 max_position_std_m: 1.0             # m; tracks with a larger position std are deleted
 max_init_speed_mps: 15.0            # m/s; a new track missed at its second update continues with a detection within
                                     # this speed times the time since (two-point initialisation); 0 = off
+reacquire_distance_m: 0.3           # m; a missed confirmed track takes a free detection this near its path from
+                                    # its last detection to its predicted position (stop-and-go); 0 = off
+max_reacquire_acceleration_mps2: 5.0  # m/s^2; ... if the velocity change that implies is possible
+fragment_gap_cells: 3               # cells; no track is born from a detection this near an associated object's
+                                    # footprint (a fragment of it); -1 = off
+min_birth_cells: 3                  # cells; smaller detections update tracks but start none
+coast_merge_distance_m: 0.5         # m; a coasting track this near a confirmed track seen now is deleted; 0 = off
+steady_window_max_s: 10.0           # s; steady velocity: a line fitted to the detections over the longest window
+steady_window_min_s: 2.0            # s; ... halved down to this, on which they lie within
+steady_residual_sigmas: 2.0         # ... this many measurement_std_m of it (and of its end)
 # Prediction
 mode: tracked                 # tracked (estimated velocity) or paper_exact (known speed and direction, the paper)
 horizon_max_s: 30.0           # s, last horizon (the paper: 30)
 horizon_step_s: 1.0           # s between horizons
-prediction_acceleration_psd_m2ps3: 0.0001  # m^2/s^3; position variance grows by this * t^3 / 3 per axis
+prediction_acceleration_psd_m2ps3: 1.0e-5 # m^2/s^3; position variance grows by this * t^3 / 3 per axis
+blocked_static_probability: 0.75 # static cells at or above are obstacles: no occupancy predicted on them, the
+                              # object's mass there goes to its other cells; 0 = off
 min_speed_mps: 0.03           # m/s; slower objects are predicted to stand still
 standing_speed_sigmas: 2.0    # objects slower than this many speed std are predicted to stand still
 paper_speed_mps: 0.1          # m/s, paper_exact: speed of every object (the paper's pedestrian)
