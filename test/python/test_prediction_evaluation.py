@@ -138,9 +138,20 @@ def test_baselines(result):
 
 def test_table_lists_every_model_and_horizon(result):
     table = E.format_table(result)
+    rows = "\n".join(line for line in table.splitlines() if not line.startswith("h = "))
     for title in E.MODEL_TITLES.values():
-        assert table.count(title) == 3
+        assert rows.count(title) == 3
     assert "Brier of an empty prediction" in table
+
+
+def test_orderings_name_the_baselines_beaten(result):
+    # The exact future footprint beats the empty paper-exact prediction, nothing-moves and the empty
+    # prediction; the zero-noise CV baseline scores the same, which is no win.
+    o = E.orderings(result)
+    assert set(o) == {"1", "5"}                                     # 30 s: no samples
+    assert o["5"]["beats"] == ["empty", "paper_exact", "nothing_moves"]
+    assert o["5"]["not"] == ["cv_heading"]
+    assert "h = 5 s: this model beats empty, paper exact, nothing moves; not CV, sampled heading" in E.format_table(result)
 
 
 def test_tracking_counts_updates_after_one_second_of_visibility(result):

@@ -410,6 +410,28 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
     }
 
 
+def orderings(result):
+    """Per scored horizon: the baselines this model beats ("beats") and those it does not ("not"),
+    on Brier (lower) and Soft-IoU (higher) both; the empty prediction on Brier alone."""
+    out = {}
+    for h, per_model in result["results"].items():
+        mine = per_model["tracked"]
+        empty = result.get("brier_empty_prediction", {}).get(h)
+        if not mine["samples"] or mine["brier"] is None:
+            continue
+        beats, not_ = [], []
+        if empty is not None:
+            (beats if mine["brier"] < empty else not_).append("empty")
+        for m in MODELS[1:]:
+            s = per_model[m]
+            if not s["samples"] or s["brier"] is None:
+                continue
+            ok = mine["brier"] < s["brier"] and (mine["soft_iou"] or 0.0) > (s["soft_iou"] or 0.0)
+            (beats if ok else not_).append(m)
+        out[h] = {"beats": beats, "not": not_}
+    return out
+
+
 def format_table(result, title=""):
     """The metrics as a fixed-width text table (one row per horizon and model)."""
     lines = []
@@ -428,6 +450,10 @@ def format_table(result, title=""):
     empty = result.get("brier_empty_prediction", {})
     lines.append("Brier of an empty prediction (nothing occupied anywhere): " + ", ".join(
         "%s s: %s" % (h, fmt(v, "%.3e")) for h, v in empty.items()))
+    for h, o in orderings(result).items():
+        lines.append("h = %s s: this model beats %s; not %s" % (
+            h, ", ".join(MODEL_TITLES.get(m, m) for m in o["beats"]) or "none",
+            ", ".join(MODEL_TITLES.get(m, m) for m in o["not"]) or "-"))
     for name, g in result.get("tracking", {}).get("by_group", {}).items():
         lines.append("Tracking (this model), %s: observed >= 1 s in %d updates, tracked in %.1f %%, split into "
                      "two tracks in %d, speed error median %s m/s" % (
