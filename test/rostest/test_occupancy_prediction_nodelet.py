@@ -3,7 +3,7 @@
 
 single_pedestrian (the paper's Fig. 7 pedestrian, 0.1 m/s in +Y): the estimated velocity
 converges to 0.1 m/s, and the highest predicted band at t = 5 s lies near the true position 5 s
-later. mixed: the standing pedestrians are predicted not to move.
+later. mixed: the standing pedestrians are predicted not to move. Both: one track per pedestrian.
 
 The test node waits for the scenario's last ground truth (wall-clock timeout, no fixed sleeps),
 then checks every update recorded.
@@ -16,6 +16,7 @@ import rospy
 from nav_msgs.msg import OccupancyGrid
 
 from v2x_perception.msg import GroundTruth, PredictedOccupancy, TrackedObject, TrackedObjectArray
+from v2x_perception.prediction import evaluation as E
 from v2x_perception.testing import rostest_runner
 from v2x_perception.testing.harness import MessageCollector, stamp_seconds
 
@@ -65,6 +66,25 @@ class _PredictionTest(unittest.TestCase):
     def _cell_centres(info, rows, cols):
         return (info.origin.position.x + (cols + 0.5) * info.resolution,
                 info.origin.position.y + (rows + 0.5) * info.resolution)
+
+    def test_one_track_per_pedestrian(self):
+        """Issue 16: one object, one track. No update holds two confirmed tracks near one
+        pedestrian's footprint that are nearer to it than to any other (the split count of
+        prediction_report, v2x_perception.prediction.evaluation)."""
+        checked = 0
+        for msg in self.track_msgs:
+            gt = nearest(self.gt_msgs, stamp_seconds(msg))
+            held = [o for o in msg.objects if o.state != TrackedObject.STATE_TENTATIVE]
+            if not held or not gt.pedestrians:
+                continue
+            dist = [[E.footprint_distance(p, o.position.x, o.position.y) for o in held] for p in gt.pedestrians]
+            owner = [min(range(len(dist)), key=lambda i: dist[i][k]) for k in range(len(held))]
+            for i, p in enumerate(gt.pedestrians):
+                split = [held[k].id for k in range(len(held)) if owner[k] == i and dist[i][k] < E.SPLIT_RADIUS_M]
+                self.assertLessEqual(len(split), 1, "t = %.1f s: tracks %s on pedestrian %d"
+                                     % (stamp_seconds(msg) - START_S, split, p.id))
+            checked += 1
+        self.assertGreaterEqual(checked, 10, "too few updates with tracks")
 
     def _walker_samples(self):
         """(tracks msg, nearest confirmed track, true pedestrian) after convergence."""
