@@ -484,6 +484,7 @@ def main(argv=None):
     result = evaluate(args.bag, heading_sigma_deg=args.heading_sigma_deg, cv_samples=args.samples,
                       seed=args.seed, paper_speed_mps=float(cfg["paper_speed_mps"]),
                       paper_heading_deg=float(cfg["paper_heading_deg"]))
+    result["orderings"] = orderings(result)
     with open(args.out_json, "w") as f:
         json.dump(result, f, indent=2)
     print(format_table(result, "prediction vs ground truth (%s, %d prediction messages)"
