@@ -40,9 +40,10 @@ struct ObjectTrackerParams
   //! its velocity from the two [m/s]; 0 = off. 15 m/s covers cars in town.
   double max_init_speed_mps = 15.0;
   //! A confirmed track missed by the gated association takes the nearest free detection within
-  //! this distance of its path from its last detection to its predicted position [m], its velocity
-  //! from the two detections: a pedestrian who stops leaves the constant-velocity gate but is
-  //! still the same object; 0 = off ...
+  //! this distance of its path from its last detection to its predicted position [m] (a walker
+  //! who stopped, under half its speed since: its velocity from the two detections; else a Kalman
+  //! update): a pedestrian who stops leaves the constant-velocity gate but is still the same
+  //! object; 0 = off ...
   double reacquire_distance_m = 0.3;
   //! ... if the velocity change that implies stays within this acceleration [m/s^2] (a walker
   //! stops from 1.3 m/s in about 0.3 s; a leftover behind a passing cyclist is no stop).
@@ -107,8 +108,8 @@ struct Track
   double first_stamp_s = 0.0;     //!< time of birth [s]
   double last_hit_stamp_s = 0.0;  //!< time of the last associated detection [s]
   DetectedObject last_detection;  //!< footprint and centroid of the last associated detection
-  //! Detections since the motion last changed (reacquired, two-point initialised), at most
-  //! steady_window_max_s old.
+  //! Detections since the motion last changed (two-point initialised, reacquired after a stop),
+  //! at most steady_window_max_s old.
   std::vector<TimedPosition> history;
 
   double ageS(double now_s) const { return now_s - first_stamp_s; }
