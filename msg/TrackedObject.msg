@@ -20,7 +20,9 @@ geometry_msgs/Point position
 float64[4] position_covariance
 
 # Estimated velocity over ground [m/s] in the grid frame, z = 0; covariance row-major
-# [vx, vy] x [vx, vy] [m^2/s^2].
+# [vx, vy] x [vx, vy] [m^2/s^2]. The velocity the prediction uses: the track's steady velocity (a
+# line through its detections of the last seconds) where the filter agrees with it, else the
+# Kalman filter's.
 geometry_msgs/Vector3 velocity
 float64[4] velocity_covariance
 
