@@ -44,6 +44,9 @@ bool cellsWithin(const std::vector<FootprintCell>& a, const std::vector<Footprin
   return false;
 }
 
+//! The steady velocity's line must hold over this last part of its window [s].
+constexpr double kSteadyEndS = 1.0;
+
 //! Reacquired tracks faster than this [m/s] that went under half their speed have stopped.
 constexpr double kStopFromSpeedMps = 0.3;
 
@@ -369,10 +372,10 @@ SteadyVelocity ObjectTracker::steadyVelocity(const Track& t) const
     if (!(std::sqrt(sse / static_cast<double>(n)) <= max_rms))
       continue;
     // ... and the line must hold at its end, where the prediction starts: the detections of the
-    // last steady_window_min_s lie on both sides of it (a slow turn bends only the last few).
+    // last second lie on both sides of it (a slow turn bends only the last few).
     Eigen::Vector2d recent = Eigen::Vector2d::Zero();
     int m = 0;
-    for (size_t k = h.size(); k-- > first && h[k].stamp_s >= now - params_.steady_window_min_s - 1e-9; ++m)
+    for (size_t k = h.size(); k-- > first && h[k].stamp_s >= now - kSteadyEndS - 1e-9; ++m)
       recent += h[k].position_m - mp - v * (h[k].stamp_s - now - mt);
     if (m > 0 && (recent / m).norm() > max_rms / std::sqrt(static_cast<double>(m)))
       continue;

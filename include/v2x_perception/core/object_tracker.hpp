@@ -60,10 +60,10 @@ struct ObjectTrackerParams
   double steady_window_max_s = 10.0;
   //! ... and at least this many [s] (shorter: the filter's velocity) ...
   double steady_window_min_s = 2.0;
-  //! ... over which the detections' RMS distance from the line is within this many
-  //! measurement_std_m (the object did move at constant velocity over it). After seconds of
-  //! tracking the line knows the velocity far better than the filter, whose process noise must
-  //! follow a pedestrian who stops.
+  //! ... over which the detections' RMS distance from the line, and their mean over its last
+  //! second, are within this many measurement_std_m (the object did move at constant velocity).
+  //! After seconds of tracking the line knows the velocity far better than the filter, whose
+  //! process noise must follow a pedestrian who stops.
   double steady_residual_sigmas = 2.0;
   //! A coasting track this near a confirmed track seen in the same update is deleted: it followed
   //! the same object or a fragment of it [m]; 0 = off. Below the 0.6-0.8 m between the centres of
