@@ -14,6 +14,8 @@ publish_period_s: 0.0        # 0 = publish after every scan; else at most every 
 # Inverse sensor model
 no_return_clear_range_m: 20.0  # no-return beams (inf, >= range_max) clear up to this [m]; 0 = off (paper)
 max_hit_range_m: 0.0           # echoes beyond this count as no return [m]; 0 = range_max
+zero_range_is_no_return: false # true for drivers that send 0 for "no echo" (several SICK/Hokuyo drivers): 0 clears
+                               # like REP 117's +inf; false: 0 is below range_min, ignored
 # Static layer (log-odds, clamped)
 static_hit_probability: 0.7        # hit on a cell not known to be free (mapping unknown structure)
 static_miss_probability: 0.4       # beam passes through

@@ -2,6 +2,7 @@
 
 // STL
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -85,12 +86,20 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
       s = s * dc + c * ds;
       c = c2;
     }
-    if (std::isnan(r) || r < scan.range_min)
+    if (r == -std::numeric_limits<double>::infinity())
+    {
+      // REP 117: something within range_min. Its distance is unknown, so no cell is marked, and
+      // the beam saw no free space.
+      ++stats.too_close;
+      continue;
+    }
+    const bool zero_no_return = r == 0.0 && params_.zero_range_is_no_return;
+    if (!zero_no_return && (std::isnan(r) || r < scan.range_min))
     {
       ++stats.ignored;
       continue;
     }
-    if (r < hit_limit)
+    if (r < hit_limit && !zero_no_return)
     {
       const double ex = sx + r * c * inv_res, ey = sy + r * s * inv_res;
       // An end point this far (a bogus range_max) is no cell of any grid, and its cast to int

@@ -93,10 +93,47 @@ TEST(ScanIntegrator, nanAndShortBeamsAreIgnored)
 {
   DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
   ScanIntegrator integrator{ ScanIntegratorParams() };
-  const std::vector<float> ranges{ kNan, 0.01f, -kInf };
+  const std::vector<float> ranges{ kNan, 0.01f, -kInf, 0.0f };
   const ScanStats st = integrator.integrate(scanOf(ranges, 0.0, 0.1, 1.0), Pose2D{ 0.01, 0.01, 0.0 }, grid);
-  EXPECT_EQ(st.ignored, 3u);
-  EXPECT_FALSE(grid.observed(cellAt(grid, 0.01, 0.01)));
+  EXPECT_EQ(st.ignored, 3u);    // NaN, below range_min, and 0 (REP 117: no valid reading)
+  EXPECT_EQ(st.too_close, 1u);  // -inf: something within range_min
+  EXPECT_EQ(st.hits + st.no_return, 0u);
+  for (double d = 0.05; d < 3.0; d += 0.05)
+    for (int k = 0; k < 4; ++k)
+      EXPECT_FALSE(grid.observed(cellAt(grid, 0.01 + d * std::cos(0.1 * k), 0.01 + d * std::sin(0.1 * k))));
+}
+
+TEST(ScanIntegrator, driversThatSendZeroForNoEchoClearWithTheParameter)
+{
+  // A pedestrian's cell, then beams of 0 through it: a SICK/Hokuyo driver's "no echo". With
+  // zero_range_is_no_return the beam clears like +inf (the cell is freed); without, 0 is below
+  // range_min and nothing changes. range_max + 1 is no return in either case.
+  for (const bool zero_clears : { false, true })
+  {
+    ScanIntegratorParams params;
+    params.no_return_clear_range_m = 5.0;
+    params.zero_range_is_no_return = zero_clears;
+    DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
+    ScanIntegrator integrator(params);
+    const Pose2D pose{ 0.01, 0.01, 0.0 };
+    const std::vector<float> free_first{ 3.0f };  // the ground seen free first, then the pedestrian
+    for (int k = 1; k <= 10; ++k)
+      integrator.integrate(scanOf(free_first, 0.0, 0.01, 0.1 * k), pose, grid);
+    const std::vector<float> pedestrian{ 2.0f };
+    integrator.integrate(scanOf(pedestrian, 0.0, 0.01, 1.1), pose, grid);
+    const size_t cell = cellAt(grid, 2.02, 0.01);
+    ASSERT_GT(grid.dynamicProbability(cell), 0.7f);
+    const std::vector<float> zero{ 0.0f };
+    const ScanStats st = integrator.integrate(scanOf(zero, 0.0, 0.01, 1.2), pose, grid);
+    EXPECT_EQ(st.no_return, zero_clears ? 1u : 0u);
+    EXPECT_EQ(st.ignored, zero_clears ? 0u : 1u);
+    if (zero_clears)
+      EXPECT_LT(grid.dynamicProbability(cell), 0.2f);
+    else
+      EXPECT_GT(grid.dynamicProbability(cell), 0.7f);
+    const std::vector<float> above_max{ 21.0f };  // range_max + 1
+    EXPECT_EQ(integrator.integrate(scanOf(above_max, 0.0, 0.01, 1.3), pose, grid).no_return, 1u);
+  }
 }
 
 TEST(ScanIntegrator, sensorYawRotatesTheBeams)

@@ -26,7 +26,7 @@ struct LaserScanView
   double angle_max = 0.0;        //!< [rad], only used to validate the number of ranges
   double range_min = 0.0;        //!< [m]
   double range_max = 0.0;        //!< [m]
-  const float* ranges = nullptr;  //!< [m]; NaN = invalid, +inf = no return
+  const float* ranges = nullptr;  //!< [m]; REP 117: NaN = invalid, +inf = no return, -inf = too close
   size_t count = 0;
   double stamp_s = 0.0;  //!< [s]
 };
@@ -35,8 +35,9 @@ struct LaserScanView
 struct ScanStats
 {
   size_t hits = 0;        //!< beams with an echo in [range_min, range_max)
-  size_t no_return = 0;   //!< +inf or >= range_max: cleared up to the clearing range
-  size_t ignored = 0;     //!< NaN, -inf or below range_min, or an end point absurdly far from the grid
+  size_t no_return = 0;   //!< +inf or >= range_max (or 0 with zero_range_is_no_return): cleared up to the clearing range
+  size_t too_close = 0;   //!< -inf (REP 117: an object within range_min): nothing cleared, nothing marked
+  size_t ignored = 0;     //!< NaN or below range_min, or an end point absurdly far from the grid
   size_t hits_outside_grid = 0;
 };
 
@@ -47,6 +48,10 @@ struct ScanIntegratorParams
   double no_return_clear_range_m = 20.0;
   //! Echoes farther than this are integrated as no-return beams [m] (0 = use range_max).
   double max_hit_range_m = 0.0;
+  //! Drivers that send 0 for "no echo" instead of REP 117's +inf (several SICK and Hokuyo
+  //! drivers): 0 is then a no-return beam and clears; otherwise it is below range_min and ignored.
+  //! (Drivers that send range_max + 1 need nothing: >= range_max is no return already.)
+  bool zero_range_is_no_return = false;
 
   std::string validate() const;
 };
