@@ -24,6 +24,8 @@ static_min_probability: 0.03       # clamp; must be < 0.1 so free cells reach th
 static_max_probability: 0.97       # clamp; must be >= 0.75 so walls reach band 100
 static_free_threshold: 0.12        # a hit is dynamic only where the static layer is below this (seen free)
 static_neighbourhood_cells: 1      # ... and no cell within this many cells has P_s > 0.5 (wall flicker); 0 = off
+dropout_hold_s: 0.5                # s; a no-return beam stops at static structure only if it had an echo this recently
+                                   # (near it): older, the object that stood there has gone; 0 = always stop
 # Dynamic layer
 dynamic_hit_probability: 0.8   # p_d <- 1 - (1 - p_d)(1 - this) on a dynamic hit
 dynamic_free_factor: 0.2       # p_d <- p_d * this when the cell is seen free

@@ -3,6 +3,7 @@
 // STL
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -40,6 +41,7 @@ std::string DynamicGridParams::validate() const
   check(static_neighbourhood_cells >= 0 && static_neighbourhood_cells <= 5,
         "static_neighbourhood_cells must lie in [0, 5]");
   check(isOpenProbability(binary_occupied_threshold), "binary_occupied_threshold must lie in (0, 1)");
+  check(dropout_hold_s >= 0.0 && std::isfinite(dropout_hold_s), "dropout_hold_s must be >= 0");
   return err.str();
 }
 
@@ -66,6 +68,7 @@ DynamicOccupancyGrid::DynamicOccupancyGrid(const GridGeometry& geometry, const D
   const size_t n = geometry_.size();
   cells_.assign(n, CellState());
   dynamic_stamp_s_.assign(n, 0.0);
+  last_hit_s_.assign(n, -std::numeric_limits<double>::infinity());
   free_state_.assign(n, kFreeUpdates);
   total_bands_.assign(n, ProbabilityBands::kUnknown);
   static_bands_.assign(n, ProbabilityBands::kUnknown);
@@ -117,12 +120,14 @@ void DynamicOccupancyGrid::freeAlongRay(double x0, double y0, double x1, double 
     const uint8_t s = state[cell];
     if (s == kFreeUpdates)
     {
-      if (kStopAtStructure && staticOccupied(cell))
+      // (Structure without a recent echo near it: what stood there has gone; cleared.)
+      if (kStopAtStructure && stopsNoReturnBeam(cell))
         return false;
       applyFree(cell);
       return true;
     }
-    return !kStopAtStructure || s != kObservedStructure;
+    // Structure observed already in this update: the same rule (a ghost another beam cleared).
+    return !kStopAtStructure || s != kObservedStructure || !stopsNoReturnBeam(cell);
   });
 }
 
@@ -145,6 +150,18 @@ bool DynamicOccupancyGrid::nearStaticStructure(size_t cell) const
   for (int y = std::max(0, cy - n); y <= std::min(h - 1, cy + n); ++y)
     for (int x = std::max(0, cx - n); x <= std::min(w - 1, cx + n); ++x)
       if (cells_[geometry_.linear(x, y)].static_logodds > 0.0f)
+        return true;
+  return false;
+}
+
+bool DynamicOccupancyGrid::hitRecentlyNear(size_t cell) const
+{
+  const double since = stamp_s_ - params_.dropout_hold_s;
+  const int w = geometry_.width, h = geometry_.height;
+  const int cx = static_cast<int>(cell % w), cy = static_cast<int>(cell / w);
+  for (int y = std::max(0, cy - 1); y <= std::min(h - 1, cy + 1); ++y)
+    for (int x = std::max(0, cx - 1); x <= std::min(w - 1, cx + 1); ++x)
+      if (last_hit_s_[geometry_.linear(x, y)] >= since)
         return true;
   return false;
 }
@@ -258,6 +275,7 @@ size_t DynamicOccupancyGrid::seedStatic(const GridGeometry& map, const int8_t* m
       {
         c.static_logodds = l_max_;
         c.ever_hit = 1;
+        last_hit_s_[cell] = std::numeric_limits<double>::infinity();
       }
       else if (v >= 0 && v < free_percent)
         c.static_logodds = l_min_;
@@ -296,6 +314,7 @@ void DynamicOccupancyGrid::shiftOrigin(int dx_cells, int dy_cells)
   };
   shifted(cells_, CellState());
   shifted(dynamic_stamp_s_, 0.0);
+  shifted(last_hit_s_, -std::numeric_limits<double>::infinity());
   shifted(free_state_, uint8_t{ kFreeUpdates });
   shifted(total_bands_, ProbabilityBands::kUnknown);
   shifted(static_bands_, ProbabilityBands::kUnknown);

@@ -36,6 +36,7 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   p.dynamic_decay_time_s = pnh.param("dynamic_decay_time_s", p.dynamic_decay_time_s);
   p.dynamic_keep_threshold = pnh.param("dynamic_keep_threshold", p.dynamic_keep_threshold);
   p.static_neighbourhood_cells = pnh.param("static_neighbourhood_cells", p.static_neighbourhood_cells);
+  p.dropout_hold_s = pnh.param("dropout_hold_s", p.dropout_hold_s);
   p.dynamic_min_probability = pnh.param("dynamic_min_probability", p.dynamic_min_probability);
   p.binary_occupied_threshold = pnh.param("binary_occupied_threshold", p.binary_occupied_threshold);
   p.free_as_unknown = pnh.param("free_as_unknown", p.free_as_unknown);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <vector>
@@ -227,10 +228,100 @@ TEST(ScanIntegrator, noReturnBeamsStopAtStaticStructure)
   // A dropout (no echo) along the same beam: free space up to the wall, the wall and what lies
   // behind it untouched.
   const std::vector<float> dropout{ kInf };
-  integrator.integrate(scanOf(dropout, 0.0, 0.01, 1.0), Pose2D{ 0.01, 0.01, 0.0 }, grid);
+  integrator.integrate(scanOf(dropout, 0.0, 0.01, 0.5), Pose2D{ 0.01, 0.01, 0.0 }, grid);
   EXPECT_TRUE(grid.staticOccupied(wall_cell));
   EXPECT_FALSE(grid.observed(cellAt(grid, 2.5, 0.01)));
   EXPECT_LT(grid.staticProbability(cellAt(grid, 1.5, 0.01)), 0.1f);
+}
+
+TEST(ScanIntegrator, theGhostOfAnObjectThatStoodAtStartUpClearsInOpenSpace)
+{
+  // Issue 17: a pedestrian stands 2 m in front of the sensor from start-up (its cells become
+  // static structure, never seen free), then walks away; behind it is open space (no echo). Its
+  // cells leave band >= 70 within 1 s of its going (dropout_hold_s 0.5 s, then the misses); with
+  // the old rule (0: every no-return beam stops at structure) they stay for ever.
+  const int n = 61;
+  const double inc = 0.3 / (n - 1);  // 0.3 rad fan about +x: the pedestrian covers all of it
+  for (const double hold : { 0.5, 0.0 })
+  {
+    DynamicGridParams gp;
+    gp.dropout_hold_s = hold;
+    DynamicOccupancyGrid grid(geometry(), gp);
+    ScanIntegrator integrator{ ScanIntegratorParams() };
+    const Pose2D pose{ 0.01, 0.01, 0.0 };
+    std::vector<float> standing(n), gone(n, kInf);
+    for (int i = 0; i < n; ++i)
+      standing[i] = static_cast<float>(2.0 / std::cos(-0.15 + i * inc));  // the plane x = 2 m
+    double t = 0.0;
+    for (; t < 10.0; t += 0.04)
+      integrator.integrate(scanOf(standing, -0.15, inc, t), pose, grid);
+    std::vector<size_t> ghost;
+    for (size_t c = 0; c < grid.geometry().size(); ++c)
+      if (grid.totalBands()[c] >= 70)
+        ghost.push_back(c);
+    ASSERT_GT(ghost.size(), 10u);
+    const double left = t;
+    double cleared_after = -1.0;
+    for (; t < left + 3.0; t += 0.04)
+    {
+      integrator.integrate(scanOf(gone, -0.15, inc, t), pose, grid);
+      const size_t high = static_cast<size_t>(
+          std::count_if(ghost.begin(), ghost.end(), [&](size_t c) { return grid.totalBands()[c] >= 70; }));
+      if (high == 0 && cleared_after < 0.0)
+        cleared_after = t - left;
+    }
+    std::printf("dropout_hold_s %.1f: %zu ghost cells at band >= 70, all below after %.2f s (-1: never)\n", hold,
+                ghost.size(), cleared_after);
+    if (hold > 0.0)
+    {
+      EXPECT_GE(cleared_after, 0.0) << "the ghost stayed";
+      EXPECT_LE(cleared_after, 1.0);
+    }
+    else
+      EXPECT_LT(cleared_after, 0.0) << "the old rule cleared it after " << cleared_after << " s";
+  }
+}
+
+TEST(ScanIntegrator, aWallSeenThroughDropoutsStays)
+{
+  // A wall 3 m away, 50 % of the beams without echo (seeded), the sensor standing for 10 s, then
+  // driving along it at 1 m/s: at least 99 % of the wall cells stay at band >= 70 throughout.
+  std::mt19937 rng(17);
+  std::bernoulli_distribution dropout(0.5);
+  DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
+  ScanIntegrator integrator{ ScanIntegratorParams() };
+  const int n = 271;
+  const double inc = M_PI / (n - 1);  // a half circle towards +y, the wall at y = 3 m
+  std::vector<float> r(n);
+  std::vector<size_t> wall;
+  size_t worst_kept = std::numeric_limits<size_t>::max(), wall_size = 0;
+  for (double t = 0.0; t < 14.0; t += 0.04)
+  {
+    const double x = t < 10.0 ? -2.0 : -2.0 + (t - 10.0);
+    for (int i = 0; i < n; ++i)
+    {
+      const double a = i * inc, s = std::sin(a);
+      const double range = s > 0.2 ? 3.0 / s : 100.0;
+      r[i] = range < 20.0 && !dropout(rng) ? static_cast<float>(range) : kInf;
+    }
+    integrator.integrate(scanOf(r, 0.0, inc, t), Pose2D{ x, 0.01, 0.0 }, grid);
+    if (t >= 2.0 && wall.empty())
+      for (int cx = 0; cx < grid.geometry().width; ++cx)
+      {
+        const size_t c = cellAt(grid, grid.geometry().centreX(cx), 3.0);
+        if (grid.totalBands()[c] >= 70)
+          wall.push_back(c);
+      }
+    if (!wall.empty())
+    {
+      wall_size = wall.size();
+      worst_kept = std::min(worst_kept, static_cast<size_t>(std::count_if(
+                                            wall.begin(), wall.end(), [&](size_t c) { return grid.totalBands()[c] >= 70; })));
+    }
+  }
+  ASSERT_GT(wall_size, 50u);
+  std::printf("wall with 50 %% dropouts: at least %zu of %zu cells at band >= 70 throughout\n", worst_kept, wall_size);
+  EXPECT_GE(worst_kept, static_cast<size_t>(0.99 * wall_size)) << worst_kept << " of " << wall_size;
 }
 
 namespace
@@ -284,7 +375,7 @@ void referenceIntegrate(const LaserScanView& scan, const Pose2D& pose, DynamicOc
   for (const Beam& b : beams)
     traverseRay(sx, sy, b.end_x, b.end_y, w, h, [&grid, &b, w](int cx, int cy, bool) {
       const size_t cell = static_cast<size_t>(cy) * w + cx;
-      if (b.no_return && grid.staticOccupied(cell))
+      if (b.no_return && grid.stopsNoReturnBeam(cell))
         return false;
       grid.observeFree(cell);
       return true;

@@ -50,6 +50,12 @@ struct DynamicGridParams
   double binary_occupied_threshold = 0.25;
   //! Export free cells (below 0.1) as -1, exactly as the paper's Table 1 does, instead of 0.
   bool free_as_unknown = false;
+  //! A no-return beam stops at static structure (a dropout on a dark or glass surface) only if
+  //! the structure had an echo within this time, in its cell or a neighbour [s]; older, the
+  //! object that stood there has gone and the beam clears it (a pedestrian who stood next to the
+  //! robot at start-up and walked into open space). Cells seeded from a map prior always stop it.
+  //! 0 = always stop.
+  double dropout_hold_s = 0.5;
 
   std::string validate() const;
 };
@@ -120,6 +126,11 @@ public:
 
   /*! The static layer holds the cell as occupied structure (band 100). */
   bool staticOccupied(size_t cell) const { return cells_[cell].static_logodds >= l_band_edges_[3]; }
+  /*! A no-return beam ends here: static structure with an echo within dropout_hold_s near it. */
+  bool stopsNoReturnBeam(size_t cell) const
+  {
+    return staticOccupied(cell) && (params_.dropout_hold_s <= 0.0 || hitRecentlyNear(cell));
+  }
 
   // --- per-cell queries (probabilities at the time of the last update) ---
   bool observed(size_t cell) const { return cells_[cell].observed != 0; }
@@ -165,6 +176,7 @@ private:
   inline void markObserved(size_t cell);
   uint8_t stateBetweenUpdates(size_t cell) const;
   bool nearStaticStructure(size_t cell) const;
+  bool hitRecentlyNear(size_t cell) const;
   inline void decayTo(CellState& c, size_t cell);
   void refreshExports(size_t cell);
   void activate(size_t cell);
@@ -180,6 +192,7 @@ private:
 
   std::vector<CellState> cells_;
   std::vector<double> dynamic_stamp_s_;  //!< time dynamic_prob refers to (only kept while > 0)
+  std::vector<double> last_hit_s_;       //!< time of the cell's last echo (-inf: none; +inf: map prior)
   std::vector<uint8_t> free_state_;      //!< FreeState per cell (kSteadyFree set by refreshExports)
   std::vector<uint32_t> active_;         //!< cells with dynamic_prob > 0
   std::vector<uint32_t> touched_;        //!< cells observed in the current update
@@ -239,6 +252,8 @@ inline void DynamicOccupancyGrid::observeHit(size_t cell)
   }
   c.observed = 1;
   c.ever_hit = 1;
+  if (last_hit_s_[cell] < stamp_s_)  // (a map prior's +inf stays)
+    last_hit_s_[cell] = stamp_s_;
   markObserved(cell);
 }
 
