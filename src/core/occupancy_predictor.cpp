@@ -650,26 +650,18 @@ struct PlanScratch
 //! nearly all blocked, is dropped: the static layer shows the obstacle anyway).
 constexpr double kMaxBlockedShare = 0.8;
 
-/*!
- * Static obstacles in a predicted row: `sum` += the values on blocked cells of [x0, x0 + n)
- * (`vals` holds cells x0 ..), with `clear` those values zeroed. false if none is blocked.
- */
-bool blockedInRow(const std::vector<int>& row_start, const std::vector<int>& xs, int y, int x0, int n, float* vals,
-                  bool clear, double& sum)
+/*! Static obstacles in grid row y within columns [x0, x0 + n): their columns, ascending. */
+struct BlockedRun
 {
-  const auto first = xs.begin() + row_start[static_cast<size_t>(y)];
-  const auto last = xs.begin() + row_start[static_cast<size_t>(y) + 1];
-  auto it = std::lower_bound(first, last, x0);
-  if (it == last || *it >= x0 + n)
-    return false;
-  for (; it != last && *it < x0 + n; ++it)
-  {
-    float& v = vals[*it - x0];
-    sum += v;
-    if (clear)
-      v = 0.0f;
-  }
-  return true;
+  const int *first, *last;
+  bool empty() const { return first == last; }
+};
+BlockedRun blockedColumns(const std::vector<int>& row_start, const std::vector<int>& xs, int y, int x0, int n)
+{
+  const int* row_first = xs.data() + row_start[static_cast<size_t>(y)];
+  const int* row_last = xs.data() + row_start[static_cast<size_t>(y) + 1];
+  const int* first = std::lower_bound(row_first, row_last, x0);
+  return { first, std::lower_bound(first, row_last, x0 + n) };
 }
 
 }  // namespace
@@ -1099,13 +1091,17 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
         continue;
       double on_blocked = 0.0, total = 0.0;
       bool hit = false;
+      auto add = [&](const BlockedRun& b, int x0, const float* vals) {
+        for (const int* x = b.first; x != b.last; ++x)
+          on_blocked += vals[*x - x0];
+        hit |= !b.empty();
+      };
       if (it.dense)
       {
-        ObjectLayer& l = it.layer;
+        const ObjectLayer& l = it.layer;
         for (int y = it.by0; y <= it.by1; ++y)
-          hit |= blockedInRow(w.blocked_row, w.blocked_x, y, it.bx0, it.bx1 - it.bx0 + 1,
-                              l.probabilities.data() + static_cast<size_t>(y - l.y0) * l.width + (it.bx0 - l.x0),
-                              false, on_blocked);
+          add(blockedColumns(w.blocked_row, w.blocked_x, y, it.bx0, it.bx1 - it.bx0 + 1), l.x0,
+              l.probabilities.data() + static_cast<size_t>(y - l.y0) * l.width);
         if (hit)
           total = l.mass();
       }
@@ -1113,13 +1109,11 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
       {
         for (const RowSpan& r : it.spans)
         {
-          const auto first = w.blocked_x.begin() + w.blocked_row[static_cast<size_t>(r.y)];
-          const auto last = w.blocked_x.begin() + w.blocked_row[static_cast<size_t>(r.y) + 1];
-          const auto b = std::lower_bound(first, last, r.x0);
-          if (b == last || *b >= r.x0 + r.n)
+          const BlockedRun b = blockedColumns(w.blocked_row, w.blocked_x, r.y, r.x0, r.n);
+          if (b.empty())
             continue;  // (most rows: no row generated twice)
           gaussianRow(r.a0, r.a1, it.g.beta, it.g.q128, r.n, w.row.data());
-          hit |= blockedInRow(w.blocked_row, w.blocked_x, r.y, r.x0, r.n, w.row.data(), false, on_blocked);
+          add(b, r.x0, w.row.data());
         }
         total = footprints[o].mass;
       }
@@ -1146,8 +1140,9 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
         const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(y) * grid.width + x0;
         if (it.redistribute != 1.0f)
         {
-          double unused = 0.0;
-          blockedInRow(w.blocked_row, w.blocked_x, y, x0, len, p, true, unused);
+          const BlockedRun b = blockedColumns(w.blocked_row, w.blocked_x, y, x0, len);
+          for (const int* x = b.first; x != b.last; ++x)
+            p[*x - x0] = 0.0f;
           for (int i = 0; i < len; ++i)
             p[i] = std::min(1.0f, p[i] * it.redistribute);
         }
