@@ -159,6 +159,11 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
     ++t.hits;
     t.misses = 0;
   };
+  // The filter of what track t did from its last detection to detection j (two points).
+  auto sinceLast = [&](const Track& t, size_t j) {
+    return ConstantVelocityFilter::fromTwoPoints(t.last_detection.centroid_m, measurementCovariance(t.last_detection),
+                                                 t.last_hit_stamp_s, detections[j].centroid_m, r[j], stamp_s);
+  };
   for (size_t i = 0; i < tracks_.size(); ++i)
   {
     Track& t = tracks_[i];
@@ -200,8 +205,7 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
         continue;
       Track& t = tracks_[i];
       const size_t j = static_cast<size_t>(cont[i]);
-      t.filter = ConstantVelocityFilter::fromTwoPoints(t.last_detection.centroid_m, measurementCovariance(t.last_detection),
-                                                       t.last_hit_stamp_s, detections[j].centroid_m, r[j], stamp_s);
+      t.filter = sinceLast(t, j);
       hit(t, j, true);
       if (t.hits >= params_.confirm_hits)
         t.state = TrackState::kConfirmed;
@@ -243,9 +247,7 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
         continue;
       Track& t = tracks_[i];
       const size_t j = static_cast<size_t>(taken[i]);
-      ConstantVelocityFilter since = ConstantVelocityFilter::fromTwoPoints(
-          t.last_detection.centroid_m, measurementCovariance(t.last_detection), t.last_hit_stamp_s,
-          detections[j].centroid_m, r[j], stamp_s);
+      ConstantVelocityFilter since = sinceLast(t, j);
       // Stopped (a walker under half its speed since): its velocity is what it did since.
       // Otherwise a Kalman update: a centre that jumped (an arc completed differently) says
       // nothing about the speed of a slow walker.

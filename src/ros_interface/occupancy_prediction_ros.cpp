@@ -403,7 +403,7 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
     PredictionObject o;
     o.position_covariance_m2 = t.filter.positionCovariance();
     const SteadyVelocity steady = tracker_.steadyVelocity(t);
-    if (steady.valid && tracker_.agrees(t, steady))
+    if (tracker_.agrees(t, steady))  // (false if there is no steady window)
     {
       // Seconds of constant velocity: the line through them, not the filter's noisy estimate.
       o.velocity_mps = steady.velocity_mps;
