@@ -140,30 +140,28 @@ void DynamicOccupancyGrid::observeFreeAlongRay(double x0, double y0, double x1, 
     freeAlongRay<false>(x0, y0, x1, y1);
 }
 
-bool DynamicOccupancyGrid::nearStaticStructure(size_t cell) const
+template <typename Pred>
+bool DynamicOccupancyGrid::anyWithin(size_t cell, int n, Pred pred) const
 {
-  const int n = params_.static_neighbourhood_cells;
-  if (n == 0)
-    return false;
   const int w = geometry_.width, h = geometry_.height;
   const int cx = static_cast<int>(cell % w), cy = static_cast<int>(cell / w);
   for (int y = std::max(0, cy - n); y <= std::min(h - 1, cy + n); ++y)
     for (int x = std::max(0, cx - n); x <= std::min(w - 1, cx + n); ++x)
-      if (cells_[geometry_.linear(x, y)].static_logodds > 0.0f)
+      if (pred(geometry_.linear(x, y)))
         return true;
   return false;
+}
+
+bool DynamicOccupancyGrid::nearStaticStructure(size_t cell) const
+{
+  const int n = params_.static_neighbourhood_cells;
+  return n > 0 && anyWithin(cell, n, [this](size_t c) { return cells_[c].static_logodds > 0.0f; });
 }
 
 bool DynamicOccupancyGrid::hitRecentlyNear(size_t cell) const
 {
   const double since = stamp_s_ - params_.dropout_hold_s;
-  const int w = geometry_.width, h = geometry_.height;
-  const int cx = static_cast<int>(cell % w), cy = static_cast<int>(cell / w);
-  for (int y = std::max(0, cy - 1); y <= std::min(h - 1, cy + 1); ++y)
-    for (int x = std::max(0, cx - 1); x <= std::min(w - 1, cx + 1); ++x)
-      if (last_hit_s_[geometry_.linear(x, y)] >= since)
-        return true;
-  return false;
+  return anyWithin(cell, 1, [this, since](size_t c) { return last_hit_s_[c] >= since; });
 }
 
 void DynamicOccupancyGrid::activate(size_t cell)

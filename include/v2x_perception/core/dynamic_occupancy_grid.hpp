@@ -175,6 +175,9 @@ private:
   inline bool markTouched(size_t cell);
   inline void markObserved(size_t cell);
   uint8_t stateBetweenUpdates(size_t cell) const;
+  /*! pred(c) for some cell c within n cells (Chebyshev) of `cell`, clipped to the grid. */
+  template <typename Pred>
+  bool anyWithin(size_t cell, int n, Pred pred) const;
   bool nearStaticStructure(size_t cell) const;
   bool hitRecentlyNear(size_t cell) const;
   inline void decayTo(CellState& c, size_t cell);
