@@ -47,7 +47,8 @@ bool cellsWithin(const std::vector<FootprintCell>& a, const std::vector<Footprin
 //! The steady velocity's line must hold over this last part of its window [s].
 constexpr double kSteadyEndS = 1.0;
 
-//! Reacquired tracks faster than this [m/s] that went under half their speed have stopped.
+//! Reacquired tracks faster than this [m/s] that went under half their speed have stopped; slower
+//! ones that went faster than this and twice their speed have started.
 constexpr double kStopFromSpeedMps = 0.3;
 
 /*! Distance from q to the segment a-b. */
@@ -225,11 +226,15 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
       if (t.state != TrackState::kCoasting || t.misses == 0 || !(stamp_s > t.last_hit_stamp_s))
         continue;
       const double dt = stamp_s - t.last_hit_stamp_s;
+      // A standing track may also have started to walk: as far as the acceleration allows.
+      const double reach = params_.reacquire_distance_m +
+                           (t.filter.speed() < kStopFromSpeedMps ?
+                                0.5 * params_.max_reacquire_acceleration_mps2 * dt * dt : 0.0);
       for (size_t j = 0; j < detections.size(); ++j)
       {
         const Eigen::Vector2d& z = detections[j].centroid_m;
         const double d = distanceToSegment(z, t.last_detection.centroid_m, t.filter.position());
-        if (det_used[j] || d > params_.reacquire_distance_m)
+        if (det_used[j] || d > reach)
           continue;
         // What it did since must be possible (a 4 m/s cyclist does not stop within 0.4 s); if not
         // yet, the detection is kept from starting a track of its own: the next update may tell.
@@ -248,15 +253,17 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
       Track& t = tracks_[i];
       const size_t j = static_cast<size_t>(taken[i]);
       ConstantVelocityFilter since = sinceLast(t, j);
-      // Stopped (a walker under half its speed since): its velocity is what it did since.
-      // Otherwise a Kalman update: a centre that jumped (an arc completed differently) says
-      // nothing about the speed of a slow walker.
-      const bool slowed = t.filter.speed() > kStopFromSpeedMps && since.speed() < 0.5 * t.filter.speed();
-      if (slowed)
+      // Stopped (a walker under half its speed since) or started (a standing one over twice
+      // it): its velocity is what it did since. Otherwise a Kalman update: a centre that jumped
+      // (an arc completed differently) says nothing about the speed of a slow walker.
+      const double before = t.filter.speed(), after = since.speed();
+      const bool changed = (before > kStopFromSpeedMps && after < 0.5 * before) ||
+                           (before < kStopFromSpeedMps && after > kStopFromSpeedMps && after > 2.0 * before);
+      if (changed)
         t.filter = since;
       else
         t.filter.update(detections[j].centroid_m, r[j]);
-      hit(t, j, slowed);
+      hit(t, j, changed);
       t.state = TrackState::kConfirmed;
     }
   }

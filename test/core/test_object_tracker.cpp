@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <random>
+#include <set>
 
 #include "v2x_perception/core/object_tracker.hpp"
 
@@ -155,6 +156,45 @@ TEST(ObjectTracker, aPedestrianWhoStopsKeepsItsTrack)
   EXPECT_TRUE(two);
 }
 
+TEST(ObjectTracker, aStandingPedestrianWhoStartsKeepsItsTrack)
+{
+  // Standing for 4 s, then 1.2 m/s in +y at once, unseen for the first 0.2 s of the walk (its
+  // cells are not dynamic yet): the standing track's gate has no room for it, reacquisition keeps
+  // the same track and takes the walking speed at once; seeded noise.
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0.0, 0.01);
+  auto run = [&](const ObjectTrackerParams& params, size_t& confirmed_tracks, double& speed_after_start) {
+    ObjectTracker tracker(params);
+    std::set<uint32_t> confirmed;
+    for (int k = 0; k <= 30; ++k)
+    {
+      const double t = 0.2 * k, y = 1.2 * std::max(0.0, t - 4.0);
+      if (k == 21)
+      {
+        tracker.update(t, {});
+        continue;
+      }
+      tracker.update(t, { det(n(rng), y + n(rng)) });
+      for (const Track& tr : tracker.tracks())
+        if (tr.state != TrackState::kTentative)
+          confirmed.insert(tr.id);
+      if (k == 22)
+        speed_after_start = tracker.tracks().empty() ? 0.0 : tracker.tracks()[0].filter.speed();
+    }
+    confirmed_tracks = confirmed.size();
+  };
+  size_t confirmed_ids = 0;
+  double speed = 0.0;
+  run(ObjectTrackerParams(), confirmed_ids, speed);
+  EXPECT_EQ(confirmed_ids, 1u);
+  EXPECT_NEAR(speed, 1.2, 0.25);    // the walking speed, not a Kalman filter's lag
+  // Without the acceleration reach the standing track misses the start and a second one is born.
+  ObjectTrackerParams off;
+  off.max_reacquire_acceleration_mps2 = 0.5;
+  run(off, confirmed_ids, speed);
+  EXPECT_GT(confirmed_ids, 1u);
+}
+
 TEST(ObjectTracker, steadyVelocityFromTheLongestLine)
 {
   // 0.1 m/s in +y with 2 cm noise (seeded): after 10 s the line's velocity is far better than the
@@ -169,7 +209,9 @@ TEST(ObjectTracker, steadyVelocityFromTheLongestLine)
     tracker.update(t, { det(n(rng), 0.1 * t + n(rng)) });
     const SteadyVelocity s = tracker.steadyVelocity(tracker.tracks()[0]);
     if (k == 3)
+    {
       EXPECT_FALSE(s.valid) << "0.6 s of history";
+    }
     if (k == 10)
     {
       ASSERT_TRUE(s.valid);
