@@ -42,6 +42,7 @@ fragment_gap_cells: 3               # cells; no track is born from a detection t
                                     # footprint (a fragment of it); -1 = off
 min_birth_cells: 3                  # cells; smaller detections update tracks but start none
 coast_merge_distance_m: 0.5         # m; a coasting track this near a confirmed track seen now is deleted; 0 = off
+stop_and_go_prior_s: 2.0            # s of walking and of standing added to the record of a track seen to stop (its rates)
 steady_window_max_s: 10.0           # s; steady velocity: a line fitted to the detections over the longest window
 steady_window_min_s: 2.0            # s; ... halved down to this, on which they lie within
 steady_residual_sigmas: 2.0         # ... this many measurement_std_m of it (and of its end)

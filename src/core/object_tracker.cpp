@@ -51,6 +51,9 @@ constexpr double kSteadyEndS = 1.0;
 //! ones that went faster than this and twice their speed have started.
 constexpr double kStopFromSpeedMps = 0.3;
 
+//! A stop counts for the stop-and-go record after at least this much walking [s].
+constexpr double kWalkBeforeStopS = 1.0;
+
 /*! Distance from q to the segment a-b. */
 double distanceToSegment(const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b)
 {
@@ -98,6 +101,8 @@ std::string ObjectTrackerParams::validate() const
     return "coast_merge_distance_m must be >= 0";
   if (!positive(max_reacquire_acceleration_mps2))
     return "max_reacquire_acceleration_mps2 must be > 0";
+  if (!positive(stop_and_go_prior_s))
+    return "stop_and_go_prior_s must be > 0";
   return "";
 }
 
@@ -126,7 +131,18 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
     reset();
   last_stamp_s_ = stamp_s;
   for (Track& t : tracks_)
+  {
+    // (Accounted with the motion of the last update: a new stop or start counts from now.)
+    const double dt = stamp_s - t.filter.stamp();
+    if (t.standing)
+      t.stood_s += dt;
+    else if (t.filter.speed() > kStopFromSpeedMps)
+    {
+      t.walked_s += dt;
+      t.walked_since_event_s += dt;
+    }
     t.filter.predict(stamp_s, params_.white_acceleration_psd_m2ps3);
+  }
 
   std::vector<Eigen::Matrix2d> r(detections.size());
   for (size_t j = 0; j < detections.size(); ++j)
@@ -257,8 +273,23 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
       // it): its velocity is what it did since. Otherwise a Kalman update: a centre that jumped
       // (an arc completed differently) says nothing about the speed of a slow walker.
       const double before = t.filter.speed(), after = since.speed();
-      const bool changed = (before > kStopFromSpeedMps && after < 0.5 * before) ||
-                           (before < kStopFromSpeedMps && after > kStopFromSpeedMps && after > 2.0 * before);
+      const bool stopped = before > kStopFromSpeedMps && after < 0.5 * before;
+      const bool started = before < kStopFromSpeedMps && after > kStopFromSpeedMps && after > 2.0 * before;
+      const bool changed = stopped || started;
+      // (A stop after less than kWalkBeforeStopS of walking is a new track's settling velocity.)
+      if (stopped && t.walked_since_event_s >= kWalkBeforeStopS)
+      {
+        ++t.stops;
+        t.standing = true;
+        t.walk_velocity_mps = t.filter.velocity();
+        t.walked_since_event_s = 0.0;
+      }
+      else if (started && t.standing)
+      {
+        ++t.restarts;
+        t.standing = false;
+        t.walked_since_event_s = 0.0;
+      }
       if (changed)
         t.filter = since;
       else
@@ -398,6 +429,18 @@ SteadyVelocity ObjectTracker::steadyVelocity(const Track& t) const
     out.covariance_m2ps2 = std::max(s2 / stt, ends) * Eigen::Matrix2d::Identity();
     return out;
   }
+  return out;
+}
+
+StopAndGoRates ObjectTracker::stopAndGoRates(const Track& t) const
+{
+  StopAndGoRates out;
+  if (t.stops == 0)
+    return out;
+  out.valid = true;
+  out.stop_rate_hz = t.stops / (t.walked_s + params_.stop_and_go_prior_s);
+  // One restart in the prior: a walker who stopped may go on, the less likely the longer it stands.
+  out.start_rate_hz = (t.restarts + 1) / (t.stood_s + params_.stop_and_go_prior_s);
   return out;
 }
 

@@ -584,6 +584,13 @@ Eigen::Matrix2d clampPsd(const Eigen::Matrix2d& m)
   return l1 * v * v.transpose();
 }
 
+//! Largest eigenvalue of a symmetric 2x2.
+double largestEigenvalue(const Eigen::Matrix2d& m)
+{
+  const double a = m(0, 0), d = m(1, 1), b = 0.5 * (m(0, 1) + m(1, 0));
+  return 0.5 * (a + d) + std::sqrt(0.25 * (a - d) * (a - d) + b * b);
+}
+
 bool psd(const Eigen::Matrix2d& m)
 {
   return m(0, 0) >= 0.0 && m(1, 1) >= 0.0 && m(0, 0) * m(1, 1) - m(0, 1) * m(1, 0) >= 0.0;
@@ -680,8 +687,10 @@ struct OccupancyPredictor::Workspace
     std::vector<RowSpan> spans;
     //! Its mass on static obstacles goes to its other cells: theirs are multiplied by this.
     float redistribute = 1.0f;
+    size_t object = 0;    //!< index of its object
+    float weight = 1.0f;  //!< of its hypothesis (a stop-and-go object has two), in its plan's mass
   };
-  std::vector<Item> items;
+  std::vector<Item> items;  //!< one per object and hypothesis
   std::vector<float> ns;   //!< 1 - P_s per cell, -1 where unknown (+ kBlock padding)
   std::vector<float> nd;   //!< product of (1 - p) of overlapping objects, 1 elsewhere (+ padding)
   std::vector<float> row;  //!< one generated row (+ padding)
@@ -798,18 +807,95 @@ Eigen::Vector2d OccupancyPredictor::effectiveVelocity(const PredictionObject& o)
   return o.velocity_mps;
 }
 
-Eigen::Matrix2d OccupancyPredictor::spreadCovarianceCells(const PredictionObject& o, double t) const
+WalkingTime walkingTime(double stop_rate_hz, double start_rate_hz, bool walking_now, double t)
 {
-  const double r2 = geometry_.resolution_m * geometry_.resolution_m;
+  // P(walking at s) = pi + a e^(-k s), k = stop + start rate, pi = start / k, a = p0 - pi; the
+  // second moment is 2 int_0^t P(walking at s) int_s^t P(walking at u | walking at s) du ds.
+  WalkingTime w;
+  const double p0 = walking_now ? 1.0 : 0.0;
+  const double k = stop_rate_hz + start_rate_hz;
+  if (!(k * t > 1e-6))
+  {
+    w.mean_s = p0 * t;
+    return w;
+  }
+  const double pi = start_rate_hz / k, a = p0 - pi, b = 1.0 - pi, e = std::exp(-k * t);
+  w.mean_s = pi * t + a * (1.0 - e) / k;
+  const double i1 = pi * pi * t * t / 2.0;
+  const double i2 = pi * b / k * (t - (1.0 - e) / k);
+  const double i3 = a * pi * (k * t - 1.0 + e) / (k * k);
+  const double i4 = a * b / k * ((1.0 - e) / k - t * e);
+  w.variance_s2 = std::max(0.0, 2.0 * (i1 + i2 + i3 + i4) - w.mean_s * w.mean_s);
+  return w;
+}
+
+int OccupancyPredictor::motionComponents(const PredictionObject& o, double t, MotionComponent out[2]) const
+{
   if (params_.mode == PredictionMode::kPaperExact)
   {
     const double s = params_.paper_spread_growth_mps * t;
-    return (s * s / r2) * Eigen::Matrix2d::Identity();
+    out[0].weight = 1.0;
+    out[0].shift_m = o.offset_m + effectiveVelocity(o) * t;
+    out[0].covariance_m2 = s * s * Eigen::Matrix2d::Identity();
+    return 1;
   }
+  // The track's terms grow with the time it moves (tm), the white acceleration with t.
   const Eigen::Matrix2d& pv = o.position_velocity_covariance_m2ps;
-  const Eigen::Matrix2d c = o.position_covariance_m2 + t * (pv + pv.transpose()) + t * t * o.velocity_covariance_m2ps2 +
-                            params_.prediction_acceleration_psd_m2ps3 * t * t * t / 3.0 * Eigen::Matrix2d::Identity();
-  return clampPsd(c / r2);
+  auto track = [&](double tm) {
+    return Eigen::Matrix2d(o.position_covariance_m2 + tm * (pv + pv.transpose()) + tm * tm * o.velocity_covariance_m2ps2 +
+                           params_.prediction_acceleration_psd_m2ps3 * t * t * t / 3.0 * Eigen::Matrix2d::Identity());
+  };
+  if (!(o.stop_rate_hz > 0.0))
+  {
+    out[0].weight = 1.0;
+    out[0].shift_m = o.offset_m + effectiveVelocity(o) * t;
+    out[0].covariance_m2 = track(t);
+    return 1;
+  }
+  // Stop-and-go: no event by t (it walks on, or stands on), else the walking time given one.
+  const double rate = o.walking_now ? o.stop_rate_hz : o.start_rate_hz;
+  const double q = std::exp(-rate * t), tq = o.walking_now ? t : 0.0;
+  const WalkingTime w = walkingTime(o.stop_rate_hz, o.start_rate_hz, o.walking_now, t);
+  int n = 0;
+  if (q > 1e-9)
+  {
+    out[n].weight = q;
+    out[n].shift_m = o.offset_m + o.walk_velocity_mps * tq;
+    out[n].covariance_m2 = track(tq);
+    ++n;
+  }
+  if (1.0 - q > 1e-9)
+  {
+    const double mean = (w.mean_s - q * tq) / (1.0 - q);
+    const double second = (w.variance_s2 + w.mean_s * w.mean_s - q * tq * tq) / (1.0 - q);
+    out[n].weight = 1.0 - q;
+    out[n].shift_m = o.offset_m + o.walk_velocity_mps * mean;
+    out[n].covariance_m2 = track(mean) + std::max(0.0, second - mean * mean) * o.walk_velocity_mps *
+                                             o.walk_velocity_mps.transpose();
+    ++n;
+  }
+  return n;
+}
+
+Eigen::Vector2d OccupancyPredictor::meanShift(const PredictionObject& o, double t) const
+{
+  MotionComponent c[2];
+  const int n = motionComponents(o, t, c);
+  Eigen::Vector2d m = Eigen::Vector2d::Zero();
+  for (int i = 0; i < n; ++i)
+    m += c[i].weight * c[i].shift_m;
+  return m;
+}
+
+Eigen::Matrix2d OccupancyPredictor::spreadCovarianceCells(const PredictionObject& o, double t) const
+{
+  MotionComponent c[2];
+  const int n = motionComponents(o, t, c);
+  const Eigen::Vector2d m = meanShift(o, t);
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  for (int i = 0; i < n; ++i)
+    cov += c[i].weight * (c[i].covariance_m2 + (c[i].shift_m - m) * (c[i].shift_m - m).transpose());
+  return clampPsd(cov / (geometry_.resolution_m * geometry_.resolution_m));
 }
 
 namespace
@@ -820,22 +906,27 @@ namespace
  * cell-centred kernel (returns false, `layer` set, pad floats allocated after it).
  */
 bool planObject(const PredictionObject& o, const Footprint& f, const Eigen::Vector2d& shift, const Eigen::Matrix2d& cov,
-                double radius_sigmas, ShearedGaussian& g, ObjectLayer& layer, PlanScratch& scratch, size_t pad)
+                double weight, double radius_sigmas, ShearedGaussian& g, ObjectLayer& layer, PlanScratch& scratch,
+                size_t pad)
 {
   std::vector<float>& splat = scratch.splat;
   ObjectLayer& kernel = scratch.kernel;
   std::vector<RowSpan>& kernel_spans = scratch.kernel_spans;
   const Eigen::Matrix2d total = cov + f.cov;
   const double syy = total(1, 1), sxx_cond = total(0, 0) - total(0, 1) * total(0, 1) / std::max(syy, 1e-300);
-  if (psd(cov - 4.0 * f.cov) && syy >= 0.64 && sxx_cond >= 0.64)
+  // Moment-matched once the spread is twice the footprint's width in every direction, or five
+  // times it in one (a stop-and-go walker spread along its path: a dense kernel over that
+  // elongated box would cost more than everything else).
+  const bool elongated = largestEigenvalue(cov) >= 25.0 * largestEigenvalue(f.cov);
+  if ((psd(cov - 4.0 * f.cov) || elongated) && syy >= 0.64 && sxx_cond >= 0.64)
   {
-    g.init(f.mass, f.mean.x() + shift.x() - 0.5, f.mean.y() + shift.y() - 0.5, total, radius_sigmas);
+    g.init(weight * f.mass, f.mean.x() + shift.x() - 0.5, f.mean.y() + shift.y() - 0.5, total, radius_sigmas);
     return true;
   }
   // The kernel: mass 1, centred on a cell (symmetric, so the footprint's mean is kept exactly);
   // the sub-cell part of the shift is a bilinear splat (mass and mean exact).
   ShearedGaussian k;
-  k.init(1.0, 0.0, 0.0, cov, radius_sigmas);
+  k.init(weight, 0.0, 0.0, cov, radius_sigmas);
   const double ix = std::floor(shift.x()), iy = std::floor(shift.y());
   const float ax = static_cast<float>(shift.x() - ix), ay = static_cast<float>(shift.y() - iy);
   const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
@@ -964,6 +1055,53 @@ bool planObject(const PredictionObject& o, const Footprint& f, const Eigen::Vect
   std::fill(layer.probabilities.end() - static_cast<std::ptrdiff_t>(pad), layer.probabilities.end(), 0.0f);
   return false;
 }
+
+/*! One motion component's layer on its own window (no pad). */
+ObjectLayer componentLayer(const PredictionObject& o, const Footprint& f, const Eigen::Vector2d& shift_cells,
+                           const Eigen::Matrix2d& cov_cells, double radius_sigmas, PlanScratch& scratch)
+{
+  ObjectLayer out;
+  ShearedGaussian g;
+  if (planObject(o, f, shift_cells, cov_cells, 1.0, radius_sigmas, g, out, scratch, 0))
+    denseLayer(g, out, scratch.kernel_spans, 0);
+  out.probabilities.resize(static_cast<size_t>(out.width) * out.height);
+  return out;
+}
+
+/*! The weighted sum of layers on the union of their windows, pad zeros after it. */
+void weightedSum(const ObjectLayer* layers, const double* weights, int n, size_t pad, ObjectLayer& out)
+{
+  int x0 = std::numeric_limits<int>::max(), y0 = x0, x1 = std::numeric_limits<int>::min(), y1 = x1;
+  for (int i = 0; i < n; ++i)
+  {
+    if (layers[i].width <= 0 || layers[i].height <= 0)
+      continue;
+    x0 = std::min(x0, layers[i].x0);
+    y0 = std::min(y0, layers[i].y0);
+    x1 = std::max(x1, layers[i].x0 + layers[i].width);
+    y1 = std::max(y1, layers[i].y0 + layers[i].height);
+  }
+  out = ObjectLayer();
+  if (x0 >= x1 || y0 >= y1)
+    return;
+  out.x0 = x0;
+  out.y0 = y0;
+  out.width = x1 - x0;
+  out.height = y1 - y0;
+  out.probabilities.assign(static_cast<size_t>(out.width) * out.height + pad, 0.0f);
+  for (int i = 0; i < n; ++i)
+  {
+    const ObjectLayer& l = layers[i];
+    const float w = static_cast<float>(weights[i]);
+    for (int y = 0; y < l.height; ++y)
+    {
+      const float* src = l.probabilities.data() + static_cast<size_t>(y) * l.width;
+      float* dst = out.probabilities.data() + static_cast<size_t>(y + l.y0 - y0) * out.width + (l.x0 - x0);
+      for (int x = 0; x < l.width; ++x)
+        dst[x] += w * src[x];
+    }
+  }
+}
 }  // namespace
 
 ObjectLayer OccupancyPredictor::predictObject(const PredictionObject& o, double t) const
@@ -972,12 +1110,21 @@ ObjectLayer OccupancyPredictor::predictObject(const PredictionObject& o, double 
   Footprint f;
   if (!f.init(o.cells))
     return out;
-  const Eigen::Vector2d shift = (o.offset_m + effectiveVelocity(o) * t) / geometry_.resolution_m;
-  ShearedGaussian g;
+  MotionComponent c[2];
+  const int n = motionComponents(o, t, c);
+  ObjectLayer layers[2];
+  double weights[2];
   PlanScratch scratch;
-  if (planObject(o, f, shift, spreadCovarianceCells(o, t), params_.kernel_radius_sigmas, g, out, scratch, 0))
-    denseLayer(g, out, scratch.kernel_spans, 0);
-  out.probabilities.resize(static_cast<size_t>(out.width) * out.height);
+  const double r = geometry_.resolution_m;
+  for (int i = 0; i < n; ++i)
+  {
+    layers[i] = componentLayer(o, f, c[i].shift_m / r, clampPsd(c[i].covariance_m2 / (r * r)),
+                               params_.kernel_radius_sigmas, scratch);
+    weights[i] = c[i].weight;
+  }
+  if (n == 1 && weights[0] == 1.0)
+    return std::move(layers[0]);
+  weightedSum(layers, weights, n, 0, out);
   return out;
 }
 
@@ -1023,7 +1170,6 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
   if (w.nd.size() != n + kBlock)
     w.nd.assign(n + kBlock, 1.0f);
   w.row.resize(static_cast<size_t>(grid.width) + 2 * kBlock);
-  w.items.resize(objects.size());
   std::vector<Footprint> footprints(objects.size());
   std::vector<bool> valid(objects.size());
   for (size_t o = 0; o < objects.size(); ++o)
@@ -1037,17 +1183,10 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
     const double t = horizons_[k];
     std::vector<int8_t>& out = bands[k];
     out = w.static_bands;
-    // 1. Plans and boxes.
-    for (size_t o = 0; o < objects.size(); ++o)
-    {
-      Workspace::Item& it = w.items[o];
-      it.active = false;
-      if (!valid[o])
-        continue;
-      const PredictionObject& obj = objects[o];
-      const Eigen::Vector2d shift = (obj.offset_m + effectiveVelocity(obj) * t) / grid.resolution_m;
-      it.dense = !planObject(obj, footprints[o], shift, spreadCovarianceCells(obj, t), params_.kernel_radius_sigmas,
-                             it.g, it.layer, *w.plan, kBlock);
+    auto plan = [&](Workspace::Item& it, const PredictionObject& obj, const Footprint& f, const MotionComponent& c) {
+      const double r = grid.resolution_m;
+      it.dense = !planObject(obj, f, c.shift_m / r, clampPsd(c.covariance_m2 / (r * r)), c.weight,
+                             params_.kernel_radius_sigmas, it.g, it.layer, *w.plan, kBlock);
       if (it.dense)
       {
         const ObjectLayer& l = it.layer;
@@ -1056,7 +1195,7 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
         it.bx1 = std::min(grid.width, l.x0 + l.width) - 1;
         it.by1 = std::min(grid.height, l.y0 + l.height) - 1;
         it.active = it.bx0 <= it.bx1 && it.by0 <= it.by1;
-        continue;
+        return;
       }
       int y0, y1;
       it.g.rowRange(log_keep, y0, y1);
@@ -1079,13 +1218,32 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
         it.by0 = it.spans.front().y;
         it.by1 = it.spans.back().y;
       }
+    };
+    // 1. Plans and boxes: an item per object and hypothesis.
+    size_t items = 0;
+    for (size_t o = 0; o < objects.size(); ++o)
+    {
+      if (!valid[o])
+        continue;
+      MotionComponent c[2];
+      const int nc = motionComponents(objects[o], t, c);
+      for (int i = 0; i < nc; ++i)
+      {
+        if (w.items.size() <= items)
+          w.items.resize(items + 1);
+        Workspace::Item& it = w.items[items++];
+        it.object = o;
+        it.weight = static_cast<float>(c[i].weight);
+        plan(it, objects[o], footprints[o], c[i]);
+      }
     }
+    for (size_t i = items; i < w.items.size(); ++i)
+      w.items[i].active = false;
     // 1b. Mass on static obstacles (walls, parked cars) is taken off them and given to the
     // object's other cells in proportion: a pedestrian does not walk into a wall; where it would,
     // it is more likely to be elsewhere.
-    for (size_t o = 0; o < objects.size(); ++o)
+    for (Workspace::Item& it : w.items)
     {
-      Workspace::Item& it = w.items[o];
       it.redistribute = 1.0f;
       if (!it.active || !any_blocked)
         continue;
@@ -1115,21 +1273,48 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
           gaussianRow(r.a0, r.a1, it.g.beta, it.g.q128, r.n, w.row.data());
           add(b, r.x0, w.row.data());
         }
-        total = footprints[o].mass;
+        total = it.weight * footprints[it.object].mass;
       }
       if (hit && total > 0.0 && on_blocked > 0.0)
         it.redistribute = static_cast<float>(total / std::max(total - on_blocked, (1.0 - kMaxBlockedShare) * total));
     }
-    // 2. Which objects share cells (probabilistic OR needed there only).
+    // 2. Which objects share cells (probabilistic OR needed there only): boxes, then rows (an
+    // elongated diagonal spread's box meets everything, its rows little).
+    auto rowSpan = [](const Workspace::Item& it, size_t& k, int y, int& x0, int& x1) {
+      if (it.dense)
+      {
+        x0 = it.bx0;
+        x1 = it.bx1;
+        return true;
+      }
+      while (k < it.spans.size() && it.spans[k].y < y)
+        ++k;
+      if (k == it.spans.size() || it.spans[k].y != y)
+        return false;
+      x0 = it.spans[k].x0;
+      x1 = x0 + it.spans[k].n - 1;
+      return true;
+    };
+    auto meet = [&](const Workspace::Item& a, const Workspace::Item& b) {
+      if (!(a.active && b.active && a.bx0 <= b.bx1 && b.bx0 <= a.bx1 && a.by0 <= b.by1 && b.by0 <= a.by1))
+        return false;
+      if (a.dense && b.dense)
+        return true;
+      size_t ka = 0, kb = 0;
+      for (int y = std::max(a.by0, b.by0); y <= std::min(a.by1, b.by1); ++y)
+      {
+        int a0, a1, b0, b1;
+        if (rowSpan(a, ka, y, a0, a1) && rowSpan(b, kb, y, b0, b1) && a0 <= b1 && b0 <= a1)
+          return true;
+      }
+      return false;
+    };
     for (Workspace::Item& it : w.items)
       it.overlaps = false;
     for (size_t a = 0; a < w.items.size(); ++a)
       for (size_t b = a + 1; b < w.items.size(); ++b)
-      {
-        Workspace::Item &ia = w.items[a], &ib = w.items[b];
-        if (ia.active && ib.active && ia.bx0 <= ib.bx1 && ib.bx0 <= ia.bx1 && ia.by0 <= ib.by1 && ib.by0 <= ia.by1)
-          ia.overlaps = ib.overlaps = true;
-      }
+        if (meet(w.items[a], w.items[b]))
+          w.items[a].overlaps = w.items[b].overlaps = true;
     // 3. Alone: bands written directly. Overlapping: 1 - p multiplied into nd.
     const std::ptrdiff_t total_cells = static_cast<std::ptrdiff_t>(n);
     for (Workspace::Item& it : w.items)

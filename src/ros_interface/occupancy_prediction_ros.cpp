@@ -54,6 +54,7 @@ ObjectTrackerParams trackerParams(const ros::NodeHandle& pnh)
   p.reacquire_distance_m = pnh.param("reacquire_distance_m", p.reacquire_distance_m);
   p.max_reacquire_acceleration_mps2 = pnh.param("max_reacquire_acceleration_mps2", p.max_reacquire_acceleration_mps2);
   p.coast_merge_distance_m = pnh.param("coast_merge_distance_m", p.coast_merge_distance_m);
+  p.stop_and_go_prior_s = pnh.param("stop_and_go_prior_s", p.stop_and_go_prior_s);
   p.min_birth_cells = pnh.param("min_birth_cells", p.min_birth_cells);
   p.steady_window_max_s = pnh.param("steady_window_max_s", p.steady_window_max_s);
   p.steady_window_min_s = pnh.param("steady_window_min_s", p.steady_window_min_s);
@@ -414,6 +415,16 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
       o.velocity_mps = t.filter.velocity();
       o.velocity_covariance_m2ps2 = t.filter.velocityCovariance();
       o.position_velocity_covariance_m2ps = t.filter.covariance().topRightCorner<2, 2>();
+    }
+    const StopAndGoRates sg = tracker_.stopAndGoRates(t);
+    if (sg.valid)
+    {
+      // Seen to stop: it may stop (or start) again within the horizon.
+      o.stop_rate_hz = sg.stop_rate_hz;
+      o.start_rate_hz = sg.start_rate_hz;
+      // (Standing since its stop unless it moves now, slower than a restart counts.)
+      o.walking_now = !t.standing || predictor_->effectiveVelocity(o).squaredNorm() > 0.0;
+      o.walk_velocity_mps = o.walking_now ? o.velocity_mps : t.walk_velocity_mps;
     }
     o.cells = t.last_detection.footprint.empty() ? t.last_detection.cells : t.last_detection.footprint;
     o.offset_m = t.filter.position() - t.last_detection.centroid_m;

@@ -195,6 +195,45 @@ TEST(ObjectTracker, aStandingPedestrianWhoStartsKeepsItsTrack)
   EXPECT_GT(confirmed_ids, 1u);
 }
 
+TEST(ObjectTracker, aStopAndGoWalkerGetsItsRates)
+{
+  // 2.5 s walking at 1.2 m/s, 2 s standing, three times; seeded noise. The stops and restarts
+  // are counted, and the rates approach 1 / 2.5 s and 1 / 2 s (with the prior's seconds, and one
+  // restart, added).
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0.0, 0.01);
+  ObjectTracker tracker{ ObjectTrackerParams() };
+  double y = 0.0;
+  bool checked_standing = false;
+  for (int k = 0; k <= 68; ++k)
+  {
+    const double t = 0.2 * k, phase = std::fmod(t, 4.5);
+    if (k > 0 && phase > 1e-9 && phase <= 2.5 + 1e-9)
+      y += 0.24;
+    tracker.update(t, { det(n(rng), y + n(rng)) });
+    ASSERT_EQ(tracker.tracks().size(), 1u) << t << " s";
+    const Track& tr = tracker.tracks()[0];
+    if (std::abs(t - 3.8) < 1e-9)  // standing since 2.5 s
+    {
+      EXPECT_TRUE(tr.standing);
+      EXPECT_EQ(tr.stops, 1);
+      const StopAndGoRates r = tracker.stopAndGoRates(tr);
+      ASSERT_TRUE(r.valid);
+      EXPECT_NEAR(r.start_rate_hz, 1.0 / (1.3 + 2.0), 0.05) << "no restart yet: the prior's one";
+      EXPECT_NEAR(tr.walk_velocity_mps.y(), 1.2, 0.3);
+      checked_standing = true;
+    }
+  }
+  EXPECT_TRUE(checked_standing);
+  const Track& tr = tracker.tracks()[0];
+  EXPECT_EQ(tr.stops, 3);
+  EXPECT_EQ(tr.restarts, 2);
+  const StopAndGoRates r = tracker.stopAndGoRates(tr);
+  ASSERT_TRUE(r.valid);
+  EXPECT_NEAR(r.stop_rate_hz, 3.0 / (7.5 + 2.0), 0.06);
+  EXPECT_NEAR(r.start_rate_hz, (2.0 + 1.0) / (3 * 2.0 + 2.0), 0.06);
+}
+
 TEST(ObjectTracker, steadyVelocityFromTheLongestLine)
 {
   // 0.1 m/s in +y with 2 cm noise (seeded): after 10 s the line's velocity is far better than the

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <random>
 
 #include <Eigen/Eigenvalues>
 
@@ -195,6 +196,83 @@ TEST(OccupancyPredictor, standingObjectsAreNotMoved)
   }
 }
 
+TEST(OccupancyPredictor, walkingTimeMatchesASimulatedStopAndGoWalker)
+{
+  // The closed form against 20000 seeded walkers alternating with exponential durations.
+  std::mt19937 rng(3);
+  const double stop = 0.4, start = 0.5;
+  for (bool walking : { true, false })
+    for (double t : { 1.0, 5.0, 10.0, 30.0 })
+    {
+      double sum = 0.0, sum2 = 0.0;
+      const int n = 20000;
+      for (int i = 0; i < n; ++i)
+      {
+        bool w = walking;
+        double now = 0.0, walked = 0.0;
+        while (now < t)
+        {
+          const double d = std::min(std::exponential_distribution<double>(w ? stop : start)(rng), t - now);
+          walked += w ? d : 0.0;
+          now += d;
+          w = !w;
+        }
+        sum += walked;
+        sum2 += walked * walked;
+      }
+      const double mean = sum / n, var = sum2 / n - mean * mean;
+      const WalkingTime wt = walkingTime(stop, start, walking, t);
+      EXPECT_NEAR(wt.mean_s, mean, 0.02 * t) << walking << " " << t;
+      EXPECT_NEAR(wt.variance_s2, var, 0.05 * var + 1e-3) << walking << " " << t;
+    }
+  // No events: all of t walking, or none.
+  EXPECT_DOUBLE_EQ(walkingTime(0.0, 0.0, true, 5.0).mean_s, 5.0);
+  EXPECT_DOUBLE_EQ(walkingTime(0.0, 0.0, false, 5.0).mean_s, 0.0);
+}
+
+TEST(OccupancyPredictor, aStopAndGoWalkerIsShiftedByItsWalkingTimeAndSpreadAlongItsPath)
+{
+  OccupancyPredictorParams p;
+  p.prediction_acceleration_psd_m2ps3 = 0.0;
+  const OccupancyPredictor pred(grid(800), p);
+  PredictionObject cv, sg, halted;
+  cv.cells = sg.cells = halted.cells = disc(100, 400, 3, 0.9f);
+  cv.velocity_mps = sg.velocity_mps = Eigen::Vector2d(1.0, 0.0);
+  cv.velocity_covariance_m2ps2 = sg.velocity_covariance_m2ps2 = 0.01 * 0.01 * Eigen::Matrix2d::Identity();
+  sg.stop_rate_hz = halted.stop_rate_hz = 0.4;
+  sg.start_rate_hz = halted.start_rate_hz = 0.5;
+  sg.walk_velocity_mps = halted.walk_velocity_mps = Eigen::Vector2d(1.0, 0.0);
+  halted.walking_now = false;  // (its own velocity: zero)
+  const Eigen::Vector2d mu0 = footprintMean(cv.cells);
+  for (double t : { 1.0, 5.0 })
+  {
+    const WalkingTime w = walkingTime(0.4, 0.5, true, t), wh = walkingTime(0.4, 0.5, false, t);
+    EXPECT_NEAR(pred.predictObject(cv, t).meanCell().x() - mu0.x(), t / 0.05, 0.05);
+    EXPECT_NEAR(pred.predictObject(sg, t).meanCell().x() - mu0.x(), w.mean_s / 0.05, 0.05);
+    EXPECT_NEAR(pred.predictObject(halted, t).meanCell().x() - mu0.x(), wh.mean_s / 0.05, 0.05);
+    EXPECT_GT(wh.mean_s, 0.0);
+    // Along the path by the walking time's spread (1 m/s), across it as the constant velocity's.
+    const Eigen::Matrix2d c = pred.predictObject(sg, t).covarianceCells(), c0 = pred.predictObject(cv, t).covarianceCells();
+    EXPECT_NEAR(c(0, 0) - c0(0, 0), w.variance_s2 / (0.05 * 0.05) - std::pow(0.01 / 0.05, 2) * (t * t - w.mean_s * w.mean_s),
+                0.05 * c(0, 0));
+    EXPECT_LT(c(1, 1), c0(1, 1) + 0.01);
+    // A mixture, not one wide Gaussian: the walker who has not stopped by t is where the constant
+    // velocity puts it, with the weight e^(-stop rate t) of that hypothesis, everywhere.
+    const ObjectLayer a = pred.predictObject(sg, t), b = pred.predictObject(cv, t);
+    const double q = std::exp(-0.4 * t);
+    for (int y = 0; y < b.height; ++y)
+      for (int x = 0; x < b.width; ++x)
+      {
+        const int ax = b.x0 + x - a.x0, ay = b.y0 + y - a.y0;
+        const float pb = b.probabilities[static_cast<size_t>(y) * b.width + x];
+        if (pb < 1e-6f)
+          continue;
+        ASSERT_TRUE(ax >= 0 && ay >= 0 && ax < a.width && ay < a.height);
+        EXPECT_GE(a.probabilities[static_cast<size_t>(ay) * a.width + ax], q * pb - 1e-5) << x << "," << y;
+      }
+  }
+}
+
 TEST(OccupancyPredictor, combinesByProbabilisticOrWithStaticLayer)
 {
   OccupancyPredictorParams p;
@@ -278,9 +356,13 @@ TEST(OccupancyPredictor, noOccupancyPredictedIntoWallsItsMassGoesElsewhere)
         }
       SCOPED_TRACE(::testing::Message() << "speed std " << speed_std << ", t = " << k << " s");
       if (k == 0)  // not yet at the wall: the same prediction
+      {
         EXPECT_EQ(on[k], off[k]);
+      }
       else if (k == 2 || k == 3)  // on the wall (the disc spans 11 cells): more on the free cells
+      {
         EXPECT_GT(free_on, free_off + 1.0);
+      }
     }
   }
   OccupancyPredictorParams bad;
@@ -513,7 +595,11 @@ Layer predictObject(const OccupancyPredictor& pred, const PredictionObject& o, d
   fc = fc / m + Eigen::Matrix2d::Identity() / 12.0;
   const Eigen::Matrix2d total = cov + fc;
   Layer out;
-  if (psd(cov - 4.0 * fc) && total(1, 1) >= 0.64 && total(0, 0) - total(0, 1) * total(0, 1) / total(1, 1) >= 0.64)
+  // (moment-matched also when five times the footprint's width in one direction)
+  const bool elongated = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues().maxCoeff() >=
+                         25.0 * Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(fc).eigenvalues().maxCoeff();
+  if ((psd(cov - 4.0 * fc) || elongated) && total(1, 1) >= 0.64 &&
+      total(0, 0) - total(0, 1) * total(0, 1) / total(1, 1) >= 0.64)
   {
     gaussian(m, mu.x() + shift.x() - 0.5, mu.y() + shift.y() - 0.5, total, r, out);
     return out;

@@ -39,7 +39,7 @@ V2XObjectInput report(const std::string& key, double t, double x, double y, doub
 Track lidarTrack(uint32_t id, double x, double y, TrackState state = TrackState::kConfirmed)
 {
   return Track{ id, state, ConstantVelocityFilter({ x, y }, 0.01 * Eigen::Matrix2d::Identity(), 1.0, 0.0), 1, 0, 0.0,
-                0.0, DetectedObject{} };
+                0.0, DetectedObject{}, {} };
 }
 
 PredictionObject lidarObject(const Track& t)

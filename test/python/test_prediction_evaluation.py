@@ -154,6 +154,19 @@ def test_orderings_name_the_baselines_beaten(result):
     assert "h = 5 s: this model beats empty, paper exact, nothing moves; not CV, sampled heading" in E.format_table(result)
 
 
+def test_orderings_leave_out_horizons_with_nothing_to_predict():
+    # Every sample's truth empty (the pedestrian left): no ordering, not a loss to every baseline.
+    def scores(brier, iou, empty_truth):
+        return {"samples": 3, "samples_with_empty_truth": empty_truth, "brier": brier, "soft_iou": iou}
+    result = {"brier_empty_prediction": {"5": 1e-4, "30": 0.0},
+              "results": {"5": {m: scores(1e-4 if m == "tracked" else 2e-4, 0.5 if m == "tracked" else 0.1, 0)
+                                for m in E.MODELS},
+                          "30": {m: scores(0.0, None, 3) for m in E.MODELS}}}
+    o = E.orderings(result)
+    assert set(o) == {"5"}
+    assert o["5"]["beats"] == ["paper_exact", "cv_heading", "nothing_moves"] and o["5"]["not"] == ["empty"]
+
+
 def test_tracking_counts_updates_after_one_second_of_visibility(result):
     # Seen from t0 = 1.0 s: counted at 2.0 .. 3.0 s (6 updates), tracked exactly by one track.
     g = result["tracking"]["by_group"]["-"]

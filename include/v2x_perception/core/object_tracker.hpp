@@ -70,6 +70,9 @@ struct ObjectTrackerParams
   //! the same object or a fragment of it [m]; 0 = off. Below the 0.6-0.8 m between the centres of
   //! two walkers side by side.
   double coast_merge_distance_m = 0.5;
+  //! Stop-and-go rates: seconds of walking and of standing without an event added to a track's
+  //! record (one stop after a second of walking is no rate of one per second) [s].
+  double stop_and_go_prior_s = 2.0;
 
   std::string validate() const;
 };
@@ -112,8 +115,26 @@ struct Track
   //! Detections since the motion last changed (two-point initialised, reacquired after a stop),
   //! at most steady_window_max_s old.
   std::vector<TimedPosition> history;
+  //! Stop-and-go record: stops (reacquired slower after at least 1 s of walking) and restarts
+  //! (faster after a stop) seen, seconds walked (faster than 0.3 m/s; since its last stop or
+  //! restart) and stood since a stop, and the velocity it walked at before its last stop.
+  int stops = 0;
+  int restarts = 0;
+  double walked_s = 0.0;
+  double walked_since_event_s = 0.0;
+  double stood_s = 0.0;
+  bool standing = false;  //!< stopped and not started since
+  Eigen::Vector2d walk_velocity_mps = Eigen::Vector2d::Zero();
 
   double ageS(double now_s) const { return now_s - first_stamp_s; }
+};
+
+/*! A track's stop-and-go rates (valid once it stopped). */
+struct StopAndGoRates
+{
+  bool valid = false;
+  double stop_rate_hz = 0.0;   //!< stops per second walked
+  double start_rate_hz = 0.0;  //!< restarts per second stood
 };
 
 /*!
@@ -145,6 +166,9 @@ public:
    * covariances within gate_chi2): where they disagree (a track still settling, a manoeuvre the
    * window missed), the filter's is used. */
   bool agrees(const Track& t, const SteadyVelocity& s) const;
+  /*! Rates of a track seen to stop: stops / (seconds walked + stop_and_go_prior_s), (restarts + 1)
+   * / (seconds stood + stop_and_go_prior_s); not valid before its first stop. */
+  StopAndGoRates stopAndGoRates(const Track& t) const;
 
   /*! Measurement covariance of a detection [m^2]. */
   Eigen::Matrix2d measurementCovariance(const DetectedObject& d) const;

@@ -71,7 +71,27 @@ struct PredictionObject
   Eigen::Matrix2d position_covariance_m2 = Eigen::Matrix2d::Zero();             //!< P_pp [m^2]
   Eigen::Matrix2d position_velocity_covariance_m2ps = Eigen::Matrix2d::Zero();  //!< P_pv = cov(p, v) [m^2/s]
   Eigen::Matrix2d velocity_covariance_m2ps2 = Eigen::Matrix2d::Zero();          //!< P_vv [m^2/s^2]
+  //! Stop-and-go (tracked mode; a track seen to stop): the object alternates between walking at
+  //! walk_velocity_mps and standing, leaving them at these rates [1/s]. Its prediction at t is a
+  //! mixture of two: no stop (no start) by t, weight e^(-rate t), the constant velocity (standing)
+  //! prediction; and the rest, shifted by walk_velocity_mps times its expected walking time within
+  //! t given an event (walkingTime()), spread along it by that time's standard deviation, the
+  //! track's terms above grown with the walking time instead of t. stop_rate_hz = 0: constant
+  //! velocity_mps (the default).
+  double stop_rate_hz = 0.0;
+  double start_rate_hz = 0.0;
+  bool walking_now = true;
+  Eigen::Vector2d walk_velocity_mps = Eigen::Vector2d::Zero();
 };
+
+/*! Time spent walking within [0, t] by a two-state (walking, standing) Markov process. */
+struct WalkingTime
+{
+  double mean_s = 0.0;
+  double variance_s2 = 0.0;
+};
+/*! Closed form for stop and start rates [1/s], starting walking or standing, horizon t_s [s]. */
+WalkingTime walkingTime(double stop_rate_hz, double start_rate_hz, bool walking_now, double t_s);
 
 /*! The predicted probabilities of one object at one horizon, on a window of the grid. */
 struct ObjectLayer
@@ -106,9 +126,13 @@ struct ObjectLayer
  * semi-definite), the footprint is moment-matched (its mass at its mean, its covariance C_f added)
  * and the Gaussian is evaluated directly, row by row, only on the cells where it reaches
  * min_cell_probability (exp of a quadratic along a row is a geometric-like sequence: two
- * multiplications per four cells). Objects combine by probabilistic OR (a buffer only where
- * their windows overlap) and then with the static layer, 1 - (1 - Ps)(1 - Pd), quantized to
- * Table 1 bands in the same pass. An object's probability on static obstacles
+ * multiplications per four cells); it is also moment-matched once the Gaussian is five times as
+ * wide as the footprint in one direction (a stop-and-go walker spread along its path), where a
+ * dense kernel over the elongated box would cost more than everything else. Objects combine by
+ * probabilistic OR (a buffer only where their rows overlap) and then with the static layer,
+ * 1 - (1 - Ps)(1 - Pd), quantized to Table 1 bands in the same pass; so do a stop-and-go
+ * object's two hypotheses, weighted (their sum, which predictObject() gives, is at most
+ * w_1 p_1 w_2 p_2 more where they overlap). An object's probability on static obstacles
  * (blocked_static_probability) is moved onto its other cells first.
  */
 class OccupancyPredictor
@@ -123,7 +147,11 @@ public:
 
   /*! Velocity used for the prediction: paper mode's, zero for standing objects, else the estimate. */
   Eigen::Vector2d effectiveVelocity(const PredictionObject& object) const;
-  /*! Spread covariance at horizon t_s [cells^2], full 2x2 (symmetric, positive semi-definite). */
+  /*! Mean shift of the object's footprint at horizon t_s [m] (offset_m included; a stop-and-go
+   * object's: the mixture's). */
+  Eigen::Vector2d meanShift(const PredictionObject& object, double t_s) const;
+  /*! Spread covariance at horizon t_s [cells^2], full 2x2 (symmetric, positive semi-definite; a
+   * stop-and-go object's: the mixture's about meanShift()). */
   Eigen::Matrix2d spreadCovarianceCells(const PredictionObject& object, double t_s) const;
 
   /*! The object's predicted probabilities at t_s, unclipped (may extend past the grid). */
@@ -143,6 +171,14 @@ public:
 
 private:
   struct Workspace;  //!< per-object plans and scratch buffers, reused across calls
+  struct MotionComponent
+  {
+    double weight = 1.0;
+    Eigen::Vector2d shift_m = Eigen::Vector2d::Zero();           //!< offset_m included
+    Eigen::Matrix2d covariance_m2 = Eigen::Matrix2d::Zero();     //!< spread [m^2]
+  };
+  /*! The object's motion at t: one component, or a stop-and-go object's two; returns how many. */
+  int motionComponents(const PredictionObject& object, double t_s, MotionComponent out[2]) const;
 
   GridGeometry geometry_;
   OccupancyPredictorParams params_;

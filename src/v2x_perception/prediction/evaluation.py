@@ -412,12 +412,13 @@ def evaluate(bag_path, horizons_s=HORIZONS_S, heading_sigma_deg=25.0, cv_samples
 
 def orderings(result):
     """Per scored horizon: the baselines this model beats ("beats") and those it does not ("not"),
-    on Brier (lower) and Soft-IoU (higher) both; the empty prediction on Brier alone."""
+    on Brier (lower) and Soft-IoU (higher) both; the empty prediction on Brier alone. Horizons
+    whose truth is empty in every sample (nothing left to predict) are left out."""
     out = {}
     for h, per_model in result["results"].items():
         mine = per_model["tracked"]
         empty = result.get("brier_empty_prediction", {}).get(h)
-        if not mine["samples"] or mine["brier"] is None:
+        if not mine["samples"] or mine["brier"] is None or mine.get("samples_with_empty_truth") == mine["samples"]:
             continue
         beats, not_ = [], []
         if empty is not None:
