@@ -54,6 +54,14 @@ constexpr double kStopFromSpeedMps = 0.3;
 //! A stop counts for the stop-and-go record after at least this much walking [s].
 constexpr double kWalkBeforeStopS = 1.0;
 
+/*! Twice a detection's largest standard deviation [m] (a uniform disc's radius). */
+double detectionRadius(const DetectedObject& d)
+{
+  const Eigen::Matrix2d& c = d.covariance_m2;
+  const double a = c(0, 0), b = 0.5 * (c(0, 1) + c(1, 0)), e = c(1, 1);
+  return 2.0 * std::sqrt(std::max(0.0, 0.5 * (a + e) + std::sqrt(0.25 * (a - e) * (a - e) + b * b)));
+}
+
 /*! Distance from q to the segment a-b. */
 double distanceToSegment(const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b)
 {
@@ -172,6 +180,7 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
       ++drop;
     t.history.erase(t.history.begin(), t.history.begin() + static_cast<std::ptrdiff_t>(drop));
     t.last_detection = detections[j];
+    t.extent_m = std::max(t.extent_m, detectionRadius(detections[j]));
     t.last_hit_stamp_s = stamp_s;
     ++t.hits;
     t.misses = 0;
@@ -338,6 +347,10 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
   auto fragment = [&](const DetectedObject& d) {
     if (params_.fragment_gap_cells < 0)
       return false;
+    for (const Track& t : tracks_)
+      if (t.state == TrackState::kConfirmed && t.misses == 0 &&
+          (d.centroid_m - t.filter.position()).norm() < t.extent_m)
+        return true;
     for (size_t k : associated)
       if (cellsWithin(d.cells, detections[k].footprint.empty() ? detections[k].cells : detections[k].footprint,
                       params_.fragment_gap_cells))

@@ -3,9 +3,9 @@
 // directions), static layer combined and quantized. Covariance: isotropic velocity standard
 // deviation 0.03 m/s (the issue's figure), or a full track covariance (speed 0.04 m/s along the
 // heading, 0.02 m/s across, position 0.03 m, position-velocity correlation 0.3): rotated,
-// elongated spreads. Stop-and-go: every object a two-hypothesis mixture (issue 16; stop rate
-// 0.3/s, start rate 0.4/s, half of them standing now). Reference in the same run: 0 objects
-// (static layer and the 31 copies only).
+// elongated spreads. Stop-and-go: 2 or all 10 of the objects a two-hypothesis mixture (issue 16;
+// stop rate 0.3/s, start rate 0.4/s, half of them standing now). Reference in the same run: 0
+// objects (static layer and the 31 copies only).
 // Goal: median under 2 ms.
 #include <benchmark/benchmark.h>
 
@@ -48,7 +48,7 @@ static void BM_Prediction(benchmark::State& state)
       o.position_covariance_m2 = 0.03 * 0.03 * Eigen::Matrix2d::Identity();
       o.position_velocity_covariance_m2ps = 0.3 * 0.03 * 0.03 * Eigen::Matrix2d::Identity();
     }
-    if (state.range(3))
+    if (&o - objects.data() < state.range(3))
     {
       o.stop_rate_hz = 0.3;
       o.start_rate_hz = 0.4;
@@ -64,12 +64,13 @@ static void BM_Prediction(benchmark::State& state)
   }
   state.counters["horizons"] = static_cast<double>(bands.size());
 }
-// args: objects, paper-exact mode, full track covariance, stop-and-go
+// args: objects, paper-exact mode, full track covariance, stop-and-go objects
 BENCHMARK(BM_Prediction)
     ->Args({ 10, 0, 0, 0 })
     ->Args({ 10, 0, 1, 0 })
     ->Args({ 10, 1, 0, 0 })
-    ->Args({ 10, 0, 1, 1 })
+    ->Args({ 10, 0, 1, 2 })
+    ->Args({ 10, 0, 1, 10 })
     ->Args({ 0, 0, 0, 0 })
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)

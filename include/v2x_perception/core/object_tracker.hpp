@@ -51,7 +51,9 @@ struct ObjectTrackerParams
   double max_reacquire_acceleration_mps2 = 5.0;
   //! A free detection whose cells lie within this many cells of the footprint of a detection
   //! associated in the same update is a fragment of that object (the dynamic layer's leading
-  //! edge of a walker, leftovers of an object that stopped): no track is born from it; < 0 = off.
+  //! edge of a walker, leftovers of an object that stopped), as is one whose centre lies within
+  //! the extent of a confirmed track seen in it (Track::extent_m): no track is born from it;
+  //! < 0 = off.
   int fragment_gap_cells = 3;
   //! Detections of fewer cells update tracks but start none: the two-cell remnants an object
   //! leaves in the dynamic layer when it stops (a pedestrian 20 m away still gives 3 echoes).
@@ -125,6 +127,9 @@ struct Track
   double stood_s = 0.0;
   bool standing = false;  //!< stopped and not started since
   Eigen::Vector2d walk_velocity_mps = Eigen::Vector2d::Zero();
+  //! Largest radius (twice the largest standard deviation) of its detections [m]: no track is
+  //! born this near it while it is seen (the remnants of a scooter that stopped are no objects).
+  double extent_m = 0.0;
 
   double ageS(double now_s) const { return now_s - first_stamp_s; }
 };
