@@ -48,7 +48,7 @@ bool cellsWithin(const std::vector<FootprintCell>& a, const std::vector<Footprin
 constexpr double kSteadyEndS = 1.0;
 
 //! Reacquired tracks faster than this [m/s] that went under half their speed have stopped; slower
-//! ones that went faster than this and twice their speed have started.
+//! ones that stopped before and went faster than this and twice their speed have started again.
 constexpr double kStopFromSpeedMps = 0.3;
 
 //! A stop counts for the stop-and-go record after at least this much walking [s].
@@ -251,10 +251,9 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
       if (t.state != TrackState::kCoasting || t.misses == 0 || !(stamp_s > t.last_hit_stamp_s))
         continue;
       const double dt = stamp_s - t.last_hit_stamp_s;
-      // A standing track may also have started to walk: as far as the acceleration allows.
+      // A walker who stopped may also have started again: as far as the acceleration allows.
       const double reach = params_.reacquire_distance_m +
-                           (t.filter.speed() < kStopFromSpeedMps ?
-                                0.5 * params_.max_reacquire_acceleration_mps2 * dt * dt : 0.0);
+                           (t.standing ? 0.5 * params_.max_reacquire_acceleration_mps2 * dt * dt : 0.0);
       for (size_t j = 0; j < detections.size(); ++j)
       {
         const Eigen::Vector2d& z = detections[j].centroid_m;
@@ -278,12 +277,12 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
       Track& t = tracks_[i];
       const size_t j = static_cast<size_t>(taken[i]);
       ConstantVelocityFilter since = sinceLast(t, j);
-      // Stopped (a walker under half its speed since) or started (a standing one over twice
-      // it): its velocity is what it did since. Otherwise a Kalman update: a centre that jumped
-      // (an arc completed differently) says nothing about the speed of a slow walker.
+      // Stopped (a walker under half its speed since) or started again (one that stopped, over
+      // twice it): its velocity is what it did since. Otherwise a Kalman update: a centre that
+      // jumped (an arc completed differently) says nothing about the speed of a slow walker.
       const double before = t.filter.speed(), after = since.speed();
       const bool stopped = before > kStopFromSpeedMps && after < 0.5 * before;
-      const bool started = before < kStopFromSpeedMps && after > kStopFromSpeedMps && after > 2.0 * before;
+      const bool started = t.standing && before < kStopFromSpeedMps && after > kStopFromSpeedMps && after > 2.0 * before;
       const bool changed = stopped || started;
       // (A stop after less than kWalkBeforeStopS of walking is a new track's settling velocity.)
       if (stopped && t.walked_since_event_s >= kWalkBeforeStopS)
@@ -293,7 +292,7 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
         t.walk_velocity_mps = t.filter.velocity();
         t.walked_since_event_s = 0.0;
       }
-      else if (started && t.standing)
+      else if (started)
       {
         ++t.restarts;
         t.standing = false;

@@ -158,9 +158,9 @@ TEST(ObjectTracker, aPedestrianWhoStopsKeepsItsTrack)
 
 TEST(ObjectTracker, aStandingPedestrianWhoStartsKeepsItsTrack)
 {
-  // Standing for 4 s, then 1.2 m/s in +y at once, unseen for the first 0.2 s of the walk (its
-  // cells are not dynamic yet): the standing track's gate has no room for it, reacquisition keeps
-  // the same track and takes the walking speed at once; seeded noise.
+  // 1.2 m/s in -y for 2 s, standing for 2 s, then 1.2 m/s in +y at once, unseen for the first
+  // 0.2 s of the walk (its cells are not dynamic yet): the standing track's gate has no room for
+  // it, reacquisition keeps the same track and takes the walking speed at once; seeded noise.
   std::mt19937 rng(7);
   std::normal_distribution<double> n(0.0, 0.01);
   auto run = [&](const ObjectTrackerParams& params, size_t& confirmed_tracks, double& speed_after_start) {
@@ -168,7 +168,7 @@ TEST(ObjectTracker, aStandingPedestrianWhoStartsKeepsItsTrack)
     std::set<uint32_t> confirmed;
     for (int k = 0; k <= 30; ++k)
     {
-      const double t = 0.2 * k, y = 1.2 * std::max(0.0, t - 4.0);
+      const double t = 0.2 * k, y = t < 2.0 ? -1.2 * (2.0 - t) : 1.2 * std::max(0.0, t - 4.0);
       if (k == 21)
       {
         tracker.update(t, {});

@@ -43,7 +43,7 @@ struct ObjectTrackerParams
   //! this distance of its path from its last detection to its predicted position [m] (a walker
   //! who stopped, under half its speed since: its velocity from the two detections; else a Kalman
   //! update): a pedestrian who stops leaves the constant-velocity gate but is still the same
-  //! object; 0 = off. A standing track (under 0.3 m/s) reaches a / 2 dt^2 farther (a walker who
+  //! object; 0 = off. A track standing since such a stop reaches a / 2 dt^2 farther (a walker who
   //! starts again: its velocity from the two detections) ...
   double reacquire_distance_m = 0.3;
   //! ... if the velocity change that implies stays within this acceleration a [m/s^2] (a walker
