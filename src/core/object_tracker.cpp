@@ -142,6 +142,13 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
   {
     // (Accounted with the motion of the last update: a new stop or start counts from now.)
     const double dt = stamp_s - t.filter.stamp();
+    if (t.standing && t.filter.speed() > kStopFromSpeedMps)
+    {
+      // Walking again, found by the filter (a slow start inside the gate).
+      t.standing = false;
+      ++t.restarts;
+      t.walked_since_event_s = 0.0;
+    }
     if (t.standing)
       t.stood_s += dt;
     else if (t.filter.speed() > kStopFromSpeedMps)

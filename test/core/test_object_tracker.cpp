@@ -234,6 +234,36 @@ TEST(ObjectTracker, aStopAndGoWalkerGetsItsRates)
   EXPECT_NEAR(r.start_rate_hz, (2.0 + 1.0) / (3 * 2.0 + 2.0), 0.06);
 }
 
+TEST(ObjectTracker, aWalkerWhoStartsSlowlyAfterAStopIsWalkingAgain)
+{
+  // 1.2 m/s for 2 s, standing for 2 s, then accelerating at 0.05 m/s^2 to 0.5 m/s (the gate
+  // follows it): walking again, and the record counts the restart.
+  ObjectTracker tracker{ ObjectTrackerParams() };
+  double y = 0.0, v = 0.0;
+  for (int k = 0; k <= 80; ++k)
+  {
+    const double t = 0.2 * k;
+    if (t <= 2.0 + 1e-9)
+      y = 1.2 * t;
+    else if (t > 4.0 + 1e-9)
+    {
+      v = std::min(0.5, v + 0.05 * 0.2);
+      y += v * 0.2;
+    }
+    tracker.update(t, { det(0.0, y) });
+    ASSERT_EQ(tracker.tracks().size(), 1u) << t << " s";
+    if (std::abs(t - 3.8) < 1e-9)
+    {
+      EXPECT_TRUE(tracker.tracks()[0].standing);
+    }
+  }
+  const Track& tr = tracker.tracks()[0];
+  EXPECT_EQ(tr.stops, 1);
+  EXPECT_EQ(tr.restarts, 1);
+  EXPECT_FALSE(tr.standing);
+  EXPECT_GT(tr.walked_since_event_s, 1.0);
+}
+
 TEST(ObjectTracker, steadyVelocityFromTheLongestLine)
 {
   // 0.1 m/s in +y with 2 cm noise (seeded): after 10 s the line's velocity is far better than the
