@@ -8,10 +8,11 @@
 #include <tuple>
 
 // Eigen
-#include <Eigen/Eigenvalues>
+#include <Eigen/Cholesky>
 
 // v2x_perception
 #include "v2x_perception/core/association.hpp"
+#include "v2x_perception/core/covariance_2d.hpp"
 
 namespace v2x_perception
 {
@@ -57,9 +58,7 @@ constexpr double kWalkBeforeStopS = 1.0;
 /*! Twice a detection's largest standard deviation [m] (a uniform disc's radius). */
 double detectionRadius(const DetectedObject& d)
 {
-  const Eigen::Matrix2d& c = d.covariance_m2;
-  const double a = c(0, 0), b = 0.5 * (c(0, 1) + c(1, 0)), e = c(1, 1);
-  return 2.0 * std::sqrt(std::max(0.0, 0.5 * (a + e) + std::sqrt(0.25 * (a - e) * (a - e) + b * b)));
+  return 2.0 * std::sqrt(std::max(0.0, largestEigenvalue(d.covariance_m2)));
 }
 
 /*! Distance from q to the segment a-b. */
@@ -319,10 +318,7 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
   auto doomed = [&](const Track& t) {
     const int limit = t.state == TrackState::kTentative ? params_.max_tentative_misses :
                                                           std::min(params_.max_misses, t.hits - params_.confirm_hits + 1);
-    if (t.misses > limit || Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(t.filter.positionCovariance(),
-                                                                           Eigen::EigenvaluesOnly)
-                                    .eigenvalues()
-                                    .maxCoeff() > max_var)
+    if (t.misses > limit || largestEigenvalue(t.filter.positionCovariance()) > max_var)
       return true;
     if (t.state != TrackState::kCoasting || !(params_.coast_merge_distance_m > 0.0))
       return false;

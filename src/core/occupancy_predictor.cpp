@@ -13,6 +13,9 @@
 #include <emmintrin.h>
 #endif
 
+// v2x_perception
+#include "v2x_perception/core/covariance_2d.hpp"
+
 namespace v2x_perception
 {
 namespace
@@ -584,13 +587,6 @@ Eigen::Matrix2d clampPsd(const Eigen::Matrix2d& m)
   return l1 * v * v.transpose();
 }
 
-//! Largest eigenvalue of a symmetric 2x2.
-double largestEigenvalue(const Eigen::Matrix2d& m)
-{
-  const double a = m(0, 0), d = m(1, 1), b = 0.5 * (m(0, 1) + m(1, 0));
-  return 0.5 * (a + d) + std::sqrt(0.25 * (a - d) * (a - d) + b * b);
-}
-
 bool psd(const Eigen::Matrix2d& m)
 {
   return m(0, 0) >= 0.0 && m(1, 1) >= 0.0 && m(0, 0) * m(1, 1) - m(0, 1) * m(1, 0) >= 0.0;
@@ -891,7 +887,9 @@ Eigen::Matrix2d OccupancyPredictor::spreadCovarianceCells(const PredictionObject
 {
   MotionComponent c[2];
   const int n = motionComponents(o, t, c);
-  const Eigen::Vector2d m = meanShift(o, t);
+  Eigen::Vector2d m = Eigen::Vector2d::Zero();
+  for (int i = 0; i < n; ++i)
+    m += c[i].weight * c[i].shift_m;
   Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
   for (int i = 0; i < n; ++i)
     cov += c[i].weight * (c[i].covariance_m2 + (c[i].shift_m - m) * (c[i].shift_m - m).transpose());
