@@ -55,6 +55,14 @@ constexpr double kStopFromSpeedMps = 0.3;
 //! A stop counts for the stop-and-go record after at least this much walking [s].
 constexpr double kWalkBeforeStopS = 1.0;
 
+/*! Stop-and-go record: the track walks again after a stop. */
+void restartWalking(Track& t)
+{
+  t.standing = false;
+  ++t.restarts;
+  t.walked_since_event_s = 0.0;
+}
+
 /*! Twice a detection's largest standard deviation [m] (a uniform disc's radius). */
 double detectionRadius(const DetectedObject& d)
 {
@@ -74,13 +82,14 @@ double distanceToSegment(const Eigen::Vector2d& q, const Eigen::Vector2d& a, con
 std::string ObjectTrackerParams::validate() const
 {
   auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
+  auto nonNegative = [](double v) { return v >= 0.0 && std::isfinite(v); };
   if (!positive(white_acceleration_psd_m2ps3))
     return "white_acceleration_psd_m2ps3 must be > 0";
   if (!positive(initial_velocity_std_mps))
     return "initial_velocity_std_mps must be > 0";
   if (!positive(measurement_std_m))
     return "measurement_std_m must be > 0";
-  if (!(footprint_covariance_weight >= 0.0 && std::isfinite(footprint_covariance_weight)))
+  if (!nonNegative(footprint_covariance_weight))
     return "footprint_covariance_weight must be >= 0";
   if (!positive(gate_chi2))
     return "gate_chi2 must be > 0";
@@ -92,11 +101,11 @@ std::string ObjectTrackerParams::validate() const
     return "max_tentative_misses must be >= 0";
   if (!positive(max_position_std_m))
     return "max_position_std_m must be > 0";
-  if (!(max_init_speed_mps >= 0.0 && std::isfinite(max_init_speed_mps)))
+  if (!nonNegative(max_init_speed_mps))
     return "max_init_speed_mps must be >= 0";
-  if (!(reacquire_distance_m >= 0.0 && std::isfinite(reacquire_distance_m)))
+  if (!nonNegative(reacquire_distance_m))
     return "reacquire_distance_m must be >= 0";
-  if (!(steady_window_max_s >= 0.0 && std::isfinite(steady_window_max_s)))
+  if (!nonNegative(steady_window_max_s))
     return "steady_window_max_s must be >= 0";
   if (!positive(steady_window_min_s))
     return "steady_window_min_s must be > 0";
@@ -104,7 +113,7 @@ std::string ObjectTrackerParams::validate() const
     return "steady_residual_sigmas must be > 0";
   if (min_birth_cells < 1)
     return "min_birth_cells must be >= 1";
-  if (!(coast_merge_distance_m >= 0.0 && std::isfinite(coast_merge_distance_m)))
+  if (!nonNegative(coast_merge_distance_m))
     return "coast_merge_distance_m must be >= 0";
   if (!positive(max_reacquire_acceleration_mps2))
     return "max_reacquire_acceleration_mps2 must be > 0";
@@ -142,12 +151,7 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
     // (Accounted with the motion of the last update: a new stop or start counts from now.)
     const double dt = stamp_s - t.filter.stamp();
     if (t.standing && t.filter.speed() > kStopFromSpeedMps)
-    {
-      // Walking again, found by the filter (a slow start inside the gate).
-      t.standing = false;
-      ++t.restarts;
-      t.walked_since_event_s = 0.0;
-    }
+      restartWalking(t);  // found by the filter (a slow start inside the gate)
     if (t.standing)
       t.stood_s += dt;
     else if (t.filter.speed() > kStopFromSpeedMps)
@@ -299,11 +303,7 @@ void ObjectTracker::update(double stamp_s, const std::vector<DetectedObject>& de
         t.walked_since_event_s = 0.0;
       }
       else if (started)
-      {
-        ++t.restarts;
-        t.standing = false;
-        t.walked_since_event_s = 0.0;
-      }
+        restartWalking(t);
       if (changed)
         t.filter = since;
       else
