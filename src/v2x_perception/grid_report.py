@@ -6,10 +6,13 @@ For every published ``prob_grid`` the ground truth of the same stamp is looked u
   *detected* when a cell within ``radius + 0.1 m`` of it has total band 100; occluded pedestrians
   are left out;
 * a *false dynamic cell* is a ``dynamic_grid`` cell of band >= 70 farther than 0.5 m from every
-  pedestrian.
+  pedestrian (its centre from the pedestrian's radius); issue 17's stricter measure counts the
+  cells farther than 0.3 m from every pedestrian's outline as a fraction of all band >= 70 dynamic
+  cells, and, given the scenario (``--scenario``), those of them within one cell of static
+  structure (a segment or pole of the scene's world).
 
 Also renders the last total grid in the rviz costmap colours of the paper's Table 1.
-Usage: ``grid_report BAG OUT_PREFIX`` writes ``OUT_PREFIX_grid.png`` and ``OUT_PREFIX_metrics.json``.
+Usage: ``grid_report BAG OUT_PREFIX [--scenario NAME]`` writes ``OUT_PREFIX_grid.png`` and ``OUT_PREFIX_metrics.json``.
 """
 import argparse
 import json
@@ -32,8 +35,37 @@ def _cell_centres(info):
     return np.meshgrid(xs, ys)
 
 
-def _echoes_in_map(bag):
-    """{stamp_ns: (N, 2) echo points in map} for every scan whose laser pose is in the bag's tf."""
+class _ScanInMap:
+    """One recorded scan with the laser's pose in map."""
+
+    def __init__(self, pose, msg):
+        self.pose, self.msg = pose, msg
+        self.ranges = np.asarray(msg.ranges, dtype=float)
+        self.angles = msg.angle_min + msg.angle_increment * np.arange(self.ranges.size)
+
+    def echoes(self):
+        """``(N, 2)`` echo points in map."""
+        r, a, m = self.ranges, self.angles, self.msg
+        ok = np.isfinite(r) & (r >= m.range_min) & (r < m.range_max)
+        return self.pose.apply(np.stack((r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])), -1))
+
+    def sees(self, points, tolerance_m=0.05):
+        """Whether the beam nearest in bearing to each map point reaches it (ends at it or beyond;
+        no return counts as reaching ``range_max``): the scan observes the point now."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        dx, dy = points[:, 0] - self.pose.x_m, points[:, 1] - self.pose.y_m
+        bearing = np.arctan2(dy, dx) - self.pose.yaw_rad
+        bearing = (bearing + np.pi) % (2.0 * np.pi) - np.pi
+        m = self.msg
+        index = np.rint((bearing - m.angle_min) / m.angle_increment).astype(int)
+        inside = (index >= 0) & (index < self.ranges.size)
+        r = self.ranges[np.clip(index, 0, self.ranges.size - 1)]
+        r = np.where(np.isposinf(r) | (r >= m.range_max), m.range_max, r)
+        return inside & np.isfinite(r) & (r >= np.hypot(dx, dy) - tolerance_m)
+
+
+def _scans_in_map(bag):
+    """{stamp_ns: _ScanInMap} for every scan whose laser pose is in the bag's tf."""
     import rospy
     import tf2_py
     from v2x_perception.sim.geometry import Pose2D, yaw_from_quaternion
@@ -46,7 +78,7 @@ def _echoes_in_map(bag):
                 buffer.set_transform_static(_as_transform_stamped(raw), "bag")
             else:
                 buffer.set_transform(_as_transform_stamped(raw), "bag")
-    echoes = {}
+    scans = {}
     for _, msg, _ in bag.read_messages(topics=["/scan"]):
         try:
             tf = buffer.lookup_transform_core("map", msg.header.frame_id, msg.header.stamp)
@@ -54,14 +86,25 @@ def _echoes_in_map(bag):
             continue
         q = tf.transform.rotation
         pose = Pose2D(tf.transform.translation.x, tf.transform.translation.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
-        r = np.asarray(msg.ranges, dtype=float)
-        a = msg.angle_min + msg.angle_increment * np.arange(r.size)
-        ok = np.isfinite(r) & (r >= msg.range_min) & (r < msg.range_max)
-        echoes[msg.header.stamp.to_nsec()] = pose.apply(np.stack((r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])), -1))
-    return echoes
+        scans[msg.header.stamp.to_nsec()] = _ScanInMap(pose, msg)
+    return scans
 
 
-def evaluate(bag_path):
+#: Issue 17: a band >= 70 dynamic cell farther than this from every pedestrian's outline is false.
+FAR_FROM_MOVERS_M = 0.3
+
+
+def _near_structure(points, world, within_m):
+    """Whether each point lies within ``within_m`` of the world's segments or pole surfaces."""
+    from v2x_perception.sim.geometry import distance_to_boundaries
+
+    if world is None or not len(points):
+        return np.zeros(len(points), dtype=bool)
+    return distance_to_boundaries(points, world.segment_array(), world.pole_array()) <= within_m
+
+
+def evaluate(bag_path, world=None):
+    """Metrics of a demo bag; ``world`` (the scenario's static world) adds the on-structure count."""
     import rosbag
 
     truth, prob, dyn = {}, [], {}
@@ -74,19 +117,22 @@ def evaluate(bag_path):
                 prob.append(msg)
             else:
                 dyn[stamp] = msg
-        echoes = _echoes_in_map(bag)
-    scans = len(echoes)
+        scans_in_map = _scans_in_map(bag)
+    scans = len(scans_in_map)
     if not prob:
         raise RuntimeError("%s holds no /prob_grid: did the grid nodelet run?" % bag_path)
     gx = gy = None
     seen = {"walking": [0, 0], "standing": [0, 0]}
     visible_at = {}
     false_cells = []
+    dyn_cells = far_cells = on_structure = 0
+    in_view_cells = in_view_far_cells = 0
     for index, msg in enumerate(prob):
         gt = truth.get(msg.header.stamp.to_nsec())
-        pts = echoes.get(msg.header.stamp.to_nsec())
-        if gt is None or pts is None:
+        scan = scans_in_map.get(msg.header.stamp.to_nsec())
+        if gt is None or scan is None:
             continue
+        echoes = scan.echoes()
         if gx is None:
             gx, gy = _cell_centres(msg.info)
         total = _grid(msg)
@@ -96,7 +142,7 @@ def evaluate(bag_path):
             d2 = (gx - p.position.x) ** 2 + (gy - p.position.y) ** 2
             near = d2 <= (radius + 0.1) ** 2
             near_any |= d2 <= (radius + 0.5) ** 2
-            dist = np.hypot(pts[:, 0] - p.position.x, pts[:, 1] - p.position.y) if len(pts) else np.zeros(0)
+            dist = np.hypot(echoes[:, 0] - p.position.x, echoes[:, 1] - p.position.y) if len(echoes) else np.zeros(0)
             if not np.any(dist <= radius + 0.05):
                 continue  # no echo on it in this scan: occluded, not counted
             group = "walking" if p.moving else "standing"
@@ -105,7 +151,22 @@ def evaluate(bag_path):
             seen[group][0] += int(np.any(total[near] == 100))
         d = dyn.get(msg.header.stamp.to_nsec())
         if d is not None:
-            false_cells.append(int(np.count_nonzero((_grid(d) >= 70) & ~near_any)))
+            high = _grid(d) >= 70
+            false_cells.append(int(np.count_nonzero(high & ~near_any)))
+            ys, xs = np.nonzero(high)
+            cells_xy = np.stack((gx[ys, xs], gy[ys, xs]), -1)
+            clearance = np.full(len(cells_xy), np.inf)
+            for p in gt.pedestrians:
+                radius = max(p.radius, p.semi_axis_x, p.semi_axis_y)
+                clearance = np.minimum(clearance, np.hypot(cells_xy[:, 0] - p.position.x,
+                                                           cells_xy[:, 1] - p.position.y) - radius)
+            far = clearance > FAR_FROM_MOVERS_M
+            dyn_cells += len(cells_xy)
+            far_cells += int(np.count_nonzero(far))
+            on_structure += int(np.count_nonzero(_near_structure(cells_xy[far], world, d.info.resolution)))
+            in_view = scan.sees(cells_xy)
+            in_view_cells += int(np.count_nonzero(in_view))
+            in_view_far_cells += int(np.count_nonzero(in_view & far))
     metrics = {
         "scans": scans,
         "grids": len(prob),
@@ -115,6 +176,15 @@ def evaluate(bag_path):
         "pedestrian_observations": {k: v[1] for k, v in seen.items()},
         "false_dynamic_cells_per_grid_mean": float(np.mean(false_cells)) if false_cells else 0.0,
         "false_dynamic_cells_per_grid_max": int(np.max(false_cells)) if false_cells else 0,
+        "dynamic_cells_band70": dyn_cells,
+        "dynamic_cells_far_from_movers_fraction": far_cells / dyn_cells if dyn_cells else 0.0,
+        # False motion against what the scan sees now: of the band >= 70 dynamic cells its beams
+        # reach, those far from every pedestrian (the rest of the far cells are memory: out of the
+        # field of view or in a shadow, decaying).
+        "dynamic_cells_in_view": in_view_cells,
+        "false_motion_in_view_fraction": in_view_far_cells / in_view_cells if in_view_cells else 0.0,
+        # None without the scenario's world.
+        "dynamic_cells_far_from_movers_on_structure": on_structure if world is not None else None,
     }
     # Rendered: the grid with the most pedestrians visible (the scene in action), else the last.
     best = max(visible_at, key=visible_at.get) if visible_at else len(prob) - 1
@@ -159,8 +229,13 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("bag")
     parser.add_argument("out_prefix")
+    parser.add_argument("--scenario", help="scenario name or YAML path (counts false motion on its static world)")
     args = parser.parse_args(argv)
-    metrics, last, gt = evaluate(args.bag)
+    world = None
+    if args.scenario:
+        from v2x_perception.sim.scenario import load_scenario
+        world = load_scenario(args.scenario).world
+    metrics, last, gt = evaluate(args.bag, world)
     render(last, gt, args.out_prefix + "_grid.png",
            "Total occupancy P_O = P_O,s + P_O,d at t = %.1f s (Table 1 bands)" % last.header.stamp.to_sec())
     with open(args.out_prefix + "_metrics.json", "w") as f:
