@@ -14,6 +14,10 @@ namespace
 {
 //! Cell coordinates beyond this magnitude are no cell of any grid (and would overflow an int).
 constexpr double kMaxCellCoordinate = 1e9;
+//! Segmentation: the shallowest incidence at which a surface's consecutive echoes still belong
+//! together [rad], and the range noise margin (3 sigma of a SICK LMS1xx) [m].
+const double kSegmentIncidenceRad = 10.0 * M_PI / 180.0;
+constexpr double kSegmentNoiseM = 0.03;
 }  // namespace
 
 std::string ScanIntegratorParams::validate() const
@@ -65,16 +69,23 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
 
   grid.beginUpdate(scan.stamp_s);
   beams_.clear();
+  hits_.clear();
   if (!(std::abs(sx) < kMaxCellCoordinate && std::abs(sy) < kMaxCellCoordinate))
   {
     stats.ignored = scan.count;  // a sensor this far from the grid: nothing to integrate
     return stats;
   }
   beams_.reserve(scan.count);
+  reach_.assign(scan.count, 0.0f);
   // Beam directions by incremental rotation: one sin/cos per scan instead of per beam.
   const double a0 = pose.yaw + scan.angle_min;
   double c = std::cos(a0), s = std::sin(a0);
   const double dc = std::cos(scan.angle_increment), ds = std::sin(scan.angle_increment);
+  // Breakpoint distance per metre of range (Borges and Aldon 2004).
+  const double dtheta = std::abs(scan.angle_increment);
+  const double break_per_m = std::sin(dtheta) / std::sin(std::max(kSegmentIncidenceRad - dtheta, 1e-3));
+  size_t previous_beam = static_cast<size_t>(-2);
+  double previous_range = 0.0;
 
   // Pass 1: hits, so that no beam of this scan clears a cell holding an echo.
   for (size_t i = 0; i < scan.count; ++i)
@@ -110,10 +121,16 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
         continue;
       }
       const int cx = static_cast<int>(std::floor(ex)), cy = static_cast<int>(std::floor(ey));
-      if (g.contains({ cx, cy }))
-        grid.observeHit(g.linear(cx, cy));
-      else
+      const bool inside = g.contains({ cx, cy });
+      if (!inside)
         ++stats.hits_outside_grid;
+      const bool continues =
+          previous_beam + 1 == i && std::abs(r - previous_range) <= previous_range * break_per_m + kSegmentNoiseM;
+      const uint32_t segment = continues ? hits_.back().segment : static_cast<uint32_t>(hits_.size());
+      hits_.push_back({ inside ? g.linear(cx, cy) : kOutside, segment });
+      previous_beam = i;
+      previous_range = r;
+      reach_[i] = static_cast<float>(r * inv_res);
       ++stats.hits;
       beams_.push_back({ ex, ey, false });
     }
@@ -124,11 +141,70 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
         beams_.push_back({ sx + clear_range * c * inv_res, sy + clear_range * s * inv_res, true });
     }
   }
+  applyHits(grid);
   // Pass 2: free space along every beam (the hit cells are already taken for this update).
   for (const Beam& b : beams_)
     grid.observeFreeAlongRay(sx, sy, b.end_x, b.end_y, b.no_return);
+  if (params_.clear_between_beams)
+    clearBetweenBeams(scan, sx, sy, pose.yaw, grid);
   grid.endUpdate();
   return stats;
+}
+
+void ScanIntegrator::clearBetweenBeams(const LaserScanView& scan, double sx, double sy, double yaw,
+                                       DynamicOccupancyGrid& grid)
+{
+  const int w = grid.geometry().width;
+  const double a0 = yaw + scan.angle_min;
+  // (Copied: observeFree() may drop cells from the active list.)
+  between_.clear();
+  for (const uint32_t cell : grid.activeCells())
+  {
+    if (grid.observedInThisUpdate(cell))
+      continue;
+    const double dx = (cell % w) + 0.5 - sx, dy = (cell / w) + 0.5 - sy;
+    const double d = std::hypot(dx, dy);
+    double f = (std::atan2(dy, dx) - a0) / scan.angle_increment;
+    const double turn = 2.0 * M_PI / std::abs(scan.angle_increment);
+    f = std::fmod(f, turn);
+    if (f < 0.0)
+      f += turn;
+    const size_t i = static_cast<size_t>(f);
+    // Both beams on either side end at least a cell beyond it (echoes only: a no-return beam may
+    // have stopped at structure before it).
+    if (i + 1 < scan.count && reach_[i] > d + 1.0 && reach_[i + 1] > d + 1.0)
+      between_.push_back(cell);
+  }
+  for (const uint32_t cell : between_)
+    grid.observeFree(cell);
+}
+
+void ScanIntegrator::applyHits(DynamicOccupancyGrid& grid)
+{
+  const size_t n = hits_.size();
+  for (size_t first = 0; first < n;)
+  {
+    size_t end = first + 1;
+    while (end < n && hits_[end].segment == first)
+      ++end;
+    // Judged on the grid as it was before this scan's hits.
+    bool structure = false;
+    if (params_.structure_by_segment && end - first >= 3)
+    {
+      size_t inside = 0, motion = 0;
+      for (size_t k = first; k < end; ++k)
+        if (hits_[k].cell != kOutside)
+        {
+          ++inside;
+          motion += grid.hitIsMotion(hits_[k].cell) ? 1 : 0;
+        }
+      structure = 2 * motion < inside;
+    }
+    for (size_t k = first; k < end; ++k)
+      if (hits_[k].cell != kOutside)
+        grid.observeHit(hits_[k].cell, structure);
+    first = end;
+  }
 }
 
 }  // namespace v2x_perception

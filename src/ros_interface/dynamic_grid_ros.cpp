@@ -45,6 +45,8 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   sp.no_return_clear_range_m = pnh.param("no_return_clear_range_m", sp.no_return_clear_range_m);
   sp.max_hit_range_m = pnh.param("max_hit_range_m", sp.max_hit_range_m);
   sp.zero_range_is_no_return = pnh.param("zero_range_is_no_return", sp.zero_range_is_no_return);
+  sp.structure_by_segment = pnh.param("structure_by_segment", sp.structure_by_segment);
+  sp.clear_between_beams = pnh.param("clear_between_beams", sp.clear_between_beams);
 
   // Invalid parameters stop the nodelet here with the offending name (fail loudly, once).
   grid_ = std::make_unique<DynamicOccupancyGrid>(g, p);

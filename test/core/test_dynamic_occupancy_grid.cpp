@@ -299,3 +299,35 @@ TEST(DynamicOccupancyGrid, observeFreeAlongRayEqualsObserveFreePerCell)
     EXPECT_GT(a.dynamicProbability(g.linear(2, 1)), 0.5f);
   }
 }
+
+TEST(DynamicOccupancyGrid, structureTakenForMotionTurnsStaticFromItsStaticNeighbour)
+{
+  // Cell (3, 2) became dynamic before its neighbour (3, 1) was known as structure (the end of a
+  // kerb seen free through a gap); once (3, 1) is static, echoes in (3, 2) are static hits.
+  DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
+  const GridGeometry& g = grid.geometry();
+  const size_t end = g.linear(3, 2), kerb = g.linear(3, 1);
+  double t = 0.0;
+  for (int i = 0; i < 10; ++i, t += 0.04)
+  {
+    grid.beginUpdate(t);
+    grid.observeFree(end);
+    grid.observeFree(kerb);
+    grid.endUpdate();
+  }
+  hit(grid, end, t);
+  ASSERT_GT(grid.dynamicProbability(end), 0.5f);
+  for (int i = 0; i < 8; ++i)
+  {
+    grid.beginUpdate(t += 0.04);
+    grid.observeHit(kerb, /*on_structure=*/true);  // (ScanIntegrator: on a segment of structure)
+    grid.endUpdate();
+  }
+  ASSERT_TRUE(grid.staticOccupied(kerb));
+  EXPECT_EQ(grid.dynamicBands()[kerb], 0);
+  const float before = grid.staticProbability(end);
+  for (int i = 0; i < 50; ++i)
+    hit(grid, end, t += 0.04);  // 2 s: the dynamic evidence decays, nothing renews it
+  EXPECT_GT(grid.staticProbability(end), before + 0.3f) << "static hits, not slow ones";
+  EXPECT_LT(grid.dynamicBands()[end], 70) << "no longer motion";
+}

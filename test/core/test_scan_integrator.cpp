@@ -324,6 +324,126 @@ TEST(ScanIntegrator, aWallSeenThroughDropoutsStays)
   EXPECT_GE(worst_kept, static_cast<size_t>(0.99 * wall_size)) << worst_kept << " of " << wall_size;
 }
 
+TEST(ScanIntegrator, aDynamicCellBetweenTwoBeamsThatPassItIsCleared)
+{
+  // Cell C (centre 3.025, 0.025 m) is made dynamic by a single beam; then two beams at -1 and +1
+  // deg pass it on either side (5 cm off at 3 m) to echoes at 5 m without crossing it.
+  const double through_c = std::atan2(0.025, 3.025), one_deg = M_PI / 180.0;
+  for (const bool clear_between : { true, false })
+  {
+    ScanIntegratorParams params;
+    params.clear_between_beams = clear_between;
+    DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
+    ScanIntegrator integrator(params);
+    const size_t c = cellAt(grid, 3.025, 0.025);
+    double t = 0.0;
+    for (int k = 0; k < 10; ++k, t += 0.04)
+      integrator.integrate(scanOf({ 5.0f }, through_c, 0.01, t), Pose2D{ 0.0, 0.0, 0.0 }, grid);
+    integrator.integrate(scanOf({ 3.025f }, through_c, 0.01, t), Pose2D{ 0.0, 0.0, 0.0 }, grid);
+    ASSERT_EQ(grid.dynamicBands()[c], 100);
+    integrator.integrate(scanOf({ 5.0f, 5.0f }, -one_deg, 2.0 * one_deg, t + 0.04), Pose2D{ 0.0, 0.0, 0.0 }, grid);
+    if (clear_between)
+      EXPECT_LT(grid.dynamicBands()[c], 70);
+    else
+      EXPECT_EQ(grid.dynamicBands()[c], 100);
+    // Echoes in front of it (an object between the beams' ends and C) clear nothing.
+    integrator.integrate(scanOf({ 3.025f }, through_c, 0.01, t + 0.08), Pose2D{ 0.0, 0.0, 0.0 }, grid);
+    integrator.integrate(scanOf({ 2.0f, 2.0f }, -one_deg, 2.0 * one_deg, t + 0.12), Pose2D{ 0.0, 0.0, 0.0 }, grid);
+    EXPECT_GE(grid.dynamicBands()[c], 70) << clear_between;
+  }
+}
+
+namespace
+{
+struct KerbRun
+{
+  size_t kerb_dynamic = 0;    // cell-scans of band >= 70 dynamic within 0.1 m of the kerb
+  size_t walker_scans = 0;    // scans with the walker in view
+  size_t walker_detected = 0;  // ... with a band >= 70 dynamic cell within its radius + 0.1 m
+};
+
+// Issue 17, false motion while driving: a kerb along y = -2 m (a cell boundary) from x = 0.5 m
+// on, lowered before it (a crossing), a house front at y = -4 m and one at +4 m. The sensor drives
+// at speed_mps along y = 0 and turns towards the kerb at turn_rate (rad/s); range noise 12 mm
+// (seeded). Beams through the crossing see the cells just behind the kerb's end free, the kerb's
+// echoes fall on both sides of the boundary. A pedestrian steps out at x = 4.5 m, y = -1 m after
+// 0.4 s and walks towards the sensor at 1.2 m/s.
+KerbRun driveAlongAKerb(bool structure_by_segment, double speed_mps, double turn_rate, double duration_s)
+{
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.012);
+  ScanIntegratorParams params;
+  params.structure_by_segment = structure_by_segment;
+  DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
+  ScanIntegrator integrator(params);
+  const int n = 541;
+  const double inc = 1.5 * M_PI / (n - 1);
+  std::vector<float> ranges(n);
+  KerbRun run;
+  for (int k = 0; 0.04 * k < duration_s; ++k)
+  {
+    const double t = 0.04 * k;
+    const Pose2D pose{ -4.5 + speed_mps * t, 0.0, -turn_rate * t };
+    const bool walker = k >= 10;
+    const double wx = 4.5 - 1.2 * std::max(0.0, t - 0.4), wy = walker ? -1.0 : 100.0;
+    for (int i = 0; i < n; ++i)
+    {
+      const double a = pose.yaw - 0.75 * M_PI + i * inc, dx = std::cos(a), dy = std::sin(a);
+      double r = kInf;
+      if (dy < -1e-9)
+      {
+        const double tk = (-2.0 - pose.y) / dy, xk = pose.x + tk * dx;
+        r = xk >= 0.5 ? tk : (-4.0 - pose.y) / dy;
+      }
+      else if (dy > 1e-9)
+        r = (4.0 - pose.y) / dy;
+      const double px = wx - pose.x, py = wy - pose.y, b = px * dx + py * dy;
+      const double disc = b * b - (px * px + py * py - 0.0625);
+      if (disc >= 0.0 && b - std::sqrt(disc) > 0.0)
+        r = std::min(r, b - std::sqrt(disc));
+      ranges[i] = r < 20.0 ? static_cast<float>(r + noise(rng)) : kInf;
+    }
+    integrator.integrate(scanOf(ranges, -0.75 * M_PI, inc, 1.0 + t), pose, grid);
+    const GridGeometry& g = grid.geometry();
+    for (int cx = 0; cx < g.width; ++cx)
+      for (int cy = 0; cy < g.height; ++cy)
+      {
+        const double x = g.centreX(cx), y = g.centreY(cy);
+        const size_t c = g.linear(cx, cy);
+        if (grid.dynamicBands()[c] < 70)
+          continue;
+        if (x >= 0.45 && std::abs(y + 2.0) <= 0.1)
+          ++run.kerb_dynamic;
+      }
+    if (walker && k >= 12 && wx > pose.x + 0.5)
+    {
+      ++run.walker_scans;
+      bool seen = false;
+      for (double x = wx - 0.35; x <= wx + 0.35 && !seen; x += 0.05)
+        for (double y = wy - 0.35; y <= wy + 0.35 && !seen; y += 0.05)
+          seen = std::hypot(x - wx, y - wy) <= 0.35 && grid.dynamicBands()[cellAt(grid, x, y)] >= 70;
+      run.walker_detected += seen;
+    }
+  }
+  return run;
+}
+}  // namespace
+
+TEST(ScanIntegrator, aKerbSeenWhileDrivingStaysOutOfTheDynamicLayer)
+{
+  // 3 m/s, turning at 0.1 rad/s, 3 s (the echo noise is seeded: the same figures every run).
+  const KerbRun before = driveAlongAKerb(false, 3.0, 0.1, 3.0), now = driveAlongAKerb(true, 3.0, 0.1, 3.0);
+  std::printf("kerb on a cell boundary, driving and turning: dynamic kerb cell-scans %zu (cell by cell), "
+              "%zu (by segment); walker detected in %zu / %zu and %zu / %zu scans\n",
+              before.kerb_dynamic, now.kerb_dynamic, before.walker_detected, before.walker_scans,
+              now.walker_detected, now.walker_scans);
+  EXPECT_GT(before.kerb_dynamic, 0u) << "the scene no longer shows the failure it is for";
+  EXPECT_EQ(now.kerb_dynamic, 0u);
+  ASSERT_GT(now.walker_scans, 40u);
+  EXPECT_GE(now.walker_detected, before.walker_detected);
+  EXPECT_GE(now.walker_detected, static_cast<size_t>(0.99 * now.walker_scans));
+}
+
 namespace
 {
 // The integration as it was written before the fast path: traverseRay() and one observeFree() per
@@ -406,6 +526,8 @@ TEST(ScanIntegrator, fastPathGivesTheReferenceGridBitForBit)
   std::uniform_real_distribution<double> u(0.0, 1.0);
   ScanIntegratorParams params;
   params.no_return_clear_range_m = 6.0;
+  params.structure_by_segment = false;  // the traversal is compared here; these rules have their own tests
+  params.clear_between_beams = false;
   DynamicOccupancyGrid fast(geometry(), DynamicGridParams()), ref(geometry(), DynamicGridParams());
   ScanIntegrator integrator(params);
   const int n = 361;

@@ -39,7 +39,8 @@ struct DynamicGridParams
   double dynamic_decay_time_s = 2.0;
   //! A hit next to static structure (a cell within this many cells with P_s > 0.5) is not
   //! evidence of motion: range noise makes echoes of a wall flicker between neighbouring cells.
-  //! 0 disables the check.
+  //! This holds for cells already dynamic too, so structure once taken for motion (the end of a
+  //! kerb seen free through a gap) turns static from its static neighbours inwards. 0 disables it.
   int static_neighbourhood_cells = 1;
   //! A dynamic cell keeps accepting dynamic evidence while p_d is above this, even once the
   //! static layer has slowly risen past static_free_threshold (standing pedestrians) [p].
@@ -90,9 +91,16 @@ public:
   /*!
    * Evidence that a beam ended in this cell (a hit). Within one update only the first
    * observation of a cell counts, so report all hits before the free cells: a hit is not undone
-   * by a neighbouring beam that grazes the same cell.
+   * by a neighbouring beam that grazes the same cell. With on_structure the echo belongs to static
+   * structure whatever the cell's history (ScanIntegrator: the echo lies on a contiguous piece of
+   * the scan that is mostly structure), so it is a static hit.
    */
-  inline void observeHit(size_t cell);
+  inline void observeHit(size_t cell, bool on_structure = false);
+  /*!
+   * Whether observeHit() would take an echo in this cell as motion: the cell is dynamic already,
+   * or was seen free, and no static structure lies within static_neighbourhood_cells.
+   */
+  inline bool hitIsMotion(size_t cell) const;
   /*! Evidence that a beam passed through this cell (free). */
   inline void observeFree(size_t cell);
   /*!
@@ -103,6 +111,10 @@ public:
    * moment of the update), as a no-return beam does.
    */
   void observeFreeAlongRay(double x0, double y0, double x1, double y1, bool stop_at_static_structure);
+  /*! The cells with dynamic evidence (p_d > 0), in no particular order. */
+  const std::vector<uint32_t>& activeCells() const { return active_; }
+  /*! The cell has been observed (hit or free) in the current update. */
+  bool observedInThisUpdate(size_t cell) const { return cells_[cell].touched_in == update_id_; }
   /*! Applies decay to the dynamic cells not observed in this update and refreshes the exports. */
   void endUpdate();
 
@@ -233,15 +245,22 @@ inline void DynamicOccupancyGrid::decayTo(CellState& c, size_t cell)
   }
 }
 
-inline void DynamicOccupancyGrid::observeHit(size_t cell)
+inline bool DynamicOccupancyGrid::hitIsMotion(size_t cell) const
+{
+  const CellState& c = cells_[cell];
+  // (Rare: only a dynamic cell or one seen free pays for the neighbourhood test.)
+  const bool candidate = c.dynamic_prob >= params_.dynamic_keep_threshold ||
+                         (c.observed && c.static_logodds < l_free_threshold_);
+  return candidate && !nearStaticStructure(cell);
+}
+
+inline void DynamicOccupancyGrid::observeHit(size_t cell, bool on_structure)
 {
   if (!markTouched(cell))
     return;
   CellState& c = cells_[cell];
   decayTo(c, cell);
-  const bool seen_free_before =
-      c.observed && c.static_logodds < l_free_threshold_ && !nearStaticStructure(cell);
-  if (c.dynamic_prob >= params_.dynamic_keep_threshold || seen_free_before)
+  if (!on_structure && hitIsMotion(cell))
   {
     if (c.dynamic_prob == 0.0f)
       dynamic_stamp_s_[cell] = stamp_s_;

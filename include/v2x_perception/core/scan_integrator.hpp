@@ -52,6 +52,18 @@ struct ScanIntegratorParams
   //! drivers): 0 is then a no-return beam and clears; otherwise it is below range_min and ignored.
   //! (Drivers that send range_max + 1 need nothing: >= range_max is no return already.)
   bool zero_range_is_no_return = false;
+  //! Echoes are grouped into segments (consecutive beams whose ranges differ by less than the
+  //! adaptive breakpoint distance of Borges and Aldon, a surface seen at down to 10 deg plus 3
+  //! sigma of range noise); an echo on a segment of at least 3 echoes of which most fall on
+  //! structure is a static hit even in a cell seen free before. This keeps a wall or kerb whose
+  //! echoes fall on a cell boundary, or whose end was seen free through a gap, out of the
+  //! dynamic layer while driving; a pedestrian is a segment of its own. false: every echo is
+  //! judged by its cell alone.
+  bool structure_by_segment = true;
+  //! A dynamic cell that no beam crossed, lying between two neighbouring beams whose echoes both
+  //! lie beyond it, is seen free: at range the beams pass more than a cell apart and would leave the
+  //! cells a walker left in stripes between them.
+  bool clear_between_beams = true;
 
   std::string validate() const;
 };
@@ -89,8 +101,19 @@ private:
     double end_x, end_y;  // continuous grid coordinates of the beam's end
     bool no_return;
   };
+  struct Hit
+  {
+    size_t cell;       // linear cell index, or kOutside
+    uint32_t segment;  // index of its segment's first hit in hits_
+  };
+  static constexpr size_t kOutside = static_cast<size_t>(-1);
+  void applyHits(DynamicOccupancyGrid& grid);
+  void clearBetweenBeams(const LaserScanView& scan, double sx, double sy, double yaw, DynamicOccupancyGrid& grid);
   ScanIntegratorParams params_;
   std::vector<Beam> beams_;
+  std::vector<Hit> hits_;
+  std::vector<uint32_t> between_;
+  std::vector<float> reach_;  // per beam: range of its echo [cells] (0: no echo)
 };
 
 }  // namespace v2x_perception
