@@ -23,11 +23,10 @@ static_slow_hit_probability: 0.505 # hit on a known-free cell: slow long-term le
 static_min_probability: 0.03       # clamp; must be < 0.1 so free cells reach the free band
 static_max_probability: 0.97       # clamp; must be >= 0.75 so walls reach band 100
 static_free_threshold: 0.12        # a hit is dynamic only where the static layer is below this (seen free)
-static_neighbourhood_cells: 1      # ... and no cell within this many cells has P_s > 0.5 (wall flicker; also for
-                                   # cells already dynamic); 0 = off
-structure_by_segment: true         # an echo on a scan segment (>= 3 consecutive echoes, adaptive breakpoint) that is
-                                   # mostly not motion is a static hit (kerbs and walls while driving); false = per cell
-clear_between_beams: true          # a dynamic cell no beam crossed, between two cells seen free in the scan, is seen free
+static_neighbourhood_cells: 1      # ... and no cell within this many cells has P_s > 0.5 (wall flicker); 0 = off
+structure_by_segment: true         # an echo on a scan segment (>= 3 consecutive echoes and 1 m; adaptive breakpoint or
+                                   # collinear) that is mostly not motion is a static hit (kerbs, walls while driving)
+clear_between_beams: true          # a dynamic cell no beam crossed, between two beams whose echoes lie beyond it, is seen free
 dropout_hold_s: 0.5                # s; a no-return beam stops at static structure only if it had an echo this recently
                                    # (near it): older, the object that stood there has gone; 0 = always stop
 # Dynamic layer

@@ -18,7 +18,28 @@ constexpr double kMaxCellCoordinate = 1e9;
 //! together [rad], and the range noise margin (3 sigma of a SICK LMS1xx) [m].
 const double kSegmentIncidenceRad = 10.0 * M_PI / 180.0;
 constexpr double kSegmentNoiseM = 0.03;
+//! Collinear echoes farther apart than this are not taken for one surface [m].
+constexpr double kSegmentMaxGapM = 1.5;
+//! Shorter segments are judged echo by echo: a pedestrian (who may have stood in the static
+//! layer and is walking out of it) is never outvoted by its own old cells [m].
+constexpr double kStructureMinLengthM = 1.0;
 }  // namespace
+
+bool ScanIntegrator::collinear(const Hit& a, const Hit& b, double px, double py, double inv_res)
+{
+  // b lies between a and p, within the noise margin of the line through them (grid cells), and
+  // the two steps differ by at most 2x (a straight surface; not an object's outline in front of
+  // a far wall, which lies on a line nearly along the beams).
+  const double ux = px - a.x, uy = py - a.y, vx = b.x - a.x, vy = b.y - a.y;
+  const double wx = px - b.x, wy = py - b.y;
+  const double length2 = ux * ux + uy * uy, along = ux * vx + uy * vy;
+  const double step1 = vx * vx + vy * vy, step2 = wx * wx + wy * wy;
+  const double gap = kSegmentMaxGapM * inv_res, noise = kSegmentNoiseM * inv_res;
+  if (!(along > 0.0 && along < length2) || length2 > 4.0 * gap * gap || step2 > 4.0 * step1 || step1 > 4.0 * step2)
+    return false;
+  const double cross = ux * vy - uy * vx;
+  return cross * cross <= noise * noise * length2;
+}
 
 std::string ScanIntegratorParams::validate() const
 {
@@ -84,7 +105,6 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
   // Breakpoint distance per metre of range (Borges and Aldon 2004).
   const double dtheta = std::abs(scan.angle_increment);
   const double break_per_m = std::sin(dtheta) / std::sin(std::max(kSegmentIncidenceRad - dtheta, 1e-3));
-  size_t previous_beam = static_cast<size_t>(-2);
   double previous_range = 0.0;
 
   // Pass 1: hits, so that no beam of this scan clears a cell holding an echo.
@@ -124,11 +144,23 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
       const bool inside = g.contains({ cx, cy });
       if (!inside)
         ++stats.hits_outside_grid;
-      const bool continues =
-          previous_beam + 1 == i && std::abs(r - previous_range) <= previous_range * break_per_m + kSegmentNoiseM;
-      const uint32_t segment = continues ? hits_.back().segment : static_cast<uint32_t>(hits_.size());
-      hits_.push_back({ inside ? g.linear(cx, cy) : kOutside, segment });
-      previous_beam = i;
+      const size_t n = hits_.size();
+      bool continues = false;
+      if (n >= 1 && hits_[n - 1].beam + 1 == i)
+      {
+        continues = std::abs(r - previous_range) <= previous_range * break_per_m + kSegmentNoiseM;
+        if (!continues && n >= 2 && hits_[n - 2].beam + 2 == i && collinear(hits_[n - 2], hits_[n - 1], ex, ey, inv_res))
+        {
+          // A surface at grazing incidence: its echoes lie farther apart than the breakpoint
+          // distance, but on a line. The middle echo, alone so far, joins the first one's segment.
+          if (hits_[n - 1].segment == n - 1)
+            hits_[n - 1].segment = hits_[n - 2].segment;
+          continues = true;
+        }
+      }
+      const uint32_t segment = continues ? hits_.back().segment : static_cast<uint32_t>(n);
+      hits_.push_back({ inside ? g.linear(cx, cy) : kOutside, segment, static_cast<uint32_t>(i),
+                        static_cast<float>(ex), static_cast<float>(ey) });
       previous_range = r;
       reach_[i] = static_cast<float>(r * inv_res);
       ++stats.hits;
@@ -141,6 +173,7 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
         beams_.push_back({ sx + clear_range * c * inv_res, sy + clear_range * s * inv_res, true });
     }
   }
+  min_length2_cells_ = kStructureMinLengthM * kStructureMinLengthM * inv_res * inv_res;
   applyHits(grid);
   // Pass 2: free space along every beam (the hit cells are already taken for this update).
   for (const Beam& b : beams_)
@@ -189,7 +222,8 @@ void ScanIntegrator::applyHits(DynamicOccupancyGrid& grid)
       ++end;
     // Judged on the grid as it was before this scan's hits.
     bool structure = false;
-    if (params_.structure_by_segment && end - first >= 3)
+    const double dx = hits_[end - 1].x - hits_[first].x, dy = hits_[end - 1].y - hits_[first].y;
+    if (params_.structure_by_segment && end - first >= 3 && dx * dx + dy * dy >= min_length2_cells_)
     {
       size_t inside = 0, motion = 0;
       for (size_t k = first; k < end; ++k)

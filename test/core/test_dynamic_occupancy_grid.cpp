@@ -300,34 +300,24 @@ TEST(DynamicOccupancyGrid, observeFreeAlongRayEqualsObserveFreePerCell)
   }
 }
 
-TEST(DynamicOccupancyGrid, structureTakenForMotionTurnsStaticFromItsStaticNeighbour)
+TEST(DynamicOccupancyGrid, echoesOnStructureAreStaticHitsEvenInADynamicCell)
 {
-  // Cell (3, 2) became dynamic before its neighbour (3, 1) was known as structure (the end of a
-  // kerb seen free through a gap); once (3, 1) is static, echoes in (3, 2) are static hits.
+  // Cell (3, 2) became dynamic (the end of a kerb seen free through a gap); echoes that the scan
+  // integrator finds on a segment of structure are static hits there, and the motion decays.
   DynamicOccupancyGrid grid(smallGeometry(), DynamicGridParams());
-  const GridGeometry& g = grid.geometry();
-  const size_t end = g.linear(3, 2), kerb = g.linear(3, 1);
+  const size_t end = grid.geometry().linear(3, 2);
   double t = 0.0;
   for (int i = 0; i < 10; ++i, t += 0.04)
-  {
-    grid.beginUpdate(t);
-    grid.observeFree(end);
-    grid.observeFree(kerb);
-    grid.endUpdate();
-  }
+    freeCell(grid, end, t);
   hit(grid, end, t);
   ASSERT_GT(grid.dynamicProbability(end), 0.5f);
-  for (int i = 0; i < 8; ++i)
+  EXPECT_TRUE(grid.hitIsMotion(end));
+  for (int i = 0; i < 50; ++i)  // 2 s
   {
     grid.beginUpdate(t += 0.04);
-    grid.observeHit(kerb, /*on_structure=*/true);  // (ScanIntegrator: on a segment of structure)
+    grid.observeHit(end, /*on_structure=*/true);
     grid.endUpdate();
   }
-  ASSERT_TRUE(grid.staticOccupied(kerb));
-  EXPECT_EQ(grid.dynamicBands()[kerb], 0);
-  const float before = grid.staticProbability(end);
-  for (int i = 0; i < 50; ++i)
-    hit(grid, end, t += 0.04);  // 2 s: the dynamic evidence decays, nothing renews it
-  EXPECT_GT(grid.staticProbability(end), before + 0.3f) << "static hits, not slow ones";
-  EXPECT_LT(grid.dynamicBands()[end], 70) << "no longer motion";
+  EXPECT_TRUE(grid.staticOccupied(end));
+  EXPECT_LT(grid.dynamicBands()[end], 70);
 }

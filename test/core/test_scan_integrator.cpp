@@ -368,7 +368,8 @@ struct KerbRun
 // (seeded). Beams through the crossing see the cells just behind the kerb's end free, the kerb's
 // echoes fall on both sides of the boundary. A pedestrian steps out at x = 4.5 m, y = -1 m after
 // 0.4 s and walks towards the sensor at 1.2 m/s.
-KerbRun driveAlongAKerb(bool structure_by_segment, double speed_mps, double turn_rate, double duration_s)
+KerbRun driveAlongAKerb(bool structure_by_segment, double speed_mps, double turn_rate, double duration_s,
+                        double kerb_y = -2.0, double walker_y = -1.0)
 {
   std::mt19937 rng(11);
   std::normal_distribution<double> noise(0.0, 0.012);
@@ -385,14 +386,14 @@ KerbRun driveAlongAKerb(bool structure_by_segment, double speed_mps, double turn
     const double t = 0.04 * k;
     const Pose2D pose{ -4.5 + speed_mps * t, 0.0, -turn_rate * t };
     const bool walker = k >= 10;
-    const double wx = 4.5 - 1.2 * std::max(0.0, t - 0.4), wy = walker ? -1.0 : 100.0;
+    const double wx = 4.5 - 1.2 * std::max(0.0, t - 0.4), wy = walker ? walker_y : 100.0;
     for (int i = 0; i < n; ++i)
     {
       const double a = pose.yaw - 0.75 * M_PI + i * inc, dx = std::cos(a), dy = std::sin(a);
       double r = kInf;
       if (dy < -1e-9)
       {
-        const double tk = (-2.0 - pose.y) / dy, xk = pose.x + tk * dx;
+        const double tk = (kerb_y - pose.y) / dy, xk = pose.x + tk * dx;
         r = xk >= 0.5 ? tk : (-4.0 - pose.y) / dy;
       }
       else if (dy > 1e-9)
@@ -412,7 +413,7 @@ KerbRun driveAlongAKerb(bool structure_by_segment, double speed_mps, double turn
         const size_t c = g.linear(cx, cy);
         if (grid.dynamicBands()[c] < 70)
           continue;
-        if (x >= 0.45 && std::abs(y + 2.0) <= 0.1)
+        if (x >= 0.45 && std::abs(y - kerb_y) <= 0.1)
           ++run.kerb_dynamic;
       }
     if (walker && k >= 12 && wx > pose.x + 0.5)
@@ -431,17 +432,27 @@ KerbRun driveAlongAKerb(bool structure_by_segment, double speed_mps, double turn
 
 TEST(ScanIntegrator, aKerbSeenWhileDrivingStaysOutOfTheDynamicLayer)
 {
-  // 3 m/s, turning at 0.1 rad/s, 3 s (the echo noise is seeded: the same figures every run).
-  const KerbRun before = driveAlongAKerb(false, 3.0, 0.1, 3.0), now = driveAlongAKerb(true, 3.0, 0.1, 3.0);
-  std::printf("kerb on a cell boundary, driving and turning: dynamic kerb cell-scans %zu (cell by cell), "
-              "%zu (by segment); walker detected in %zu / %zu and %zu / %zu scans\n",
-              before.kerb_dynamic, now.kerb_dynamic, before.walker_detected, before.walker_scans,
-              now.walker_detected, now.walker_scans);
-  EXPECT_GT(before.kerb_dynamic, 0u) << "the scene no longer shows the failure it is for";
-  EXPECT_EQ(now.kerb_dynamic, 0u);
-  ASSERT_GT(now.walker_scans, 40u);
-  EXPECT_GE(now.walker_detected, before.walker_detected);
-  EXPECT_GE(now.walker_detected, static_cast<size_t>(0.99 * now.walker_scans));
+  // 3 m/s for 3 s (the echo noise is seeded: the same figures every run): turning at 0.1 rad/s
+  // with the kerb 2 m to the side and the walker in front of it; straight on with the kerb 0.5 m
+  // to the side (seen at 6-20 deg) and the walker on the other side.
+  struct Case
+  {
+    double turn_rate, kerb_y, walker_y;
+  };
+  for (const Case& k : { Case{ 0.1, -2.0, -1.0 }, Case{ 0.0, -0.5, 1.0 } })
+  {
+    const KerbRun before = driveAlongAKerb(false, 3.0, k.turn_rate, 3.0, k.kerb_y, k.walker_y);
+    const KerbRun now = driveAlongAKerb(true, 3.0, k.turn_rate, 3.0, k.kerb_y, k.walker_y);
+    std::printf("kerb on a cell boundary %.1f m to the side, 3 m/s, turning at %.1f rad/s: dynamic kerb cell-scans "
+                "%zu (cell by cell), %zu (by segment); walker detected in %zu / %zu and %zu / %zu scans\n",
+                -k.kerb_y, k.turn_rate, before.kerb_dynamic, now.kerb_dynamic, before.walker_detected,
+                before.walker_scans, now.walker_detected, now.walker_scans);
+    EXPECT_GT(before.kerb_dynamic, 0u) << "the scene no longer shows the failure it is for";
+    EXPECT_EQ(now.kerb_dynamic, 0u);
+    ASSERT_GT(now.walker_scans, 40u);
+    EXPECT_GE(now.walker_detected, before.walker_detected);
+    EXPECT_GE(now.walker_detected, static_cast<size_t>(0.99 * now.walker_scans));
+  }
 }
 
 namespace

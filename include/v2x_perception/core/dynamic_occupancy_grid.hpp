@@ -39,8 +39,7 @@ struct DynamicGridParams
   double dynamic_decay_time_s = 2.0;
   //! A hit next to static structure (a cell within this many cells with P_s > 0.5) is not
   //! evidence of motion: range noise makes echoes of a wall flicker between neighbouring cells.
-  //! This holds for cells already dynamic too, so structure once taken for motion (the end of a
-  //! kerb seen free through a gap) turns static from its static neighbours inwards. 0 disables it.
+  //! 0 disables the check.
   int static_neighbourhood_cells = 1;
   //! A dynamic cell keeps accepting dynamic evidence while p_d is above this, even once the
   //! static layer has slowly risen past static_free_threshold (standing pedestrians) [p].
@@ -97,8 +96,9 @@ public:
    */
   inline void observeHit(size_t cell, bool on_structure = false);
   /*!
-   * Whether observeHit() would take an echo in this cell as motion: the cell is dynamic already,
-   * or was seen free, and no static structure lies within static_neighbourhood_cells.
+   * Whether observeHit() would take an echo in this cell as motion: the cell is dynamic already
+   * (p_d >= dynamic_keep_threshold: an object leaving the static layer stays dynamic next to its
+   * old cells), or was seen free and no static structure lies within static_neighbourhood_cells.
    */
   inline bool hitIsMotion(size_t cell) const;
   /*! Evidence that a beam passed through this cell (free). */
@@ -248,10 +248,8 @@ inline void DynamicOccupancyGrid::decayTo(CellState& c, size_t cell)
 inline bool DynamicOccupancyGrid::hitIsMotion(size_t cell) const
 {
   const CellState& c = cells_[cell];
-  // (Rare: only a dynamic cell or one seen free pays for the neighbourhood test.)
-  const bool candidate = c.dynamic_prob >= params_.dynamic_keep_threshold ||
-                         (c.observed && c.static_logodds < l_free_threshold_);
-  return candidate && !nearStaticStructure(cell);
+  return c.dynamic_prob >= params_.dynamic_keep_threshold ||
+         (c.observed && c.static_logodds < l_free_threshold_ && !nearStaticStructure(cell));
 }
 
 inline void DynamicOccupancyGrid::observeHit(size_t cell, bool on_structure)

@@ -54,11 +54,12 @@ struct ScanIntegratorParams
   bool zero_range_is_no_return = false;
   //! Echoes are grouped into segments (consecutive beams whose ranges differ by less than the
   //! adaptive breakpoint distance of Borges and Aldon, a surface seen at down to 10 deg plus 3
-  //! sigma of range noise); an echo on a segment of at least 3 echoes of which most fall on
-  //! structure is a static hit even in a cell seen free before. This keeps a wall or kerb whose
-  //! echoes fall on a cell boundary, or whose end was seen free through a gap, out of the
-  //! dynamic layer while driving; a pedestrian is a segment of its own. false: every echo is
-  //! judged by its cell alone.
+  //! sigma of range noise, or three consecutive echoes on a line within 3 cm and 1.5 m apart at
+  //! most: a surface seen at grazing incidence); an echo on a segment of at least 3 echoes and
+  //! 1 m of which most are not motion is a static hit even in a cell seen free or dynamic before.
+  //! This keeps a wall or kerb whose echoes fall on a cell boundary, or whose end was seen free
+  //! through a gap, out of the dynamic layer while driving; a pedestrian is a segment of its own
+  //! and shorter than 1 m. false: every echo is judged by its cell alone.
   bool structure_by_segment = true;
   //! A dynamic cell that no beam crossed, lying between two neighbouring beams whose echoes both
   //! lie beyond it, is seen free: at range the beams pass more than a cell apart and would leave the
@@ -105,7 +106,10 @@ private:
   {
     size_t cell;       // linear cell index, or kOutside
     uint32_t segment;  // index of its segment's first hit in hits_
+    uint32_t beam;     // index of its beam in the scan
+    float x, y;        // echo point, continuous grid coordinates [cells]
   };
+  static bool collinear(const Hit& a, const Hit& b, double px, double py, double inv_res);
   static constexpr size_t kOutside = static_cast<size_t>(-1);
   void applyHits(DynamicOccupancyGrid& grid);
   void clearBetweenBeams(const LaserScanView& scan, double sx, double sy, double yaw, DynamicOccupancyGrid& grid);
@@ -113,6 +117,7 @@ private:
   std::vector<Beam> beams_;
   std::vector<Hit> hits_;
   std::vector<uint32_t> between_;
+  double min_length2_cells_ = 0.0;  // squared minimum structure segment length [cells^2]
   std::vector<float> reach_;  // per beam: range of its echo [cells] (0: no echo)
 };
 
