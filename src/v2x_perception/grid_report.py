@@ -121,7 +121,7 @@ def evaluate(bag_path, world=None):
     scans = len(scans_in_map)
     if not prob:
         raise RuntimeError("%s holds no /prob_grid: did the grid nodelet run?" % bag_path)
-    gx = gy = None
+    gx = gy = geometry = None
     seen = {"walking": [0, 0], "standing": [0, 0]}
     visible_at = {}
     false_cells = []
@@ -133,7 +133,9 @@ def evaluate(bag_path, world=None):
         if gt is None or scan is None:
             continue
         echoes = scan.echoes()
-        if gx is None:
+        key = (msg.info.origin.position.x, msg.info.origin.position.y, msg.info.width, msg.info.height)
+        if key != geometry:  # the first grid, or a rolling window that moved
+            geometry = key
             gx, gy = _cell_centres(msg.info)
         total = _grid(msg)
         near_any = np.zeros(total.shape, dtype=bool)
