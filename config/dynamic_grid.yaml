@@ -24,8 +24,8 @@ static_min_probability: 0.03       # clamp; must be < 0.1 so free cells reach th
 static_max_probability: 0.97       # clamp; must be >= 0.75 so walls reach band 100
 static_free_threshold: 0.12        # a hit is dynamic only where the static layer is below this (seen free)
 static_neighbourhood_cells: 1      # ... and no cell within this many cells has P_s > 0.5 (wall flicker); 0 = off
-structure_by_segment: true         # an echo on a scan segment (>= 3 consecutive echoes and 1 m; adaptive breakpoint or
-                                   # collinear) that is mostly not motion is a static hit (kerbs, walls while driving)
+structure_by_segment: true         # echoes judged with their scan segment (>= 3 consecutive echoes): >= 1 m and mostly not
+                                   # motion -> static hits (kerbs, walls while driving); shorter, mostly motion -> dynamic
 clear_between_beams: true          # a dynamic cell no beam crossed, between two beams whose echoes lie beyond it, is seen free
 dropout_hold_s: 0.5                # s; a no-return beam stops at static structure only if it had an echo this recently
                                    # (near it): older, the object that stood there has gone; 0 = always stop

@@ -221,9 +221,9 @@ void ScanIntegrator::applyHits(DynamicOccupancyGrid& grid)
     while (end < n && hits_[end].segment == first)
       ++end;
     // Judged on the grid as it was before this scan's hits.
-    bool structure = false;
-    const double dx = hits_[end - 1].x - hits_[first].x, dy = hits_[end - 1].y - hits_[first].y;
-    if (params_.structure_by_segment && end - first >= 3 && dx * dx + dy * dy >= min_length2_cells_)
+    using Context = DynamicOccupancyGrid::EchoContext;
+    Context context = Context::kCellOnly;
+    if (params_.structure_by_segment && end - first >= 3)
     {
       size_t inside = 0, motion = 0;
       for (size_t k = first; k < end; ++k)
@@ -232,11 +232,15 @@ void ScanIntegrator::applyHits(DynamicOccupancyGrid& grid)
           ++inside;
           motion += grid.hitIsMotion(hits_[k].cell) ? 1 : 0;
         }
-      structure = 2 * motion < inside;
+      const double dx = hits_[end - 1].x - hits_[first].x, dy = hits_[end - 1].y - hits_[first].y;
+      if (dx * dx + dy * dy >= min_length2_cells_)
+        context = 2 * motion < inside ? Context::kOnStructure : Context::kCellOnly;
+      else if (motion >= 2 && 2 * motion >= inside)
+        context = Context::kOnMover;  // an object that moves: all of it (also where it stood)
     }
     for (size_t k = first; k < end; ++k)
       if (hits_[k].cell != kOutside)
-        grid.observeHit(hits_[k].cell, structure);
+        grid.observeHit(hits_[k].cell, context);
     first = end;
   }
 }

@@ -50,18 +50,22 @@ class _ScanInMap:
         return self.pose.apply(np.stack((r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])), -1))
 
     def sees(self, points, tolerance_m=0.05):
-        """Whether the beam nearest in bearing to each map point reaches it (ends at it or beyond;
-        no return counts as reaching ``range_max``): the scan observes the point now."""
+        """Whether the two beams on either side of each map point's bearing both reach it (end at
+        it or beyond; no return counts as reaching ``range_max``): the scan observes the point now,
+        not a shadow's edge that one of them passes."""
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         dx, dy = points[:, 0] - self.pose.x_m, points[:, 1] - self.pose.y_m
         bearing = np.arctan2(dy, dx) - self.pose.yaw_rad
         bearing = (bearing + np.pi) % (2.0 * np.pi) - np.pi
         m = self.msg
-        index = np.rint((bearing - m.angle_min) / m.angle_increment).astype(int)
-        inside = (index >= 0) & (index < self.ranges.size)
-        r = self.ranges[np.clip(index, 0, self.ranges.size - 1)]
-        r = np.where(np.isposinf(r) | (r >= m.range_max), m.range_max, r)
-        return inside & np.isfinite(r) & (r >= np.hypot(dx, dy) - tolerance_m)
+        r_all = np.where(np.isposinf(self.ranges) | (self.ranges >= m.range_max), m.range_max, self.ranges)
+        below = np.floor((bearing - m.angle_min) / m.angle_increment).astype(int)
+        seen = np.ones(len(points), dtype=bool)
+        for index in (below, below + 1):
+            inside = (index >= 0) & (index < r_all.size)
+            r = r_all[np.clip(index, 0, r_all.size - 1)]
+            seen &= inside & np.isfinite(r) & (r >= np.hypot(dx, dy) - tolerance_m)
+        return seen
 
 
 def _scans_in_map(bag):
@@ -181,7 +185,7 @@ def evaluate(bag_path, world=None):
         "dynamic_cells_band70": dyn_cells,
         "dynamic_cells_far_from_movers_fraction": far_cells / dyn_cells if dyn_cells else 0.0,
         # False motion against what the scan sees now: of the band >= 70 dynamic cells its beams
-        # reach, those far from every pedestrian (the rest of the far cells are memory: out of the
+        # reach (both beams beside the cell's bearing), those far from every pedestrian (the rest of the far cells are memory: out of the
         # field of view or in a shadow, decaying).
         "dynamic_cells_in_view": in_view_cells,
         "false_motion_in_view_fraction": in_view_far_cells / in_view_cells if in_view_cells else 0.0,

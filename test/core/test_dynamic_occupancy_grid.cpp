@@ -315,7 +315,7 @@ TEST(DynamicOccupancyGrid, echoesOnStructureAreStaticHitsEvenInADynamicCell)
   for (int i = 0; i < 50; ++i)  // 2 s
   {
     grid.beginUpdate(t += 0.04);
-    grid.observeHit(end, /*on_structure=*/true);
+    grid.observeHit(end, DynamicOccupancyGrid::EchoContext::kOnStructure);
     grid.endUpdate();
   }
   EXPECT_TRUE(grid.staticOccupied(end));

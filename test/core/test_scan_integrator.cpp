@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numeric>
 #include <random>
 #include <vector>
 
@@ -322,6 +323,67 @@ TEST(ScanIntegrator, aWallSeenThroughDropoutsStays)
   ASSERT_GT(wall_size, 50u);
   std::printf("wall with 50 %% dropouts: at least %zu of %zu cells at band >= 70 throughout\n", worst_kept, wall_size);
   EXPECT_GE(worst_kept, static_cast<size_t>(0.99 * wall_size)) << worst_kept << " of " << wall_size;
+}
+
+namespace
+{
+// A pedestrian (disc of 0.25 m) stands 2 m in front of the sensor from start-up for 2 s (the
+// static layer takes it), then walks along +x at speed_mps for walk_s; a wall at 4 m. Returns,
+// per scan while it walks, the fraction of its echo cells that are dynamic (>= 70).
+std::vector<double> walkOutOfTheStaticLayer(bool structure_by_segment, double speed_mps, double walk_s)
+{
+  ScanIntegratorParams params;
+  params.structure_by_segment = structure_by_segment;
+  DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
+  ScanIntegrator integrator(params);
+  const int n = 541;
+  const double inc = M_PI / (n - 1);
+  std::vector<float> r(n);
+  std::vector<double> fractions;
+  for (int k = 0; 0.04 * k < 2.0 + walk_s; ++k)
+  {
+    const double t = 0.04 * k, ox = -0.5 + speed_mps * std::max(0.0, t - 2.0), oy = 2.0;
+    std::vector<size_t> cells;
+    for (int i = 0; i < n; ++i)
+    {
+      const double a = i * inc, c = std::cos(a), s = std::sin(a);
+      double range = s > 1e-6 ? 4.0 / s : kInf;
+      const double b = c * ox + s * oy, disc = b * b - (ox * ox + oy * oy - 0.0625);
+      const bool on_object = disc >= 0.0 && b - std::sqrt(disc) > 0.0 && b - std::sqrt(disc) < range;
+      if (on_object)
+        range = b - std::sqrt(disc);
+      r[i] = range > 20.0 ? kInf : static_cast<float>(range);
+      if (on_object)
+        cells.push_back(cellAt(grid, range * c, range * s));
+    }
+    integrator.integrate(scanOf(r, 0.0, inc, t), Pose2D{ 0.0, 0.0, 0.0 }, grid);
+    if (t >= 2.0)
+      fractions.push_back(static_cast<double>(std::count_if(cells.begin(), cells.end(), [&](size_t c) {
+                            return grid.dynamicBands()[c] >= 70;
+                          })) / std::max<size_t>(1, cells.size()));
+  }
+  return fractions;
+}
+}  // namespace
+
+TEST(ScanIntegrator, aPedestrianWalkingOutOfTheStaticLayerIsDynamicAsAWhole)
+{
+  // Judged cell by cell only its echoes in cells it has not stood in are motion (the front of
+  // its arc); judged with its segment, all of them once most are. At 0.5 m/s for 4 s. (At
+  // 0.1-0.2 m/s neither makes it dynamic within 10 s here: every new echo lies next to the cells
+  // it stood in, which the neighbourhood test takes for structure.)
+  const std::vector<double> by_cell = walkOutOfTheStaticLayer(false, 0.5, 4.0);
+  const std::vector<double> by_segment = walkOutOfTheStaticLayer(true, 0.5, 4.0);
+  auto mean = [](const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); };
+  auto firstWhole = [](const std::vector<double>& v) {
+    return static_cast<int>(std::find_if(v.begin(), v.end(), [](double f) { return f >= 0.99; }) - v.begin());
+  };
+  std::printf("pedestrian walking out of the static layer at 0.5 m/s: its echo cells dynamic, mean over 4 s "
+              "%.2f (cell by cell) / %.2f (by segment); all of them after %.2f s / %.2f s\n",
+              mean(by_cell), mean(by_segment), 0.04 * firstWhole(by_cell), 0.04 * firstWhole(by_segment));
+  EXPECT_GT(mean(by_segment), mean(by_cell));
+  EXPECT_LT(firstWhole(by_segment), firstWhole(by_cell));
+  EXPECT_GE(by_segment.back(), 0.99);
 }
 
 TEST(ScanIntegrator, aDynamicCellBetweenTwoBeamsThatPassItIsCleared)

@@ -90,11 +90,18 @@ public:
   /*!
    * Evidence that a beam ended in this cell (a hit). Within one update only the first
    * observation of a cell counts, so report all hits before the free cells: a hit is not undone
-   * by a neighbouring beam that grazes the same cell. With on_structure the echo belongs to static
-   * structure whatever the cell's history (ScanIntegrator: the echo lies on a contiguous piece of
-   * the scan that is mostly structure), so it is a static hit.
+   * by a neighbouring beam that grazes the same cell. The context is what the scan says about the
+   * echo (ScanIntegrator's segments), whatever the cell's history: kOnStructure, it belongs to
+   * static structure (a static hit); kOnMover, to an object that moves (a dynamic hit, also in
+   * observed cells the static layer holds: the part of a pedestrian still where it stood).
    */
-  inline void observeHit(size_t cell, bool on_structure = false);
+  enum class EchoContext : uint8_t
+  {
+    kCellOnly,     //!< judged by the cell alone
+    kOnStructure,  //!< on a segment of the scan that is mostly structure
+    kOnMover,      //!< on a short segment (an object) with motion in it
+  };
+  inline void observeHit(size_t cell, EchoContext context = EchoContext::kCellOnly);
   /*!
    * Whether observeHit() would take an echo in this cell as motion: the cell is dynamic already
    * (p_d >= dynamic_keep_threshold: an object leaving the static layer stays dynamic next to its
@@ -252,13 +259,16 @@ inline bool DynamicOccupancyGrid::hitIsMotion(size_t cell) const
          (c.observed && c.static_logodds < l_free_threshold_ && !nearStaticStructure(cell));
 }
 
-inline void DynamicOccupancyGrid::observeHit(size_t cell, bool on_structure)
+inline void DynamicOccupancyGrid::observeHit(size_t cell, EchoContext context)
 {
   if (!markTouched(cell))
     return;
   CellState& c = cells_[cell];
   decayTo(c, cell);
-  if (!on_structure && hitIsMotion(cell))
+  // (On a mover, a cell never observed is still judged alone: what emerges from a shadow may be
+  // structure as well as the mover.)
+  const bool on_mover = context == EchoContext::kOnMover && c.observed;
+  if (on_mover || (context != EchoContext::kOnStructure && hitIsMotion(cell)))
   {
     if (c.dynamic_prob == 0.0f)
       dynamic_stamp_s_[cell] = stamp_s_;

@@ -55,11 +55,13 @@ struct ScanIntegratorParams
   //! Echoes are grouped into segments (consecutive beams whose ranges differ by less than the
   //! adaptive breakpoint distance of Borges and Aldon, a surface seen at down to 10 deg plus 3
   //! sigma of range noise, or three consecutive echoes on a line within 3 cm and 1.5 m apart at
-  //! most: a surface seen at grazing incidence); an echo on a segment of at least 3 echoes and
-  //! 1 m of which most are not motion is a static hit even in a cell seen free or dynamic before.
-  //! This keeps a wall or kerb whose echoes fall on a cell boundary, or whose end was seen free
-  //! through a gap, out of the dynamic layer while driving; a pedestrian is a segment of its own
-  //! and shorter than 1 m. false: every echo is judged by its cell alone.
+  //! most: a surface seen at grazing incidence). On a segment of at least 3 echoes and 1 m of
+  //! which most are not motion, every echo is a static hit, even in a cell seen free or dynamic
+  //! before: a wall or kerb whose echoes fall on a cell boundary, or whose end was seen free
+  //! through a gap, stays out of the dynamic layer while driving. On a shorter one (an object: a
+  //! pedestrian is a segment of its own) of which most are motion, every echo is a dynamic hit,
+  //! also where it stood (an object walking out of the static layer moves as a whole). false:
+  //! every echo is judged by its cell alone.
   bool structure_by_segment = true;
   //! A dynamic cell that no beam crossed, lying between two neighbouring beams whose echoes both
   //! lie beyond it, is seen free: at range the beams pass more than a cell apart and would leave the
