@@ -17,8 +17,8 @@ if(V2X_SANITIZE)
 endif()
 
 set(CATKIN_COMPONENTS
-  roscpp nodelet pluginlib message_generation std_msgs geometry_msgs sensor_msgs nav_msgs
-  visualization_msgs tf2 tf2_ros tf2_eigen tf2_geometry_msgs pcl_conversions)
+  roscpp nodelet pluginlib message_generation std_msgs geometry_msgs sensor_msgs nav_msgs map_msgs
+  visualization_msgs diagnostic_updater tf2 tf2_ros tf2_eigen tf2_geometry_msgs pcl_conversions)
 find_package(catkin REQUIRED COMPONENTS ${CATKIN_COMPONENTS})
 find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
@@ -39,8 +39,8 @@ generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs nav_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES ${PROJECT_NAME}_core ${PROJECT_NAME}_ros
-  CATKIN_DEPENDS roscpp nodelet std_msgs geometry_msgs sensor_msgs nav_msgs visualization_msgs
-                 tf2_ros message_runtime
+  CATKIN_DEPENDS roscpp nodelet std_msgs geometry_msgs sensor_msgs nav_msgs map_msgs visualization_msgs
+                 diagnostic_updater tf2_ros message_runtime
   DEPENDS EIGEN3 PCL OCTOMAP)
 
 include_directories(include ${EIGEN3_INCLUDE_DIR})
@@ -98,7 +98,16 @@ if(CATKIN_ENABLE_TESTING)
     catkin_add_gtest(${test_name} ${test_src} test/gtest_main.cpp)
     target_link_libraries(${test_name} ${PROJECT_NAME}_ros)
   endforeach()
-  # test/rostest/*.test are run by tools/run-tests with rostest (see README).
+  # test/rostest/*.test: integration tests with a master; test/python: pytest. Registered so that
+  # `catkin_make run_tests && catkin_test_results` runs what tools/run-tests (make test) runs.
+  find_package(rostest REQUIRED)
+  file(GLOB ROSTESTS CONFIGURE_DEPENDS test/rostest/*.test)
+  foreach(rostest_file ${ROSTESTS})
+    add_rostest(${rostest_file})
+  endforeach()
+  catkin_run_tests_target("pytest" "test_python" "pytest-test_python.xml"
+    COMMAND "/usr/bin/python3 -m pytest -q -p no:cacheprovider --junitxml=${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/pytest-test_python.xml ${CMAKE_CURRENT_SOURCE_DIR}/test/python"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 endif()
 
 # --- benchmarks (make bench) ------------------------------------------------------------------

@@ -11,6 +11,8 @@ rolling_window_shift_m: 1.0  # re-centre when the sensor is this far from the ce
 tf_timeout_s: 0.1            # wall-clock wait for the laser pose at the scan stamp [s]; then the scan is dropped
 tf_tolerance_s: 0.01         # the latest transform is used if it is this close to the scan stamp [s]
 publish_period_s: 0.0        # 0 = publish after every scan; else at most every this [s] (scan time)
+full_grid_period_s: 0.0      # 0 = every publish is a full grid; else full (latched) every this [s] and on a
+                             # geometry change, map_msgs/OccupancyGridUpdate on <layer>_updates in between
 # Inverse sensor model
 no_return_clear_range_m: 20.0  # no-return beams (inf, >= range_max) clear up to this [m]; 0 = off (paper)
 max_hit_range_m: 0.0           # echoes beyond this count as no return [m]; 0 = range_max

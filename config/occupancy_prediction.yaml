@@ -9,6 +9,8 @@ update_on_v2x: true           # a V2X list with news updates the occupancy outpu
 tf_timeout_s: 0.05            # s (wall) to wait for a transform of a V2X list or of the static layer
 update_period_s: 0.2          # s of grid time between updates (extraction, tracking, prediction); 0 = every grid
 display_horizon_s: 5.0        # s; predicted_grid shows the horizon nearest to this
+full_grid_period_s: 0.0       # s; > 0: predicted_grid and v2x_grid in full every this, as updates in between
+                              # (dynamic_grid_updates and <static_grid_topic>_updates are read in any case)
 # Object extraction (connected components of the dynamic layer)
 seed_probability: 0.4         # p; dynamic cells at or above it form objects (0.4 = band 70 and up)
 min_cells: 2                  # cells; smaller clusters are noise

@@ -6,6 +6,10 @@
   <arg name="real_time_factor" default="2.0"/>
   <arg name="output_dir" default="$(env HOME)/.ros"/>
   <arg name="rviz" default="false"/>
+  <!-- > 0: the grids go out in full every this many s, as map_msgs/OccupancyGridUpdate in between -->
+  <arg name="full_grid_period_s" default="0.0"/>
+  <!-- a JSON file: topic_bandwidth measures what an rviz of the grids receives (bench_grid_bandwidth) -->
+  <arg name="bandwidth_output" default=""/>
 
   <include file="$(find v2x_perception)/launch/scenario.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -33,6 +37,8 @@
   <include file="$(find v2x_perception)/launch/prediction_eval.launch">
     <arg name="record_bag" value="$(arg output_dir)/$(arg scenario)_prediction.bag"/>
   </include>
+  <param name="dynamic_grid/full_grid_period_s" value="$(arg full_grid_period_s)"/>
+  <param name="occupancy_prediction/full_grid_period_s" value="$(arg full_grid_period_s)"/>
   <param name="dynamic_grid/width_m" value="32.0"/>
   <param name="dynamic_grid/height_m" value="16.0"/>
   <param name="dynamic_grid/origin_x_m" value="-6.0"/>
@@ -40,4 +46,9 @@
 
   <node pkg="rosbag" type="record" name="demo_recorder"
         args="--lz4 -O $(arg output_dir)/$(arg scenario).bag /scan /tf /tf_static /ground_truth /prob_grid /dynamic_grid /static_grid /prob_map /tracked_objects /tracked_objects_markers"/>
+  <node unless="$(eval arg('bandwidth_output') == '')" pkg="v2x_perception" type="topic_bandwidth" name="topic_bandwidth">
+    <param name="output" value="$(arg bandwidth_output)"/>
+    <rosparam param="topics">[prob_grid, prob_grid_updates, static_grid, static_grid_updates, dynamic_grid,
+      dynamic_grid_updates, binary_grid, binary_grid_updates, predicted_grid, predicted_grid_updates]</rosparam>
+  </node>
 </launch>

@@ -9,7 +9,18 @@
 
 namespace v2x_perception
 {
+namespace
+{
+InputDiagnostics::Thresholds mapDiagnosticDefaults()
+{
+  InputDiagnostics::Thresholds t;
+  t.max_processing_ms = 1000.0;  // a 4000 x 4000 map takes about 300 ms; Gmapping sends one every few s
+  return t;                      // maps come when Gmapping has one: no input is no error
+}
+}  // namespace
+
 BinaryGridConversionRos::BinaryGridConversionRos(ros::NodeHandle nh, ros::NodeHandle pnh)
+  : diagnostics_(nh, pnh, "map", mapDiagnosticDefaults())
 {
   BinaryGridParams p;
   const std::string encoding = pnh.param<std::string>("encoding", "ternary");
@@ -38,20 +49,20 @@ BinaryGridConversionRos::BinaryGridConversionRos(ros::NodeHandle nh, ros::NodeHa
 
 void BinaryGridConversionRos::mapCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg)
 {
+  diagnostics_.received();
   GridGeometry g;
   std::string err = fromMapMetaData(*msg, g);
   if (err.empty())
     err = converter_->validate(g, msg->data.data(), msg->data.size());
   if (!err.empty())
   {
+    diagnostics_.rejected(err);
     ROS_ERROR_THROTTLE(5.0, "binary_grid_conversion: rejecting map (frame '%s', stamp %.3f): %s",
                        msg->header.frame_id.c_str(), msg->header.stamp.toSec(), err.c_str());
     return;
   }
   const ros::WallTime t0 = ros::WallTime::now();
   converter_->update(g, msg->data.data(), msg->data.size());
-  ROS_DEBUG("binary_grid_conversion: %ux%u map in %.1f ms", msg->info.width, msg->info.height,
-            (ros::WallTime::now() - t0).toSec() * 1e3);
 
   auto publish = [&](ros::Publisher& pub, const std::vector<int8_t>& data) {
     nav_msgs::OccupancyGridPtr out(new nav_msgs::OccupancyGrid);
@@ -63,6 +74,8 @@ void BinaryGridConversionRos::mapCallback(const nav_msgs::OccupancyGrid::ConstPt
   publish(bands_pub_, converter_->bands());
   if (publish_percent_)
     publish(percent_pub_, converter_->percent());
+  diagnostics_.published();
+  diagnostics_.processed((ros::WallTime::now() - t0).toSec());
 }
 
 }  // namespace v2x_perception

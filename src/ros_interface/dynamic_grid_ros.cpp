@@ -12,8 +12,22 @@
 
 namespace v2x_perception
 {
+namespace
+{
+InputDiagnostics::Thresholds scanDiagnosticDefaults()
+{
+  InputDiagnostics::Thresholds t;
+  t.max_processing_ms = 10.0;  // half a 50 Hz scanner's period
+  t.no_input_error_s = 5.0;
+  return t;
+}
+}  // namespace
+
 DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
-  : nh_(nh), tf_buffer_(ros::Duration(30.0)), tf_listener_(tf_buffer_, nh, true, ros::TransportHints().tcpNoDelay())
+  : nh_(nh)
+  , tf_buffer_(ros::Duration(30.0))
+  , tf_listener_(tf_buffer_, nh, true, ros::TransportHints().tcpNoDelay())
+  , diagnostics_(nh, pnh, "scan", scanDiagnosticDefaults())
 {
   grid_frame_ = pnh.param<std::string>("grid_frame", "map");
   rolling_window_ = pnh.param("rolling_window", false);
@@ -52,10 +66,11 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   grid_ = std::make_unique<DynamicOccupancyGrid>(g, p);
   integrator_ = std::make_unique<ScanIntegrator>(sp);
 
-  prob_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("prob_grid", 1);
-  static_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("static_grid", 1);
-  dynamic_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("dynamic_grid", 1);
-  binary_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("binary_grid", 1);
+  const double full_grid_period_s = pnh.param("full_grid_period_s", 0.0);
+  prob_pub_ = OccupancyGridPublisher(nh, "prob_grid", full_grid_period_s);
+  static_pub_ = OccupancyGridPublisher(nh, "static_grid", full_grid_period_s);
+  dynamic_pub_ = OccupancyGridPublisher(nh, "dynamic_grid", full_grid_period_s);
+  binary_pub_ = OccupancyGridPublisher(nh, "binary_grid", full_grid_period_s);
   scan_sub_ = nh.subscribe("scan", 10, &DynamicGridRos::scanCallback, this);
   // A prior static map (e.g. static_mapping's static_map, latched) seeds the unobserved cells.
   const std::string static_map_topic = pnh.param<std::string>("static_map_topic", "");
@@ -101,11 +116,13 @@ void DynamicGridRos::recentre(const Pose2D& pose)
 
 void DynamicGridRos::scanCallback(const sensor_msgs::LaserScan::ConstPtr& msg)
 {
+  const ros::WallTime started = ros::WallTime::now();
+  diagnostics_.received();
   LaserScanView view = toScanView(*msg);
   const std::string invalid = ScanIntegrator::validate(view);
   if (!invalid.empty())
   {
-    ++scans_dropped_;
+    diagnostics_.rejected(invalid);
     ROS_ERROR_THROTTLE(2.0, "dynamic_grid: rejecting scan from '%s': %s", msg->header.frame_id.c_str(),
                        invalid.c_str());
     return;
@@ -117,7 +134,7 @@ void DynamicGridRos::scanCallback(const sensor_msgs::LaserScan::ConstPtr& msg)
   bool mirrored = false;
   if (!lookupSensorPose(*msg, pose, mirrored))
   {
-    ++scans_dropped_;
+    diagnostics_.droppedForTf();
     return;
   }
   if (mirrored)
@@ -136,7 +153,9 @@ void DynamicGridRos::scanCallback(const sensor_msgs::LaserScan::ConstPtr& msg)
   {
     publish(msg->header.stamp);
     last_publish_ = msg->header.stamp;
+    diagnostics_.published();
   }
+  diagnostics_.processed((ros::WallTime::now() - started).toSec());
 }
 
 void DynamicGridRos::staticMapCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg)
@@ -159,25 +178,18 @@ void DynamicGridRos::staticMapCallback(const nav_msgs::OccupancyGrid::ConstPtr& 
            msg->info.height);
 }
 
-void DynamicGridRos::publishLayer(ros::Publisher& pub, const std::vector<int8_t>& data, const ros::Time& stamp)
-{
-  if (pub.getNumSubscribers() == 0)
-    return;
-  nav_msgs::OccupancyGridPtr msg(new nav_msgs::OccupancyGrid);
-  msg->header.stamp = stamp;
-  msg->header.frame_id = grid_frame_;
-  toMapMetaData(grid_->geometry(), msg->info);
-  msg->info.map_load_time = stamp;
-  msg->data = data;
-  pub.publish(msg);  // shared pointer: zero-copy to nodelets in the same manager
-}
-
 void DynamicGridRos::publish(const ros::Time& stamp)
 {
-  publishLayer(prob_pub_, grid_->totalBands(), stamp);
-  publishLayer(static_pub_, grid_->staticBands(), stamp);
-  publishLayer(dynamic_pub_, grid_->dynamicBands(), stamp);
-  publishLayer(binary_pub_, grid_->binary(), stamp);
+  std_msgs::Header header;
+  header.stamp = stamp;
+  header.frame_id = grid_frame_;
+  nav_msgs::MapMetaData info;
+  toMapMetaData(grid_->geometry(), info);
+  info.map_load_time = stamp;
+  prob_pub_.publish(header, info, grid_->totalBands());
+  static_pub_.publish(header, info, grid_->staticBands());
+  dynamic_pub_.publish(header, info, grid_->dynamicBands());
+  binary_pub_.publish(header, info, grid_->binary());
 }
 
 }  // namespace v2x_perception

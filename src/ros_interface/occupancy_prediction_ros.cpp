@@ -133,6 +133,15 @@ bool sameGeometry(const GridGeometry& a, const GridGeometry& b)
   return a.width == b.width && a.height == b.height && a.resolution_m == b.resolution_m &&
          a.origin_x_m == b.origin_x_m && a.origin_y_m == b.origin_y_m;
 }
+
+InputDiagnostics::Thresholds gridDiagnosticDefaults()
+{
+  InputDiagnostics::Thresholds t;
+  t.max_processing_ms = 100.0;  // extraction, tracking and 31 horizons; half of update_period_s 0.2
+  t.no_input_error_s = 5.0;
+  return t;
+}
+
 }  // namespace
 
 float OccupancyPredictionRos::bandProbability(int8_t value)
@@ -159,6 +168,7 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   , tracker_(trackerParams(pnh))
   , predictor_params_(predictorParams(pnh))
   , fusion_(fusionParams(pnh))
+  , diagnostics_(nh, pnh, "dynamic_grid", gridDiagnosticDefaults())
 {
   update_period_s_ = pnh.param("update_period_s", update_period_s_);
   display_horizon_s_ = pnh.param("display_horizon_s", display_horizon_s_);
@@ -175,16 +185,22 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   tracks_pub_ = nh.advertise<TrackedObjectArray>("tracked_objects", 5);
   markers_pub_ = nh.advertise<visualization_msgs::MarkerArray>("tracked_objects_markers", 5);
   prediction_pub_ = nh.advertise<PredictedOccupancy>("predicted_occupancy", 2);
-  grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("predicted_grid", 2);
-  v2x_grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("v2x_grid", 2);
+  const double full_grid_period_s = pnh.param("full_grid_period_s", 0.0);
+  grid_pub_ = OccupancyGridPublisher(nh, "predicted_grid", full_grid_period_s, 2);
+  v2x_grid_pub_ = OccupancyGridPublisher(nh, "v2x_grid", full_grid_period_s, 2);
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh);
   // Without the static layer the layers hold the predicted dynamic occupancy alone (evaluation).
   const std::string static_topic = pnh.param<std::string>("static_grid_topic", "static_grid");
   if (pnh.param("use_static_layer", true))
+  {
     static_sub_ = nh.subscribe(static_topic, 2, &OccupancyPredictionRos::staticCallback, this);
+    static_updates_sub_ = nh.subscribe(static_topic + "_updates", 2, &OccupancyPredictionRos::staticUpdateCallback, this);
+  }
   if (pnh.param("use_v2x", true))
     v2x_sub_ = nh.subscribe("rsu/objects", 5, &OccupancyPredictionRos::v2xCallback, this);
   dynamic_sub_ = nh.subscribe("dynamic_grid", 10, &OccupancyPredictionRos::dynamicCallback, this);
+  // A dynamic_grid publishing with full_grid_period_s > 0 sends its changes in between.
+  dynamic_updates_sub_ = nh.subscribe("dynamic_grid_updates", 10, &OccupancyPredictionRos::dynamicUpdateCallback, this);
   ROS_INFO("occupancy_prediction: %zu horizons up to %.1f s (%s), update every %.2f s, display %.1f s", h.size(),
            predictor_params_.horizon_max_s,
            predictor_params_.mode == PredictionMode::kPaperExact ? "paper_exact" : "tracked", update_period_s_,
@@ -200,7 +216,32 @@ void OccupancyPredictionRos::staticCallback(const nav_msgs::OccupancyGrid::Const
     ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: static grid rejected (previous one kept): %s", invalid.c_str());
     return;
   }
+  static_assembler_.setFull(msg);
   static_grid_ = msg;
+}
+
+void OccupancyPredictionRos::staticUpdateCallback(const map_msgs::OccupancyGridUpdate::ConstPtr& msg)
+{
+  const std::string refused = static_assembler_.apply(*msg);
+  if (!refused.empty())
+  {
+    ROS_WARN_THROTTLE(5.0, "occupancy_prediction: static grid update refused: %s", refused.c_str());
+    return;
+  }
+  static_grid_ = static_assembler_.current();
+}
+
+void OccupancyPredictionRos::dynamicUpdateCallback(const map_msgs::OccupancyGridUpdate::ConstPtr& msg)
+{
+  diagnostics_.received();
+  const std::string refused = dynamic_assembler_.apply(*msg);
+  if (!refused.empty())
+  {
+    diagnostics_.rejected("update refused: " + refused);
+    ROS_WARN_THROTTLE(5.0, "occupancy_prediction: dynamic_grid update refused: %s", refused.c_str());
+    return;
+  }
+  processDynamic(*dynamic_assembler_.current());
 }
 
 void OccupancyPredictionRos::updateStaticLayer(const GridGeometry& g, const std::string& frame,
@@ -322,16 +363,27 @@ void OccupancyPredictionRos::v2xCallback(const V2XObjectList::ConstPtr& msg)
   publishUpdate(header, grid_info_, moved, false);
 }
 
-void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg)
+void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& grid)
 {
+  diagnostics_.received();
   GridGeometry g;
-  const std::string invalid = fromMapMetaData(*msg, g);
+  const std::string invalid = fromMapMetaData(*grid, g);
   if (!invalid.empty())
   {
+    diagnostics_.rejected(invalid);
     ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: dynamic_grid rejected: %s", invalid.c_str());
     return;
   }
-  const double stamp = msg->header.stamp.toSec();
+  dynamic_assembler_.setFull(grid);
+  processDynamic(*grid);
+}
+
+void OccupancyPredictionRos::processDynamic(const nav_msgs::OccupancyGrid& grid)
+{
+  const ros::WallTime started = ros::WallTime::now();
+  GridGeometry g;
+  fromMapMetaData(grid, g);  // validated on arrival
+  const double stamp = grid.header.stamp.toSec();
   if (stamp < last_update_s_)
   {
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: time went backwards (%.3f -> %.3f s): tracks reset",
@@ -340,14 +392,14 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
     fusion_.reset();
     last_update_s_ = last_output_s_ = -1e300;
   }
-  if (msg->header.frame_id != grid_frame_ && !grid_frame_.empty())
+  if (grid.header.frame_id != grid_frame_ && !grid_frame_.empty())
   {
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: dynamic_grid frame changed (%s -> %s): V2X objects reset",
-                      grid_frame_.c_str(), msg->header.frame_id.c_str());
+                      grid_frame_.c_str(), grid.header.frame_id.c_str());
     fusion_.reset();
     static_cache_ = {};
   }
-  grid_frame_ = msg->header.frame_id;
+  grid_frame_ = grid.header.frame_id;
   if (stamp - last_update_s_ < update_period_s_ - 1e-6)
     return;
   last_update_s_ = stamp;
@@ -367,8 +419,8 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
   const size_t n = g.size();
   dynamic_p_.resize(n);
   for (size_t i = 0; i < n; ++i)
-    dynamic_p_[i] = bandProbability(msg->data[i]);
-  updateStaticLayer(g, msg->header.frame_id, msg->header.stamp);
+    dynamic_p_[i] = bandProbability(grid.data[i]);
+  updateStaticLayer(g, grid.header.frame_id, grid.header.stamp);
 
   // The lidar's position: the hidden half of a pedestrian lies away from it.
   Eigen::Vector2d sensor;
@@ -377,18 +429,20 @@ void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::Cons
   {
     geometry_msgs::TransformStamped tf;
     std::string error;
-    have_sensor = lookupTransformNear(tf_buffer_, msg->header.frame_id, sensor_frame_, msg->header.stamp,
+    have_sensor = lookupTransformNear(tf_buffer_, grid.header.frame_id, sensor_frame_, grid.header.stamp,
                                       tf_timeout_s_, 0.5, tf, error);
     if (have_sensor)
       sensor = Eigen::Vector2d(tf.transform.translation.x, tf.transform.translation.y);
     else
       ROS_WARN_THROTTLE(5.0, "occupancy_prediction: no transform %s -> %s (%s): objects completed without the "
-                        "sensor's position", sensor_frame_.c_str(), msg->header.frame_id.c_str(), error.c_str());
+                        "sensor's position", sensor_frame_.c_str(), grid.header.frame_id.c_str(), error.c_str());
   }
   tracker_.update(stamp, extractor_.extract(g, dynamic_p_, have_sensor ? &sensor : nullptr));
-  grid_header_ = msg->header;
-  grid_info_ = msg->info;
-  publishUpdate(msg->header, msg->info, tracker_.tracks(), true);
+  grid_header_ = grid.header;
+  grid_info_ = grid.info;
+  publishUpdate(grid.header, grid.info, tracker_.tracks(), true);
+  diagnostics_.published();
+  diagnostics_.processed((ros::WallTime::now() - started).toSec());
 }
 
 void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const nav_msgs::MapMetaData& info,
@@ -447,21 +501,15 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
   if (publish_tracks)
     publishTracks(header, fused, lidar_tracks, moving);
 
-  if (v2x_grid_pub_.getNumSubscribers() > 0)
+  if (v2x_grid_pub_.wanted())
   {
     // Over free space (0), so the layer shows the V2X objects alone.
     const std::string err = v2x_layer_predictor_->predict(free_p_, v2x_only, v2x_bands_);
     if (err.empty())
-    {
-      nav_msgs::OccupancyGrid out;
-      out.header = header;
-      out.info = info;
-      out.data = v2x_bands_[0];
-      v2x_grid_pub_.publish(out);
-    }
+      v2x_grid_pub_.publish(header, info, v2x_bands_[0]);
   }
   const bool want_prediction = prediction_pub_.getNumSubscribers() > 0;
-  const bool want_grid = grid_pub_.getNumSubscribers() > 0;
+  const bool want_grid = grid_pub_.wanted();
   if (!want_prediction && !want_grid)
     return;
   const std::string err = predictor_->predict(static_p_, objects, bands_);
@@ -471,13 +519,7 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
     return;
   }
   if (want_grid)
-  {
-    nav_msgs::OccupancyGrid out;
-    out.header = header;
-    out.info = info;
-    out.data = bands_[display_index_];
-    grid_pub_.publish(out);
-  }
+    grid_pub_.publish(header, info, bands_[display_index_]);
   if (want_prediction)
   {
     PredictedOccupancy out;

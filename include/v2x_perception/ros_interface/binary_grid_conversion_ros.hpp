@@ -9,6 +9,7 @@
 
 // v2x_perception
 #include "v2x_perception/core/binary_grid_converter.hpp"
+#include "v2x_perception/ros_interface/input_diagnostics.hpp"
 
 namespace v2x_perception
 {
@@ -28,6 +29,7 @@ private:
   ros::Publisher bands_pub_, percent_pub_;
   std::unique_ptr<BinaryGridConverter> converter_;
   bool publish_percent_ = false;
+  InputDiagnostics diagnostics_;
 };
 
 }  // namespace v2x_perception

@@ -14,6 +14,8 @@
 // v2x_perception
 #include "v2x_perception/core/dynamic_occupancy_grid.hpp"
 #include "v2x_perception/core/scan_integrator.hpp"
+#include "v2x_perception/ros_interface/input_diagnostics.hpp"
+#include "v2x_perception/ros_interface/occupancy_grid_updates.hpp"
 
 namespace v2x_perception
 {
@@ -32,7 +34,6 @@ private:
   bool lookupSensorPose(const sensor_msgs::LaserScan& msg, Pose2D& pose, bool& mirrored);
   void recentre(const Pose2D& pose);
   void publish(const ros::Time& stamp);
-  void publishLayer(ros::Publisher& pub, const std::vector<int8_t>& data, const ros::Time& stamp);
 
   ros::NodeHandle nh_;
   std::string grid_frame_;
@@ -46,13 +47,13 @@ private:
 
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
+  InputDiagnostics diagnostics_;
   ros::Subscriber scan_sub_, static_map_sub_;
-  ros::Publisher prob_pub_, static_pub_, dynamic_pub_, binary_pub_;
+  OccupancyGridPublisher prob_pub_, static_pub_, dynamic_pub_, binary_pub_;
 
   std::unique_ptr<DynamicOccupancyGrid> grid_;
   std::unique_ptr<ScanIntegrator> integrator_;
   size_t scans_integrated_ = 0;
-  size_t scans_dropped_ = 0;
 };
 
 }  // namespace v2x_perception

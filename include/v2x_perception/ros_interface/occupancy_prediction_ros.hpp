@@ -19,6 +19,8 @@
 #include "v2x_perception/core/object_tracker.hpp"
 #include "v2x_perception/core/occupancy_predictor.hpp"
 #include "v2x_perception/core/v2x_object_fusion.hpp"
+#include "v2x_perception/ros_interface/input_diagnostics.hpp"
+#include "v2x_perception/ros_interface/occupancy_grid_updates.hpp"
 #include "v2x_perception/V2XObjectList.h"
 
 namespace v2x_perception
@@ -56,7 +58,10 @@ public:
 
 private:
   void staticCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg);
-  void dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg);
+  void dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& grid);
+  void dynamicUpdateCallback(const map_msgs::OccupancyGridUpdate::ConstPtr& msg);
+  void staticUpdateCallback(const map_msgs::OccupancyGridUpdate::ConstPtr& msg);
+  void processDynamic(const nav_msgs::OccupancyGrid& grid);
   void v2xCallback(const V2XObjectList::ConstPtr& msg);
   /*! The static layer on the dynamic grid `g` (frame `frame`) at `stamp`, into static_p_. */
   void updateStaticLayer(const GridGeometry& g, const std::string& frame, const ros::Time& stamp);
@@ -68,8 +73,10 @@ private:
   void publishTracks(const std_msgs::Header& header, const std::vector<FusedObject>& objects,
                      const std::vector<Track>& lidar_tracks, const std::vector<bool>& moving);
 
-  ros::Subscriber dynamic_sub_, static_sub_, v2x_sub_;
-  ros::Publisher tracks_pub_, markers_pub_, prediction_pub_, grid_pub_, v2x_grid_pub_;
+  ros::Subscriber dynamic_sub_, static_sub_, v2x_sub_, dynamic_updates_sub_, static_updates_sub_;
+  ros::Publisher tracks_pub_, markers_pub_, prediction_pub_;
+  OccupancyGridPublisher grid_pub_, v2x_grid_pub_;
+  OccupancyGridAssembler dynamic_assembler_, static_assembler_;
   tf2_ros::Buffer tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 
@@ -78,6 +85,7 @@ private:
   OccupancyPredictorParams predictor_params_;
   std::unique_ptr<OccupancyPredictor> predictor_, v2x_layer_predictor_;
   V2XObjectFusion fusion_;
+  InputDiagnostics diagnostics_;
   nav_msgs::OccupancyGrid::ConstPtr static_grid_;
   //! What static_p_ was computed from: the map, the dynamic grid's geometry, the transform.
   struct StaticCache

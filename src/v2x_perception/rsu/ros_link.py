@@ -335,7 +335,7 @@ class LinkNode:
         new = {k: v - self._last_counters.get(k, 0) for k, v in rejected.items()
                if v - self._last_counters.get(k, 0) > 0}
         self._last_counters = dict(rejected)
-        status = DiagnosticStatus(name='%s: v2x link' % self.name,
+        status = DiagnosticStatus(name='%s: v2x link' % self.name.lstrip('/'),  # as diagnostic_updater names it
                                   hardware_id='station_%d' % self.station_id)
         status.level = DiagnosticStatus.WARN if new else DiagnosticStatus.OK
         status.message = ('rejected since last report: ' + ', '.join(

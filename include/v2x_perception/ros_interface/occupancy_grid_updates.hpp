@@ -1,0 +1,68 @@
+#pragma once
+
+// STL
+#include <string>
+#include <vector>
+
+// ROS
+#include <map_msgs/OccupancyGridUpdate.h>
+#include <nav_msgs/OccupancyGrid.h>
+#include <ros/ros.h>
+
+namespace v2x_perception
+{
+/*!
+ * Publishes a grid the way costmap_2d does: the full nav_msgs/OccupancyGrid on `topic` (latched)
+ * when its geometry changes and every `full_grid_period_s`, and in between only the bounding
+ * box of the cells that changed, as map_msgs/OccupancyGridUpdate on `topic`_updates (what rviz's
+ * Map display and costmap_2d's StaticLayer apply to the last full grid). Each publish() sends
+ * exactly one of the two, so a consumer that listens to both sees one message per update.
+ * With full_grid_period_s = 0 every publish() sends the full grid (nothing on _updates).
+ */
+class OccupancyGridPublisher
+{
+public:
+  OccupancyGridPublisher() = default;
+  OccupancyGridPublisher(ros::NodeHandle& nh, const std::string& topic, double full_grid_period_s,
+                         uint32_t queue_size = 1);
+
+  /*! Anyone listening (full grid or updates)? Callers skip building the data if not. */
+  bool wanted() const;
+  void publish(const std_msgs::Header& header, const nav_msgs::MapMetaData& info, const std::vector<int8_t>& data);
+
+  size_t fullGridsSent() const { return full_sent_; }
+  size_t updatesSent() const { return updates_sent_; }
+
+private:
+  bool needFull(const std_msgs::Header& header, const nav_msgs::MapMetaData& info) const;
+
+  ros::Publisher full_pub_, updates_pub_;
+  double full_grid_period_s_ = 0.0;
+  bool have_sent_ = false;  //!< sent_ is what a receiver of every message holds
+  std::vector<int8_t> sent_;
+  nav_msgs::MapMetaData sent_info_;
+  std::string sent_frame_;
+  ros::Time last_full_stamp_;
+  size_t full_sent_ = 0, updates_sent_ = 0;
+};
+
+/*!
+ * The receiving side: holds the last full grid and applies updates to it (as rviz does), copy
+ * on write: a full grid is kept by pointer, and a grid someone else still holds is never patched.
+ * An update that does not fit the held grid, or arrives before any full grid, is refused.
+ */
+class OccupancyGridAssembler
+{
+public:
+  void setFull(const nav_msgs::OccupancyGrid::ConstPtr& msg);
+  /*! @return an empty string, or why the update was refused (the held grid is unchanged). */
+  std::string apply(const map_msgs::OccupancyGridUpdate& update);
+  /*! The grid as it stands (null before the first full grid). */
+  nav_msgs::OccupancyGrid::ConstPtr current() const { return current_; }
+
+private:
+  nav_msgs::OccupancyGrid::ConstPtr current_;
+  nav_msgs::OccupancyGridPtr own_;  //!< current_ when it is our patched copy
+};
+
+}  // namespace v2x_perception

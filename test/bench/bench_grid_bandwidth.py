@@ -1,0 +1,54 @@
+#!/usr/bin/python3
+"""What an rviz of the grids receives (not a test): bytes per second of the dynamic grid's four
+layers and the predicted grid in the demo scene, full grids after every scan vs. full grids every
+5 s with map_msgs/OccupancyGridUpdate in between (full_grid_period_s). Runs demo.launch twice with
+topic_bandwidth listening to every grid topic and its _updates; the reference is the first run.
+
+Run:  source build/ws/devel/setup.bash && /usr/bin/python3 test/bench/bench_grid_bandwidth.py
+      [--scenario mixed] [--period 5.0]
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+LAYERS = ("prob_grid", "static_grid", "dynamic_grid", "binary_grid", "predicted_grid")
+
+
+def run(scenario, period, out):
+    path = os.path.join(out, "bandwidth_%g.json" % period)
+    env = dict(os.environ, ROS_LOG_DIR=os.path.join(out, "log"), ROS_HOME=os.path.join(out, "home"))
+    subprocess.run(["roslaunch", "v2x_perception", "demo.launch", "scenario:=" + scenario, "output_dir:=" + out,
+                    "full_grid_period_s:=%g" % period, "bandwidth_output:=" + path],
+                   env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with open(path) as f:
+        return json.load(f)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="mixed")
+    ap.add_argument("--period", type=float, default=5.0)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="grid_bandwidth_") as out:
+        full = run(args.scenario, 0.0, out)
+        patched = run(args.scenario, args.period, out)
+    print("scene %s, %.1f s of sim time; MB/s of sim time, as received (serialised messages)"
+          % (args.scenario, full["duration_s"]))
+    print("| topic | full grid every scan | full every %g s + _updates | ratio |" % args.period)
+    print("|---|---|---|---|")
+    totals = [0.0, 0.0]
+    for layer in LAYERS:
+        a = full["topics"][layer]["bytes"] / full["duration_s"]
+        b = sum(patched["topics"][t]["bytes"] for t in (layer, layer + "_updates")) / patched["duration_s"]
+        totals[0] += a
+        totals[1] += b
+        print("| %s | %.2f | %.3f | %.3f |" % (layer, a / 1e6, b / 1e6, b / a if a else float("nan")))
+    print("| all five | %.2f | %.3f | %.3f |" % (totals[0] / 1e6, totals[1] / 1e6, totals[1] / totals[0]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
