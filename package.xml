@@ -55,6 +55,7 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>rviz</exec_depend>
   <exec_depend>rosbash</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>

@@ -1,5 +1,5 @@
-<!-- Pioneer 3DX with a SICK 2D lidar (the paper's robot): laser mount tf and the pipeline in one
-     nodelet manager, assembled by switches:
+<!-- Pioneer 3DX with a SICK 2D lidar (the paper's robot): its URDF (robot_state_publisher) and the
+     pipeline in one nodelet manager, assembled by switches:
        prediction (default true): laser -> dynamic grid -> occupancy prediction;
        gmapping: Gmapping's /map -> BinaryGridConversionNodelet (prob_map) -> the prediction's static
                  layer (without it: the dynamic grid's own static_grid);
@@ -57,11 +57,14 @@
   <arg name="laser_frame" default="laser"/>
   <!-- grid frame: odom without Gmapping (the driver's odometry), map with it -->
   <arg name="grid_frame" default="odom"/>
-  <!-- laser mount on the base [m, rad] (a SICK LMS on a Pioneer 3DX top plate) -->
-  <arg name="laser_x_m" default="0.16"/>
-  <arg name="laser_y_m" default="0.0"/>
-  <arg name="laser_z_m" default="0.30"/>
-  <arg name="laser_yaw_deg" default="0.0"/>
+  <!-- the robot's description: base, lidar, radar and camera mounts as fixed joints, published on
+       /tf_static by robot_state_publisher and shown by rviz's RobotModel -->
+  <arg name="robot_description" default="$(find v2x_perception)/urdf/pioneer3dx.urdf"/>
+  <!-- V2X frames (REP 105): the shared global frame of the OBU and the RSU, and where the GPS chain
+       global -> enu ends: in odom (the driver's odom -> base_link stays), or, with Gmapping, in its
+       map (then the global frame needs its own name) -->
+  <arg name="v2x_global_frame" default="$(eval 'v2x_map' if arg('gmapping') else 'map')"/>
+  <arg name="v2x_attach_frame" default="$(eval 'map' if arg('gmapping') else arg('odom_frame'))"/>
   <arg name="manager" default="v2x_manager"/>
 
   <node if="$(arg rosaria)" pkg="rosaria" type="RosAria" name="RosAria" output="screen">
@@ -85,12 +88,8 @@
     <remap from="scan" to="$(arg scan)"/>
   </node>
 
-  <node pkg="v2x_perception" type="mount_tf_publisher" name="laser_mount_tf">
-    <param name="parent_frame" value="$(arg base_frame)"/>
-    <param name="child_frame" value="$(arg laser_frame)"/>
-    <rosparam param="xyz_m" subst_value="true">[$(arg laser_x_m), $(arg laser_y_m), $(arg laser_z_m)]</rosparam>
-    <rosparam param="rpy_deg" subst_value="true">[0.0, 0.0, $(arg laser_yaw_deg)]</rosparam>
-  </node>
+  <param name="robot_description" textfile="$(arg robot_description)"/>
+  <node pkg="robot_state_publisher" type="robot_state_publisher" name="robot_state_publisher"/>
 
   <!-- Gmapping with the paper's settings: occupied threshold 0.25, resolution (delta) 0.05 m -->
   <node if="$(arg gmapping)" pkg="gmapping" type="slam_gmapping" name="slam_gmapping" output="screen">
@@ -140,6 +139,15 @@
     <arg name="can_log" value="$(arg can_log)"/>
     <arg name="use_camera" value="$(arg obu_camera)"/>
   </include>
+  <group if="$(arg v2x)">
+    <!-- the URDF holds the radar and camera mounts; the GPS chain follows REP 105 (see above) -->
+    <param name="ars408_radar/publish_mount_tf" value="false"/>
+    <param name="camera_detector/publish_mount_tf" value="false"/>
+    <param name="global_frame/global_frame" value="$(arg v2x_global_frame)"/>
+    <param name="global_frame/base_parent_frame" value="$(arg v2x_attach_frame)"/>
+    <param name="obu/global_frame" value="$(arg v2x_global_frame)"/>
+    <param name="camera_detector/target_frame" value="$(arg v2x_global_frame)"/>
+  </group>
   <include if="$(arg v2x)" file="$(find v2x_perception)/launch/obu_link.launch">
     <arg name="station_id" value="$(arg station_id)"/>
     <arg name="rsu_address" value="$(arg rsu_address)"/>

@@ -74,7 +74,7 @@ def _pioneer(**args):
     return {n.name: n for n in config.nodes}, {k: p.value for k, p in config.params.items()}
 
 
-PIPELINE = {"v2x_manager", "laser_mount_tf", "dynamic_grid"}
+PIPELINE = {"v2x_manager", "robot_state_publisher", "dynamic_grid"}
 PREDICTION = "load v2x_perception/OccupancyPredictionNodelet v2x_manager"
 CONVERSION = "load v2x_perception/BinaryGridConversionNodelet v2x_manager"
 V2X = {"geo_nav_transform", "global_frame", "ars408_radar", "obu", "obu_link"}
@@ -131,6 +131,20 @@ def test_pioneer3dx_v2x_obu_and_rsu_link():
     _, params = _pioneer(v2x="true")
     assert params["/obu_link/private_key"] == params["/obu_link/trust_store"] == ""
     assert params["/obu_link/station_id"] == 1
+
+
+def test_pioneer3dx_frames_follow_rep105():
+    """One parent per frame: the URDF holds the mounts, the GPS chain ends in odom (or Gmapping's map)."""
+    nodes, params = _pioneer()
+    assert nodes["robot_state_publisher"].package == "robot_state_publisher"
+    assert '<joint name="laser_mount"' in params["/robot_description"]
+    for gmapping, global_frame, attach in (("false", "map", "odom"), ("true", "v2x_map", "map")):
+        _, params = _pioneer(v2x="true", gmapping=gmapping, grid_frame="map" if gmapping == "true" else "odom")
+        assert params["/global_frame/global_frame"] == params["/obu/global_frame"] == global_frame
+        assert params["/global_frame/base_parent_frame"] == attach
+        assert params["/ars408_radar/publish_mount_tf"] is False  # the URDF's radar_mount instead
+        if gmapping == "true":
+            assert params["/slam_gmapping/map_frame"] == attach
 
 
 def test_pioneer3dx_rviz_opens_the_prediction_config():

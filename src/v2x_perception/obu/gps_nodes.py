@@ -23,7 +23,7 @@ from sensor_msgs.msg import NavSatFix, NavSatStatus
 
 from v2x_perception.obu.geodesy import (LocalCartesian, RigidTransform, enu_to_enu,
                                         is_valid_fix, rotate_covariance)
-from v2x_perception.obu.ros_conversions import rigid_from_pose, set_pose, transform_stamped
+from v2x_perception.obu.ros_conversions import lookup_rigid, rigid_from_pose, set_pose, transform_stamped
 from v2x_perception.node_runner import run_node
 
 
@@ -160,11 +160,19 @@ class GeoNavTransformNode:
 
 class GlobalFrameNode:
     """``geo_nav_odom`` (local ENU) -> ``global_odom`` (shared global ENU) and the tf tree
-    ``global_frame -> local_frame -> base_frame``."""
+    ``global_frame -> local_frame -> base_frame``, or, REP 105 on a robot whose driver publishes
+    ``odom -> base_link`` (``~base_parent_frame``: odom), ``global_frame -> local_frame -> odom``
+    with ``local -> odom = (local -> base, the GPS pose) * (odom -> base)^-1``, as
+    robot_localization closes ``map -> odom``: every frame keeps one parent."""
 
     def __init__(self):
         self.global_frame = rospy.get_param("~global_frame", "map")
         self.publish_tf = bool(rospy.get_param("~publish_tf", True))
+        self.base_parent_frame = str(rospy.get_param("~base_parent_frame", ""))
+        self.tf_timeout_s = float(rospy.get_param("~tf_timeout_s", 0.1))
+        if self.base_parent_frame:
+            self.tf_buffer = tf2_ros.Buffer(rospy.Duration(30.0))
+            self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         lat, lon = _float_param("~global_datum_lat_deg"), _float_param("~global_datum_lon_deg")
         alt = _float_param("~global_datum_alt_m", 0.0)
         if not (math.isfinite(lat) and math.isfinite(lon)):
@@ -218,9 +226,18 @@ class GlobalFrameNode:
         out.pose.covariance = (rot6 @ cov @ rot6.T).ravel().tolist()
         out.twist = msg.twist           # body frame: unchanged
         self.pub.publish(out)
-        if self.publish_tf:
+        if not self.publish_tf:
+            return
+        if not self.base_parent_frame:
             self.tf.sendTransform(transform_stamped(local_pose, self.local_frame,
                                                     msg.child_frame_id, msg.header.stamp))
+            return
+        parent_base = lookup_rigid(self.tf_buffer, self.base_parent_frame, msg.child_frame_id,
+                                   msg.header.stamp, self.tf_timeout_s, "global_frame_node",
+                                   "the %s -> %s transform" % (self.local_frame, self.base_parent_frame))
+        if parent_base is not None:
+            self.tf.sendTransform(transform_stamped(local_pose @ parent_base.inverse(), self.local_frame,
+                                                    self.base_parent_frame, msg.header.stamp))
 
 
 def main_geo_nav_transform():
