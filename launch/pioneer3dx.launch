@@ -24,6 +24,7 @@
   <arg name="laser_host" default="192.168.0.1"/>   <!-- IP of an Ethernet SICK -->
   <arg name="gmapping" default="false"/>       <!-- slam_gmapping with the paper's settings -->
   <arg name="rviz" default="false"/>         <!-- rviz/prediction.rviz (occupancy.rviz with prediction:=false) -->
+  <arg name="move_base" default="false"/>    <!-- move_base on prob_grid + predicted_grid (config/move_base/) -->
   <!-- pipeline switches -->
   <arg name="prediction" default="true"/>    <!-- OccupancyPredictionNodelet on the dynamic grid -->
   <arg name="v2x" default="false"/>          <!-- the OBU and the link to an RSU -->
@@ -123,6 +124,17 @@
   </node>
   <node if="$(eval arg('rviz') and arg('prediction'))" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find v2x_perception)/rviz/prediction.rviz -f $(arg grid_frame)"/>
+
+  <!-- move_base (not in Debian) with costmap_2d StaticLayers on the grids: prob_grid without the
+       trinary flattening, and predicted_grid as the time-aware layer (config/move_base/) -->
+  <node if="$(arg move_base)" pkg="move_base" type="move_base" name="move_base" output="screen">
+    <rosparam command="load" file="$(find v2x_perception)/config/move_base/costmap_common.yaml" ns="global_costmap"/>
+    <rosparam command="load" file="$(find v2x_perception)/config/move_base/costmap_common.yaml" ns="local_costmap"/>
+    <rosparam command="load" file="$(find v2x_perception)/config/move_base/global_costmap.yaml"/>
+    <rosparam command="load" file="$(find v2x_perception)/config/move_base/local_costmap.yaml"/>
+    <param name="global_costmap/global_frame" value="$(arg grid_frame)"/>
+    <param name="local_costmap/global_frame" value="$(arg odom_frame)"/>
+  </node>
 
   <!-- V2X: the OBU (tracked_objects, radar, camera -> obu/object_list) and its link to the RSU
        (obu/object_list -> RSU; the RSU's list -> rsu/objects, fused by the prediction) -->

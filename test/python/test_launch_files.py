@@ -52,7 +52,7 @@ def test_switches_of_the_new_launch_files():
     for c in CASES:
         switches[os.path.basename(c.path)].update(k for k, v in c.args.items() if v == "true")
     assert switches["pioneer3dx.launch"] == {"rosaria", "p2os", "sick_scan", "lms1xx",
-                                             "gmapping", "rviz", "v2x", "obu_camera"}
+                                             "gmapping", "rviz", "v2x", "obu_camera", "move_base"}
     assert switches["static_mapping.launch"] == {"depth_to_points", "rviz"}
     assert switches["sil.launch"] == {"rviz"}
 
@@ -62,7 +62,8 @@ def test_every_pioneer3dx_switch_is_covered():
     booleans = {n: d for n, d, _ in top_level_args(PIONEER) if d in ("true", "false")}
     assert booleans == {"rosaria": "false", "p2os": "false", "sick_scan": "false",
                         "lms1xx": "false", "gmapping": "false", "rviz": "false",
-                        "prediction": "true", "v2x": "false", "obu_camera": "false"}
+                        "prediction": "true", "v2x": "false", "obu_camera": "false",
+                        "move_base": "false"}
     flipped = {k for c in CASES + PIONEER_COMBINED if c.path == PIONEER
                for k, v in c.args.items() if k in booleans and v != booleans[k]}
     assert flipped == set(booleans)
@@ -145,6 +146,25 @@ def test_pioneer3dx_frames_follow_rep105():
         assert params["/ars408_radar/publish_mount_tf"] is False  # the URDF's radar_mount instead
         if gmapping == "true":
             assert params["/slam_gmapping/map_frame"] == attach
+
+
+def test_pioneer3dx_move_base_consumes_the_bands_and_the_prediction():
+    """costmap_2d's StaticLayers must keep bands 20-70 (not trinary) and take predicted_grid too."""
+    nodes, params = _pioneer(move_base="true", gmapping="true", grid_frame="map")
+    assert nodes["move_base"].package == "move_base"
+    for costmap, frame in (("global_costmap", "map"), ("local_costmap", "odom")):
+        p = {k[len("/move_base/%s/" % costmap):]: v for k, v in params.items()
+             if k.startswith("/move_base/%s/" % costmap)}
+        assert p["global_frame"] == frame
+        layers = {layer["name"]: layer["type"] for layer in p["plugins"]}
+        assert layers["occupancy"] == "costmap_2d::StaticLayer"
+        assert p["occupancy/map_topic"] == "prob_grid"
+        assert p["occupancy/trinary_costmap"] is False and p["occupancy/lethal_cost_threshold"] == 100
+        assert p["occupancy/subscribe_to_updates"] is True
+    local = {layer["name"] for layer in params["/move_base/local_costmap/plugins"]}
+    assert "prediction" in local
+    assert params["/move_base/local_costmap/prediction/map_topic"] == "predicted_grid"
+    assert params["/move_base/local_costmap/prediction/use_maximum"] is True
 
 
 def test_pioneer3dx_rviz_opens_the_prediction_config():
