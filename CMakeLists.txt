@@ -18,7 +18,7 @@ endif()
 
 set(CATKIN_COMPONENTS
   roscpp nodelet pluginlib message_generation std_msgs geometry_msgs sensor_msgs nav_msgs map_msgs
-  visualization_msgs diagnostic_updater tf2 tf2_ros tf2_eigen tf2_geometry_msgs pcl_conversions)
+  visualization_msgs diagnostic_updater dynamic_reconfigure tf2 tf2_ros tf2_eigen tf2_geometry_msgs pcl_conversions)
 find_package(catkin REQUIRED COMPONENTS ${CATKIN_COMPONENTS})
 find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
@@ -35,12 +35,15 @@ file(GLOB SRV_FILES RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/srv CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/srv/*.srv)
 add_service_files(FILES ${SRV_FILES})
 generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs nav_msgs)
+# dynamic_reconfigure: cfg/*.cfg read their parameters from src/v2x_perception/tunables.py.
+file(GLOB CFG_FILES RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cfg/*.cfg)
+generate_dynamic_reconfigure_options(${CFG_FILES})
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES ${PROJECT_NAME}_core ${PROJECT_NAME}_ros
   CATKIN_DEPENDS roscpp nodelet std_msgs geometry_msgs sensor_msgs nav_msgs map_msgs visualization_msgs
-                 diagnostic_updater tf2_ros message_runtime
+                 diagnostic_updater dynamic_reconfigure tf2_ros message_runtime
   DEPENDS EIGEN3 PCL OCTOMAP)
 
 include_directories(include ${EIGEN3_INCLUDE_DIR})
@@ -58,7 +61,8 @@ file(GLOB ROS_SOURCES CONFIGURE_DEPENDS src/ros_interface/*.cpp)
 add_library(${PROJECT_NAME}_ros ${ROS_SOURCES})
 target_include_directories(${PROJECT_NAME}_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(${PROJECT_NAME}_ros ${PROJECT_NAME}_core ${catkin_LIBRARIES})
-add_dependencies(${PROJECT_NAME}_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
+add_dependencies(${PROJECT_NAME}_ros ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg
+                 ${catkin_EXPORTED_TARGETS})
 
 # --- nodelets: onInit() + PLUGINLIB_EXPORT_CLASS only ----------------------------------------
 file(GLOB NODELET_SOURCES CONFIGURE_DEPENDS src/nodelets/*.cpp)

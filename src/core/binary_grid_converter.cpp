@@ -35,9 +35,18 @@ std::string BinaryGridParams::validate() const
 BinaryGridConverter::BinaryGridConverter(const BinaryGridParams& params)
   : params_(params), bands_model_(params.free_as_unknown)
 {
-  const std::string err = params_.validate();
+  setParams(params);
+}
+
+void BinaryGridConverter::setParams(const BinaryGridParams& params)
+{
+  const std::string err = params.validate();
   if (!err.empty())
     throw std::invalid_argument("BinaryGridConverter: " + err);
+  if (params.encoding != params_.encoding || params.free_as_unknown != params_.free_as_unknown ||
+      params.compute_percent != params_.compute_percent)
+    throw std::invalid_argument("BinaryGridConverter: encoding, free_as_unknown and compute_percent are fixed at load");
+  params_ = params;
   l_occ_ = static_cast<float>(logOdds(params_.occupied_probability));
   l_free_ = static_cast<float>(logOdds(params_.free_probability));
   l_min_ = static_cast<float>(logOdds(params_.min_probability));

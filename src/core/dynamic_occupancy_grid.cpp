@@ -45,14 +45,15 @@ std::string DynamicGridParams::validate() const
   return err.str();
 }
 
-DynamicOccupancyGrid::DynamicOccupancyGrid(const GridGeometry& geometry, const DynamicGridParams& params)
-  : geometry_(geometry), params_(params), bands_(params.free_as_unknown)
+void DynamicOccupancyGrid::setParams(const DynamicGridParams& params)
 {
-  if (!geometry_.valid())
-    throw std::invalid_argument("DynamicOccupancyGrid: grid geometry must have a positive size and resolution");
-  const std::string err = params_.validate();
+  const std::string err = params.validate();
   if (!err.empty())
     throw std::invalid_argument("DynamicOccupancyGrid: " + err);
+  if (params.free_as_unknown != params_.free_as_unknown ||
+      params.binary_occupied_threshold != params_.binary_occupied_threshold)
+    throw std::invalid_argument("DynamicOccupancyGrid: free_as_unknown and binary_occupied_threshold are fixed at load");
+  params_ = params;
   l_hit_ = static_cast<float>(logOdds(params_.static_hit_probability));
   l_miss_ = static_cast<float>(logOdds(params_.static_miss_probability));
   l_slow_hit_ = static_cast<float>(logOdds(params_.static_slow_hit_probability));
@@ -60,6 +61,14 @@ DynamicOccupancyGrid::DynamicOccupancyGrid(const GridGeometry& geometry, const D
   l_max_ = static_cast<float>(logOdds(params_.static_max_probability));
   l_free_threshold_ = static_cast<float>(logOdds(params_.static_free_threshold));
   l_binary_ = static_cast<float>(logOdds(params_.binary_occupied_threshold));
+}
+
+DynamicOccupancyGrid::DynamicOccupancyGrid(const GridGeometry& geometry, const DynamicGridParams& params)
+  : geometry_(geometry), params_(params), bands_(params.free_as_unknown)
+{
+  if (!geometry_.valid())
+    throw std::invalid_argument("DynamicOccupancyGrid: grid geometry must have a positive size and resolution");
+  setParams(params);
   const float edges[4] = { ProbabilityBands::kLowerEdge, ProbabilityBands::kMediumEdge, ProbabilityBands::kHighEdge,
                            ProbabilityBands::kCertainEdge };
   for (int i = 0; i < 4; ++i)

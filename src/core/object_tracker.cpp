@@ -129,6 +129,14 @@ ObjectTracker::ObjectTracker(const ObjectTrackerParams& params) : params_(params
     throw std::invalid_argument("ObjectTracker: " + err);
 }
 
+void ObjectTracker::setParams(const ObjectTrackerParams& params)
+{
+  const std::string err = params.validate();
+  if (!err.empty())
+    throw std::invalid_argument("ObjectTracker: " + err);
+  params_ = params;
+}
+
 void ObjectTracker::reset()
 {
   tracks_.clear();

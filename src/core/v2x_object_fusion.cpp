@@ -44,6 +44,14 @@ V2XObjectFusion::V2XObjectFusion(const V2XObjectFusionParams& params) : params_(
     throw std::invalid_argument("V2XObjectFusion: " + err);
 }
 
+void V2XObjectFusion::setParams(const V2XObjectFusionParams& params)
+{
+  const std::string err = params.validate();
+  if (!err.empty())
+    throw std::invalid_argument("V2XObjectFusion: " + err);
+  params_ = params;
+}
+
 void V2XObjectFusion::reset()
 {
   reports_.clear();

@@ -6,11 +6,33 @@
 
 // v2x_perception
 #include "v2x_perception/ros_interface/conversions.hpp"
+#include "v2x_perception/ros_interface/grid_params.hpp"
 
 namespace v2x_perception
 {
 namespace
 {
+BinaryGridParams conversionParams(const ros::NodeHandle& pnh, bool publish_percent)
+{
+  BinaryGridParams p;
+  const std::string encoding = declared<std::string>(pnh, "encoding", "ternary");
+  if (encoding == "ternary")
+    p.encoding = BinaryGridEncoding::kTernary;
+  else if (encoding == "paper")
+    p.encoding = BinaryGridEncoding::kPaper;
+  else
+    throw std::invalid_argument("binary_grid_conversion: ~encoding must be 'ternary' (100/0/-1) or 'paper' "
+                                "(100/-1), got '" + encoding + "'");
+  p.occupied_probability = declared(pnh, "occupied_probability", p.occupied_probability);
+  p.free_probability = declared(pnh, "free_probability", p.free_probability);
+  p.min_probability = declared(pnh, "min_probability", p.min_probability);
+  p.max_probability = declared(pnh, "max_probability", p.max_probability);
+  p.spatial_sigma_m = declared(pnh, "spatial_sigma_m", p.spatial_sigma_m);
+  p.free_as_unknown = declared(pnh, "free_as_unknown", p.free_as_unknown);
+  p.compute_percent = publish_percent;
+  return p;
+}
+
 InputDiagnostics::Thresholds mapDiagnosticDefaults()
 {
   InputDiagnostics::Thresholds t;
@@ -22,24 +44,13 @@ InputDiagnostics::Thresholds mapDiagnosticDefaults()
 BinaryGridConversionRos::BinaryGridConversionRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   : diagnostics_(nh, pnh, "map", mapDiagnosticDefaults())
 {
-  BinaryGridParams p;
-  const std::string encoding = pnh.param<std::string>("encoding", "ternary");
-  if (encoding == "ternary")
-    p.encoding = BinaryGridEncoding::kTernary;
-  else if (encoding == "paper")
-    p.encoding = BinaryGridEncoding::kPaper;
-  else
-    throw std::invalid_argument("binary_grid_conversion: ~encoding must be 'ternary' (100/0/-1) or 'paper' "
-                                "(100/-1), got '" + encoding + "'");
-  p.occupied_probability = pnh.param("occupied_probability", p.occupied_probability);
-  p.free_probability = pnh.param("free_probability", p.free_probability);
-  p.min_probability = pnh.param("min_probability", p.min_probability);
-  p.max_probability = pnh.param("max_probability", p.max_probability);
-  p.spatial_sigma_m = pnh.param("spatial_sigma_m", p.spatial_sigma_m);
-  p.free_as_unknown = pnh.param("free_as_unknown", p.free_as_unknown);
-  publish_percent_ = pnh.param("publish_percent", false);
-  p.compute_percent = publish_percent_;
-  converter_ = std::make_unique<BinaryGridConverter>(p);
+  publish_percent_ = declared(pnh, "publish_percent", false);
+  converter_ = std::make_unique<BinaryGridConverter>(conversionParams(pnh, publish_percent_));
+  // The load-time reader on the new values; the next map is converted with them.
+  reconfigure_ = std::make_unique<Reconfigurable<BinaryGridConversionConfig>>(
+      pnh, "binary_grid_conversion", [this](const ros::NodeHandle& p, const BinaryGridConversionConfig&) {
+        converter_->setParams(conversionParams(p, publish_percent_));
+      });
 
   bands_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("prob_map", 1, true);
   if (publish_percent_)

@@ -14,6 +14,39 @@ namespace v2x_perception
 {
 namespace
 {
+// Both readers write every value back (declared): dynamic_reconfigure starts from them.
+DynamicGridParams gridParams(const ros::NodeHandle& pnh)
+{
+  DynamicGridParams p;
+  p.static_hit_probability = declared(pnh, "static_hit_probability", p.static_hit_probability);
+  p.static_miss_probability = declared(pnh, "static_miss_probability", p.static_miss_probability);
+  p.static_slow_hit_probability = declared(pnh, "static_slow_hit_probability", p.static_slow_hit_probability);
+  p.static_min_probability = declared(pnh, "static_min_probability", p.static_min_probability);
+  p.static_max_probability = declared(pnh, "static_max_probability", p.static_max_probability);
+  p.static_free_threshold = declared(pnh, "static_free_threshold", p.static_free_threshold);
+  p.dynamic_hit_probability = declared(pnh, "dynamic_hit_probability", p.dynamic_hit_probability);
+  p.dynamic_free_factor = declared(pnh, "dynamic_free_factor", p.dynamic_free_factor);
+  p.dynamic_decay_time_s = declared(pnh, "dynamic_decay_time_s", p.dynamic_decay_time_s);
+  p.dynamic_keep_threshold = declared(pnh, "dynamic_keep_threshold", p.dynamic_keep_threshold);
+  p.static_neighbourhood_cells = declared(pnh, "static_neighbourhood_cells", p.static_neighbourhood_cells);
+  p.dropout_hold_s = declared(pnh, "dropout_hold_s", p.dropout_hold_s);
+  p.dynamic_min_probability = declared(pnh, "dynamic_min_probability", p.dynamic_min_probability);
+  p.binary_occupied_threshold = declared(pnh, "binary_occupied_threshold", p.binary_occupied_threshold);
+  p.free_as_unknown = declared(pnh, "free_as_unknown", p.free_as_unknown);
+  return p;
+}
+
+ScanIntegratorParams integratorParams(const ros::NodeHandle& pnh)
+{
+  ScanIntegratorParams sp;
+  sp.no_return_clear_range_m = declared(pnh, "no_return_clear_range_m", sp.no_return_clear_range_m);
+  sp.max_hit_range_m = declared(pnh, "max_hit_range_m", sp.max_hit_range_m);
+  sp.zero_range_is_no_return = declared(pnh, "zero_range_is_no_return", sp.zero_range_is_no_return);
+  sp.structure_by_segment = declared(pnh, "structure_by_segment", sp.structure_by_segment);
+  sp.clear_between_beams = declared(pnh, "clear_between_beams", sp.clear_between_beams);
+  return sp;
+}
+
 InputDiagnostics::Thresholds scanDiagnosticDefaults()
 {
   InputDiagnostics::Thresholds t;
@@ -34,33 +67,12 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   rolling_window_shift_m_ = pnh.param("rolling_window_shift_m", 1.0);
   tf_timeout_s_ = pnh.param("tf_timeout_s", 0.1);
   tf_tolerance_s_ = pnh.param("tf_tolerance_s", 0.01);
-  publish_period_ = ros::Duration(std::max(0.0, pnh.param("publish_period_s", 0.0)));
+  publish_period_ = ros::Duration(std::max(0.0, declared(pnh, "publish_period_s", 0.0)));
 
   const GridGeometry g = readGridGeometry(pnh, "dynamic_grid");
 
-  DynamicGridParams p;
-  p.static_hit_probability = pnh.param("static_hit_probability", p.static_hit_probability);
-  p.static_miss_probability = pnh.param("static_miss_probability", p.static_miss_probability);
-  p.static_slow_hit_probability = pnh.param("static_slow_hit_probability", p.static_slow_hit_probability);
-  p.static_min_probability = pnh.param("static_min_probability", p.static_min_probability);
-  p.static_max_probability = pnh.param("static_max_probability", p.static_max_probability);
-  p.static_free_threshold = pnh.param("static_free_threshold", p.static_free_threshold);
-  p.dynamic_hit_probability = pnh.param("dynamic_hit_probability", p.dynamic_hit_probability);
-  p.dynamic_free_factor = pnh.param("dynamic_free_factor", p.dynamic_free_factor);
-  p.dynamic_decay_time_s = pnh.param("dynamic_decay_time_s", p.dynamic_decay_time_s);
-  p.dynamic_keep_threshold = pnh.param("dynamic_keep_threshold", p.dynamic_keep_threshold);
-  p.static_neighbourhood_cells = pnh.param("static_neighbourhood_cells", p.static_neighbourhood_cells);
-  p.dropout_hold_s = pnh.param("dropout_hold_s", p.dropout_hold_s);
-  p.dynamic_min_probability = pnh.param("dynamic_min_probability", p.dynamic_min_probability);
-  p.binary_occupied_threshold = pnh.param("binary_occupied_threshold", p.binary_occupied_threshold);
-  p.free_as_unknown = pnh.param("free_as_unknown", p.free_as_unknown);
-
-  ScanIntegratorParams sp;
-  sp.no_return_clear_range_m = pnh.param("no_return_clear_range_m", sp.no_return_clear_range_m);
-  sp.max_hit_range_m = pnh.param("max_hit_range_m", sp.max_hit_range_m);
-  sp.zero_range_is_no_return = pnh.param("zero_range_is_no_return", sp.zero_range_is_no_return);
-  sp.structure_by_segment = pnh.param("structure_by_segment", sp.structure_by_segment);
-  sp.clear_between_beams = pnh.param("clear_between_beams", sp.clear_between_beams);
+  const DynamicGridParams p = gridParams(pnh);
+  const ScanIntegratorParams sp = integratorParams(pnh);
 
   // Invalid parameters stop the nodelet here with the offending name (fail loudly, once).
   grid_ = std::make_unique<DynamicOccupancyGrid>(g, p);
@@ -76,8 +88,23 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   const std::string static_map_topic = pnh.param<std::string>("static_map_topic", "");
   if (!static_map_topic.empty())
     static_map_sub_ = nh.subscribe(static_map_topic, 1, &DynamicGridRos::staticMapCallback, this);
+  // Run-time tuning: the server starts from the values just declared on the parameter server.
+  reconfigure_ = std::make_unique<Reconfigurable<DynamicGridConfig>>(
+      pnh, "dynamic_grid", [this](const ros::NodeHandle& p, const DynamicGridConfig& c) { reconfigure(p, c); });
   ROS_INFO("dynamic_grid: %dx%d cells at %.3f m in '%s'%s, origin (%.2f, %.2f)", g.width, g.height, g.resolution_m,
            grid_frame_.c_str(), rolling_window_ ? " (rolling window)" : "", g.origin_x_m, g.origin_y_m);
+}
+
+void DynamicGridRos::reconfigure(const ros::NodeHandle& pnh, const DynamicGridConfig& config)
+{
+  // The load-time readers on the new values; nothing changes unless all of them are valid.
+  const ScanIntegratorParams sp = integratorParams(pnh);
+  const std::string invalid = sp.validate();
+  if (!invalid.empty())
+    throw std::invalid_argument(invalid);
+  grid_->setParams(gridParams(pnh));
+  integrator_ = std::make_unique<ScanIntegrator>(sp);
+  publish_period_ = ros::Duration(std::max(0.0, config.publish_period_s));
 }
 
 bool DynamicGridRos::lookupSensorPose(const sensor_msgs::LaserScan& msg, Pose2D& pose, bool& mirrored)

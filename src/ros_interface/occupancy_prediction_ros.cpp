@@ -17,6 +17,7 @@
 #include "v2x_perception/core/grid_resampling.hpp"
 #include "v2x_perception/core/probability_bands.hpp"
 #include "v2x_perception/ros_interface/conversions.hpp"
+#include "v2x_perception/ros_interface/grid_params.hpp"
 #include "v2x_perception/ros_interface/tf_lookup.hpp"
 
 namespace v2x_perception
@@ -27,48 +28,48 @@ namespace
 ObjectExtractorParams extractorParams(const ros::NodeHandle& pnh)
 {
   ObjectExtractorParams p;
-  p.seed_probability = pnh.param("seed_probability", p.seed_probability);
-  p.min_cells = pnh.param("min_cells", p.min_cells);
-  p.connectivity = pnh.param("connectivity", p.connectivity);
-  p.max_gap_cells = pnh.param("max_gap_cells", p.max_gap_cells);
-  p.object_radius_m = pnh.param("object_radius_m", p.object_radius_m);
-  p.max_fit_extent = pnh.param("max_fit_extent", p.max_fit_extent);
-  p.min_fit_cells = pnh.param("min_fit_cells", p.min_fit_cells);
-  p.max_fit_rms_m = pnh.param("max_fit_rms_m", p.max_fit_rms_m);
+  p.seed_probability = declared(pnh, "seed_probability", p.seed_probability);
+  p.min_cells = declared(pnh, "min_cells", p.min_cells);
+  p.connectivity = declared(pnh, "connectivity", p.connectivity);
+  p.max_gap_cells = declared(pnh, "max_gap_cells", p.max_gap_cells);
+  p.object_radius_m = declared(pnh, "object_radius_m", p.object_radius_m);
+  p.max_fit_extent = declared(pnh, "max_fit_extent", p.max_fit_extent);
+  p.min_fit_cells = declared(pnh, "min_fit_cells", p.min_fit_cells);
+  p.max_fit_rms_m = declared(pnh, "max_fit_rms_m", p.max_fit_rms_m);
   return p;
 }
 
 ObjectTrackerParams trackerParams(const ros::NodeHandle& pnh)
 {
   ObjectTrackerParams p;
-  p.white_acceleration_psd_m2ps3 = pnh.param("white_acceleration_psd_m2ps3", p.white_acceleration_psd_m2ps3);
-  p.initial_velocity_std_mps = pnh.param("initial_velocity_std_mps", p.initial_velocity_std_mps);
-  p.measurement_std_m = pnh.param("measurement_std_m", p.measurement_std_m);
-  p.footprint_covariance_weight = pnh.param("footprint_covariance_weight", p.footprint_covariance_weight);
-  p.gate_chi2 = pnh.param("gate_chi2", p.gate_chi2);
-  p.confirm_hits = pnh.param("confirm_hits", p.confirm_hits);
-  p.max_misses = pnh.param("max_misses", p.max_misses);
-  p.max_tentative_misses = pnh.param("max_tentative_misses", p.max_tentative_misses);
-  p.max_position_std_m = pnh.param("max_position_std_m", p.max_position_std_m);
-  p.max_init_speed_mps = pnh.param("max_init_speed_mps", p.max_init_speed_mps);
-  p.reacquire_distance_m = pnh.param("reacquire_distance_m", p.reacquire_distance_m);
-  p.max_reacquire_acceleration_mps2 = pnh.param("max_reacquire_acceleration_mps2", p.max_reacquire_acceleration_mps2);
-  p.coast_merge_distance_m = pnh.param("coast_merge_distance_m", p.coast_merge_distance_m);
-  p.stop_and_go_prior_s = pnh.param("stop_and_go_prior_s", p.stop_and_go_prior_s);
-  p.min_birth_cells = pnh.param("min_birth_cells", p.min_birth_cells);
-  p.steady_window_max_s = pnh.param("steady_window_max_s", p.steady_window_max_s);
-  p.steady_window_min_s = pnh.param("steady_window_min_s", p.steady_window_min_s);
-  p.steady_residual_sigmas = pnh.param("steady_residual_sigmas", p.steady_residual_sigmas);
-  p.fragment_gap_cells = pnh.param("fragment_gap_cells", p.fragment_gap_cells);
+  p.white_acceleration_psd_m2ps3 = declared(pnh, "white_acceleration_psd_m2ps3", p.white_acceleration_psd_m2ps3);
+  p.initial_velocity_std_mps = declared(pnh, "initial_velocity_std_mps", p.initial_velocity_std_mps);
+  p.measurement_std_m = declared(pnh, "measurement_std_m", p.measurement_std_m);
+  p.footprint_covariance_weight = declared(pnh, "footprint_covariance_weight", p.footprint_covariance_weight);
+  p.gate_chi2 = declared(pnh, "gate_chi2", p.gate_chi2);
+  p.confirm_hits = declared(pnh, "confirm_hits", p.confirm_hits);
+  p.max_misses = declared(pnh, "max_misses", p.max_misses);
+  p.max_tentative_misses = declared(pnh, "max_tentative_misses", p.max_tentative_misses);
+  p.max_position_std_m = declared(pnh, "max_position_std_m", p.max_position_std_m);
+  p.max_init_speed_mps = declared(pnh, "max_init_speed_mps", p.max_init_speed_mps);
+  p.reacquire_distance_m = declared(pnh, "reacquire_distance_m", p.reacquire_distance_m);
+  p.max_reacquire_acceleration_mps2 = declared(pnh, "max_reacquire_acceleration_mps2", p.max_reacquire_acceleration_mps2);
+  p.coast_merge_distance_m = declared(pnh, "coast_merge_distance_m", p.coast_merge_distance_m);
+  p.stop_and_go_prior_s = declared(pnh, "stop_and_go_prior_s", p.stop_and_go_prior_s);
+  p.min_birth_cells = declared(pnh, "min_birth_cells", p.min_birth_cells);
+  p.steady_window_max_s = declared(pnh, "steady_window_max_s", p.steady_window_max_s);
+  p.steady_window_min_s = declared(pnh, "steady_window_min_s", p.steady_window_min_s);
+  p.steady_residual_sigmas = declared(pnh, "steady_residual_sigmas", p.steady_residual_sigmas);
+  p.fragment_gap_cells = declared(pnh, "fragment_gap_cells", p.fragment_gap_cells);
   return p;
 }
 
 OccupancyPredictorParams predictorParams(const ros::NodeHandle& pnh)
 {
   OccupancyPredictorParams p;
-  p.horizon_max_s = pnh.param("horizon_max_s", p.horizon_max_s);
-  p.horizon_step_s = pnh.param("horizon_step_s", p.horizon_step_s);
-  const std::string mode = pnh.param<std::string>("mode", "tracked");
+  p.horizon_max_s = declared(pnh, "horizon_max_s", p.horizon_max_s);
+  p.horizon_step_s = declared(pnh, "horizon_step_s", p.horizon_step_s);
+  const std::string mode = declared<std::string>(pnh, "mode", "tracked");
   if (mode == "tracked")
     p.mode = PredictionMode::kTracked;
   else if (mode == "paper_exact")
@@ -76,16 +77,16 @@ OccupancyPredictorParams predictorParams(const ros::NodeHandle& pnh)
   else
     throw std::invalid_argument("occupancy_prediction: mode must be 'tracked' or 'paper_exact', not '" + mode + "'");
   p.prediction_acceleration_psd_m2ps3 =
-      pnh.param("prediction_acceleration_psd_m2ps3", p.prediction_acceleration_psd_m2ps3);
-  p.blocked_static_probability = pnh.param("blocked_static_probability", p.blocked_static_probability);
-  p.min_speed_mps = pnh.param("min_speed_mps", p.min_speed_mps);
-  p.standing_speed_sigmas = pnh.param("standing_speed_sigmas", p.standing_speed_sigmas);
-  p.paper_speed_mps = pnh.param("paper_speed_mps", p.paper_speed_mps);
-  p.paper_heading_rad = pnh.param("paper_heading_deg", p.paper_heading_rad * 180.0 / M_PI) * M_PI / 180.0;
-  p.paper_spread_growth_mps = pnh.param("paper_spread_growth_mps", p.paper_spread_growth_mps);
-  p.kernel_radius_sigmas = pnh.param("kernel_radius_sigmas", p.kernel_radius_sigmas);
-  p.min_cell_probability = pnh.param("min_cell_probability", p.min_cell_probability);
-  p.free_as_unknown = pnh.param("free_as_unknown", p.free_as_unknown);
+      declared(pnh, "prediction_acceleration_psd_m2ps3", p.prediction_acceleration_psd_m2ps3);
+  p.blocked_static_probability = declared(pnh, "blocked_static_probability", p.blocked_static_probability);
+  p.min_speed_mps = declared(pnh, "min_speed_mps", p.min_speed_mps);
+  p.standing_speed_sigmas = declared(pnh, "standing_speed_sigmas", p.standing_speed_sigmas);
+  p.paper_speed_mps = declared(pnh, "paper_speed_mps", p.paper_speed_mps);
+  p.paper_heading_rad = declared(pnh, "paper_heading_deg", p.paper_heading_rad * 180.0 / M_PI) * M_PI / 180.0;
+  p.paper_spread_growth_mps = declared(pnh, "paper_spread_growth_mps", p.paper_spread_growth_mps);
+  p.kernel_radius_sigmas = declared(pnh, "kernel_radius_sigmas", p.kernel_radius_sigmas);
+  p.min_cell_probability = declared(pnh, "min_cell_probability", p.min_cell_probability);
+  p.free_as_unknown = declared(pnh, "free_as_unknown", p.free_as_unknown);
   const std::string err = p.validate();
   if (!err.empty())
     throw std::invalid_argument("occupancy_prediction: " + err);
@@ -95,14 +96,14 @@ OccupancyPredictorParams predictorParams(const ros::NodeHandle& pnh)
 V2XObjectFusionParams fusionParams(const ros::NodeHandle& pnh)
 {
   V2XObjectFusionParams p;
-  p.max_age_s = pnh.param("v2x_max_age_s", p.max_age_s);
-  p.gate_chi2 = pnh.param("v2x_gate_chi2", p.gate_chi2);
-  p.association_std_m = pnh.param("v2x_association_std_m", p.association_std_m);
-  p.acceleration_psd_m2ps3 = pnh.param("v2x_acceleration_psd_m2ps3", p.acceleration_psd_m2ps3);
-  p.min_position_std_m = pnh.param("v2x_min_position_std_m", p.min_position_std_m);
-  p.footprint_probability = pnh.param("v2x_footprint_probability", p.footprint_probability);
-  p.pedestrian_size_m = pnh.param("v2x_pedestrian_size_m", p.pedestrian_size_m);
-  p.own_station_id = static_cast<uint32_t>(std::max(0, pnh.param("v2x_own_station_id", 0)));
+  p.max_age_s = declared(pnh, "v2x_max_age_s", p.max_age_s);
+  p.gate_chi2 = declared(pnh, "v2x_gate_chi2", p.gate_chi2);
+  p.association_std_m = declared(pnh, "v2x_association_std_m", p.association_std_m);
+  p.acceleration_psd_m2ps3 = declared(pnh, "v2x_acceleration_psd_m2ps3", p.acceleration_psd_m2ps3);
+  p.min_position_std_m = declared(pnh, "v2x_min_position_std_m", p.min_position_std_m);
+  p.footprint_probability = declared(pnh, "v2x_footprint_probability", p.footprint_probability);
+  p.pedestrian_size_m = declared(pnh, "v2x_pedestrian_size_m", p.pedestrian_size_m);
+  p.own_station_id = static_cast<uint32_t>(std::max(0, declared(pnh, "v2x_own_station_id", 0)));
   const std::string err = p.validate();
   if (!err.empty())
     throw std::invalid_argument("occupancy_prediction: v2x_" + err);
@@ -132,6 +133,15 @@ bool sameGeometry(const GridGeometry& a, const GridGeometry& b)
 {
   return a.width == b.width && a.height == b.height && a.resolution_m == b.resolution_m &&
          a.origin_x_m == b.origin_x_m && a.origin_y_m == b.origin_y_m;
+}
+
+size_t nearestHorizon(const std::vector<double>& horizons, double t_s)
+{
+  size_t best = 0;
+  for (size_t k = 1; k < horizons.size(); ++k)
+    if (std::abs(horizons[k] - t_s) < std::abs(horizons[best] - t_s))
+      best = k;
+  return best;
 }
 
 InputDiagnostics::Thresholds gridDiagnosticDefaults()
@@ -170,17 +180,15 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   , fusion_(fusionParams(pnh))
   , diagnostics_(nh, pnh, "dynamic_grid", gridDiagnosticDefaults())
 {
-  update_period_s_ = pnh.param("update_period_s", update_period_s_);
-  display_horizon_s_ = pnh.param("display_horizon_s", display_horizon_s_);
+  update_period_s_ = declared(pnh, "update_period_s", update_period_s_);
+  display_horizon_s_ = declared(pnh, "display_horizon_s", display_horizon_s_);
   tf_timeout_s_ = pnh.param("tf_timeout_s", tf_timeout_s_);
-  update_on_v2x_ = pnh.param("update_on_v2x", update_on_v2x_);
+  update_on_v2x_ = declared(pnh, "update_on_v2x", update_on_v2x_);
   sensor_frame_ = pnh.param("sensor_frame", sensor_frame_);
   if (!(update_period_s_ >= 0.0 && std::isfinite(update_period_s_)))
     throw std::invalid_argument("occupancy_prediction: update_period_s must be >= 0");
   const std::vector<double> h = predictor_params_.horizons();
-  for (size_t k = 1; k < h.size(); ++k)
-    if (std::abs(h[k] - display_horizon_s_) < std::abs(h[display_index_] - display_horizon_s_))
-      display_index_ = k;
+  display_index_ = nearestHorizon(h, display_horizon_s_);
 
   tracks_pub_ = nh.advertise<TrackedObjectArray>("tracked_objects", 5);
   markers_pub_ = nh.advertise<visualization_msgs::MarkerArray>("tracked_objects_markers", 5);
@@ -201,10 +209,50 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   dynamic_sub_ = nh.subscribe("dynamic_grid", 10, &OccupancyPredictionRos::dynamicCallback, this);
   // A dynamic_grid publishing with full_grid_period_s > 0 sends its changes in between.
   dynamic_updates_sub_ = nh.subscribe("dynamic_grid_updates", 10, &OccupancyPredictionRos::dynamicUpdateCallback, this);
+  reconfigure_ = std::make_unique<Reconfigurable<OccupancyPredictionConfig>>(
+      pnh, "occupancy_prediction",
+      [this](const ros::NodeHandle& p, const OccupancyPredictionConfig& c) { reconfigure(p, c); });
   ROS_INFO("occupancy_prediction: %zu horizons up to %.1f s (%s), update every %.2f s, display %.1f s", h.size(),
            predictor_params_.horizon_max_s,
            predictor_params_.mode == PredictionMode::kPaperExact ? "paper_exact" : "tracked", update_period_s_,
            h[display_index_]);
+}
+
+void OccupancyPredictionRos::buildPredictors(const GridGeometry& g)
+{
+  predictor_ = std::make_unique<OccupancyPredictor>(g, predictor_params_);
+  OccupancyPredictorParams now_only = predictor_params_;  // the V2X layer: horizon 0 only
+  now_only.horizon_max_s = 0.0;
+  now_only.mode = PredictionMode::kTracked;
+  v2x_layer_predictor_ = std::make_unique<OccupancyPredictor>(g, now_only);
+}
+
+void OccupancyPredictionRos::reconfigure(const ros::NodeHandle& pnh, const OccupancyPredictionConfig& config)
+{
+  // The load-time readers on the new values; nothing changes unless all of them are valid. The
+  // tracks, the V2X objects and the static layer are kept; the next update uses the new values.
+  const ObjectExtractorParams ep = extractorParams(pnh);
+  const ObjectTrackerParams tp = trackerParams(pnh);
+  const OccupancyPredictorParams pp = predictorParams(pnh);  // these two throw when invalid
+  const V2XObjectFusionParams fp = fusionParams(pnh);
+  std::string invalid = ep.validate();
+  if (invalid.empty())
+    invalid = tp.validate();
+  if (!invalid.empty())
+    throw std::invalid_argument(invalid);
+  extractor_ = ObjectExtractor(ep);
+  tracker_.setParams(tp);
+  fusion_.setParams(fp);
+  predictor_params_ = pp;
+  if (predictor_)
+  {
+    const GridGeometry g = predictor_->geometry();  // a copy: buildPredictors replaces its owner
+    buildPredictors(g);
+  }
+  update_period_s_ = config.update_period_s;
+  display_horizon_s_ = config.display_horizon_s;
+  display_index_ = nearestHorizon(predictor_params_.horizons(), display_horizon_s_);
+  update_on_v2x_ = config.update_on_v2x;
 }
 
 void OccupancyPredictionRos::staticCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg)
@@ -409,11 +457,7 @@ void OccupancyPredictionRos::processDynamic(const nav_msgs::OccupancyGrid& grid)
     if (predictor_ && (predictor_->geometry().width != g.width || predictor_->geometry().height != g.height))
       ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: dynamic_grid changed size (%dx%d -> %dx%d); predicting on the new one",
                          predictor_->geometry().width, predictor_->geometry().height, g.width, g.height);
-    predictor_ = std::make_unique<OccupancyPredictor>(g, predictor_params_);
-    OccupancyPredictorParams now_only = predictor_params_;  // the V2X layer: horizon 0 only
-    now_only.horizon_max_s = 0.0;
-    now_only.mode = PredictionMode::kTracked;
-    v2x_layer_predictor_ = std::make_unique<OccupancyPredictor>(g, now_only);
+    buildPredictors(g);
     free_p_.assign(g.size(), 0.0f);
   }
   const size_t n = g.size();

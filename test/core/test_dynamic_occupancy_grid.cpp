@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
 
 #include "v2x_perception/core/dynamic_occupancy_grid.hpp"
 #include "v2x_perception/core/log_odds.hpp"
@@ -64,6 +65,28 @@ TEST(DynamicOccupancyGrid, staticLogOddsUpdateAndClamping)
   EXPECT_NEAR(grid.staticProbability(3), p.static_min_probability, 1e-5);
   EXPECT_EQ(grid.staticBands()[3], 0);
   EXPECT_EQ(grid.binary()[3], 0);
+}
+
+TEST(DynamicOccupancyGrid, setParamsKeepsTheEvidenceAndAppliesToTheNextUpdates)
+{
+  DynamicGridParams p;
+  DynamicOccupancyGrid grid(smallGeometry(), p);
+  hit(grid, 3, 0.1);
+  DynamicGridParams q = p;
+  q.static_hit_probability = 0.9;
+  grid.setParams(q);
+  EXPECT_NEAR(grid.staticProbability(3), p.static_hit_probability, 1e-6);  // kept
+  hit(grid, 3, 0.2);
+  EXPECT_NEAR(grid.staticProbability(3), probability(logOdds(p.static_hit_probability) + logOdds(0.9)), 1e-6);
+  // Refused as a whole: an invalid combination, or what the exported cells already hold.
+  DynamicGridParams bad = q;
+  bad.static_free_threshold = 0.5 * bad.static_min_probability;
+  EXPECT_THROW(grid.setParams(bad), std::invalid_argument);
+  bad = q;
+  bad.free_as_unknown = true;
+  EXPECT_THROW(grid.setParams(bad), std::invalid_argument);
+  EXPECT_DOUBLE_EQ(grid.params().static_free_threshold, q.static_free_threshold);
+  EXPECT_DOUBLE_EQ(grid.params().static_hit_probability, 0.9);
 }
 
 TEST(DynamicOccupancyGrid, unknownStructureNeverBecomesDynamic)

@@ -63,6 +63,12 @@ class BinaryGridConverter
 {
 public:
   explicit BinaryGridConverter(const BinaryGridParams& params);
+  /*!
+   * New model parameters for the next maps (run-time tuning); the evidence is kept.
+   * @throws std::invalid_argument if they are invalid or change encoding, free_as_unknown or
+   *         compute_percent: nothing changes then.
+   */
+  void setParams(const BinaryGridParams& params);
 
   /*!
    * Checks a grid: consistent size, positive resolution, and only the values of the encoding.

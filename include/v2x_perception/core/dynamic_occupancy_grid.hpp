@@ -84,6 +84,12 @@ public:
 
   const GridGeometry& geometry() const { return geometry_; }
   const DynamicGridParams& params() const { return params_; }
+  /*!
+   * New model parameters from the next update on (run-time tuning); the evidence is kept.
+   * @throws std::invalid_argument if they are invalid or change free_as_unknown or
+   *         binary_occupied_threshold (what every exported cell already holds): nothing changes then.
+   */
+  void setParams(const DynamicGridParams& params);
 
   /*! Starts an update at time stamp_s [s]; observations until endUpdate() belong to it. */
   void beginUpdate(double stamp_s);

@@ -164,6 +164,8 @@ public:
 
   const std::vector<Track>& tracks() const { return tracks_; }
   const ObjectTrackerParams& params() const { return params_; }
+  /*! New parameters from the next update on; the tracks are kept. @throws std::invalid_argument if invalid. */
+  void setParams(const ObjectTrackerParams& params);
 
   /*! Constant-velocity fit to the longest steady window of `t`'s history (see the params). */
   SteadyVelocity steadyVelocity(const Track& t) const;

@@ -141,6 +141,8 @@ public:
   void reset();
   size_t reportCount() const { return reports_.size(); }
   const V2XObjectFusionParams& params() const { return params_; }
+  /*! New parameters from the next update on; the held objects are kept. @throws std::invalid_argument if invalid. */
+  void setParams(const V2XObjectFusionParams& params);
 
   /*! The footprint length x width [m] used for a report (its dimensions, else the class prior). */
   Eigen::Vector2d footprintSize(const V2XObjectInput& report) const;

@@ -9,7 +9,9 @@
 
 // v2x_perception
 #include "v2x_perception/core/binary_grid_converter.hpp"
+#include "v2x_perception/BinaryGridConversionConfig.h"
 #include "v2x_perception/ros_interface/input_diagnostics.hpp"
+#include "v2x_perception/ros_interface/reconfigurable.hpp"
 
 namespace v2x_perception
 {
@@ -30,6 +32,7 @@ private:
   std::unique_ptr<BinaryGridConverter> converter_;
   bool publish_percent_ = false;
   InputDiagnostics diagnostics_;
+  std::unique_ptr<Reconfigurable<BinaryGridConversionConfig>> reconfigure_;
 };
 
 }  // namespace v2x_perception

@@ -14,8 +14,10 @@
 // v2x_perception
 #include "v2x_perception/core/dynamic_occupancy_grid.hpp"
 #include "v2x_perception/core/scan_integrator.hpp"
+#include "v2x_perception/DynamicGridConfig.h"
 #include "v2x_perception/ros_interface/input_diagnostics.hpp"
 #include "v2x_perception/ros_interface/occupancy_grid_updates.hpp"
+#include "v2x_perception/ros_interface/reconfigurable.hpp"
 
 namespace v2x_perception
 {
@@ -33,6 +35,7 @@ private:
   void staticMapCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg);
   bool lookupSensorPose(const sensor_msgs::LaserScan& msg, Pose2D& pose, bool& mirrored);
   void recentre(const Pose2D& pose);
+  void reconfigure(const ros::NodeHandle& pnh, const DynamicGridConfig& config);
   void publish(const ros::Time& stamp);
 
   ros::NodeHandle nh_;
@@ -53,6 +56,7 @@ private:
 
   std::unique_ptr<DynamicOccupancyGrid> grid_;
   std::unique_ptr<ScanIntegrator> integrator_;
+  std::unique_ptr<Reconfigurable<DynamicGridConfig>> reconfigure_;
   size_t scans_integrated_ = 0;
 };
 

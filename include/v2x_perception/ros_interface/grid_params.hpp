@@ -18,4 +18,20 @@ namespace v2x_perception
  */
 GridGeometry readGridGeometry(const ros::NodeHandle& pnh, const std::string& who);
 
+/*!
+ * A private parameter's value (or `fallback`), written back to the parameter server, so that
+ * `rosparam get` and dynamic_reconfigure (which starts from the server's values) see what the
+ * nodelet uses, its C++ defaults included.
+ */
+template <class T>
+T declared(const ros::NodeHandle& pnh, const std::string& name, const T& fallback)
+{
+  T value;
+  if (!pnh.getParam(name, value))
+    value = fallback;
+  pnh.setParam(name, value);
+  return value;
+}
+
+
 }  // namespace v2x_perception

@@ -21,6 +21,8 @@
 #include "v2x_perception/core/v2x_object_fusion.hpp"
 #include "v2x_perception/ros_interface/input_diagnostics.hpp"
 #include "v2x_perception/ros_interface/occupancy_grid_updates.hpp"
+#include "v2x_perception/ros_interface/reconfigurable.hpp"
+#include "v2x_perception/OccupancyPredictionConfig.h"
 #include "v2x_perception/V2XObjectList.h"
 
 namespace v2x_perception
@@ -62,6 +64,8 @@ private:
   void dynamicUpdateCallback(const map_msgs::OccupancyGridUpdate::ConstPtr& msg);
   void staticUpdateCallback(const map_msgs::OccupancyGridUpdate::ConstPtr& msg);
   void processDynamic(const nav_msgs::OccupancyGrid& grid);
+  void buildPredictors(const GridGeometry& g);
+  void reconfigure(const ros::NodeHandle& pnh, const OccupancyPredictionConfig& config);
   void v2xCallback(const V2XObjectList::ConstPtr& msg);
   /*! The static layer on the dynamic grid `g` (frame `frame`) at `stamp`, into static_p_. */
   void updateStaticLayer(const GridGeometry& g, const std::string& frame, const ros::Time& stamp);
@@ -86,6 +90,7 @@ private:
   std::unique_ptr<OccupancyPredictor> predictor_, v2x_layer_predictor_;
   V2XObjectFusion fusion_;
   InputDiagnostics diagnostics_;
+  std::unique_ptr<Reconfigurable<OccupancyPredictionConfig>> reconfigure_;
   nav_msgs::OccupancyGrid::ConstPtr static_grid_;
   //! What static_p_ was computed from: the map, the dynamic grid's geometry, the transform.
   struct StaticCache
