@@ -67,6 +67,9 @@
   <arg name="v2x_global_frame" default="$(eval 'v2x_map' if arg('gmapping') else 'map')"/>
   <arg name="v2x_attach_frame" default="$(eval 'map' if arg('gmapping') else arg('odom_frame'))"/>
   <arg name="manager" default="v2x_manager"/>
+  <!-- grids to a remote rviz / move_base: in full every this many s, as _updates in between; 0 = in
+       full after every scan (costs 5 MB/s per 640 x 320 layer at 25 Hz) -->
+  <arg name="full_grid_period_s" default="5.0"/>
 
   <node if="$(arg rosaria)" pkg="rosaria" type="RosAria" name="RosAria" output="screen">
     <param name="port" value="$(arg robot_port)"/>
@@ -109,6 +112,7 @@
     <arg name="manager" value="$(arg manager)"/>
     <arg name="rviz" value="$(eval arg('rviz') and not arg('prediction'))"/>
   </include>
+  <param name="dynamic_grid/full_grid_period_s" value="$(arg full_grid_period_s)"/>
   <!-- Gmapping's map -> the probabilistic grid (prob_map), the prediction's static layer -->
   <include if="$(arg gmapping)" file="$(find v2x_perception)/launch/binary_grid_conversion.launch">
     <arg name="map" value="map"/>
@@ -121,6 +125,7 @@
     <param name="static_grid_topic" value="$(eval 'prob_map' if arg('gmapping') else 'static_grid')"/>
     <param name="use_v2x" value="$(arg v2x)"/>
     <param name="v2x_own_station_id" value="$(arg station_id)"/>
+    <param name="full_grid_period_s" value="$(arg full_grid_period_s)"/>
   </node>
   <node if="$(eval arg('rviz') and arg('prediction'))" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find v2x_perception)/rviz/prediction.rviz -f $(arg grid_frame)"/>

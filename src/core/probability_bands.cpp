@@ -65,4 +65,23 @@ float ProbabilityBands::lowerEdge(int8_t value)
   }
 }
 
+float ProbabilityBands::centre(int8_t value)
+{
+  switch (value)
+  {
+    case kFree:
+      return 0.0f;
+    case kLow:
+      return 0.5f * (kLowerEdge + kMediumEdge);
+    case kMedium:
+      return 0.5f * (kMediumEdge + kHighEdge);
+    case kHigh:
+      return 0.5f * (kHighEdge + kCertainEdge);
+    case kCertain:
+      return 0.5f * (kCertainEdge + 1.0f);
+    default:
+      return std::numeric_limits<float>::quiet_NaN();
+  }
+}
+
 }  // namespace v2x_perception

@@ -83,14 +83,14 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   static_pub_ = OccupancyGridPublisher(nh, "static_grid", full_grid_period_s);
   dynamic_pub_ = OccupancyGridPublisher(nh, "dynamic_grid", full_grid_period_s);
   binary_pub_ = OccupancyGridPublisher(nh, "binary_grid", full_grid_period_s);
+  // Run-time tuning: the server starts from the values just declared on the parameter server.
+  reconfigure_ = std::make_unique<Reconfigurable<DynamicGridConfig>>(
+      pnh, "dynamic_grid", [this](const ros::NodeHandle& p, const DynamicGridConfig& c) { reconfigure(p, c); });
   scan_sub_ = nh.subscribe("scan", 10, &DynamicGridRos::scanCallback, this);
   // A prior static map (e.g. static_mapping's static_map, latched) seeds the unobserved cells.
   const std::string static_map_topic = pnh.param<std::string>("static_map_topic", "");
   if (!static_map_topic.empty())
     static_map_sub_ = nh.subscribe(static_map_topic, 1, &DynamicGridRos::staticMapCallback, this);
-  // Run-time tuning: the server starts from the values just declared on the parameter server.
-  reconfigure_ = std::make_unique<Reconfigurable<DynamicGridConfig>>(
-      pnh, "dynamic_grid", [this](const ros::NodeHandle& p, const DynamicGridConfig& c) { reconfigure(p, c); });
   ROS_INFO("dynamic_grid: %dx%d cells at %.3f m in '%s'%s, origin (%.2f, %.2f)", g.width, g.height, g.resolution_m,
            grid_frame_.c_str(), rolling_window_ ? " (rolling window)" : "", g.origin_x_m, g.origin_y_m);
 }

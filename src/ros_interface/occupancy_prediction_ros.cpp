@@ -154,25 +154,6 @@ InputDiagnostics::Thresholds gridDiagnosticDefaults()
 
 }  // namespace
 
-float OccupancyPredictionRos::bandProbability(int8_t value)
-{
-  switch (value)
-  {
-    case ProbabilityBands::kFree:
-      return 0.0f;
-    case ProbabilityBands::kLow:
-      return 0.5f * (ProbabilityBands::kLowerEdge + ProbabilityBands::kMediumEdge);
-    case ProbabilityBands::kMedium:
-      return 0.5f * (ProbabilityBands::kMediumEdge + ProbabilityBands::kHighEdge);
-    case ProbabilityBands::kHigh:
-      return 0.5f * (ProbabilityBands::kHighEdge + ProbabilityBands::kCertainEdge);
-    case ProbabilityBands::kCertain:
-      return 0.5f * (ProbabilityBands::kCertainEdge + 1.0f);
-    default:
-      return std::numeric_limits<float>::quiet_NaN();
-  }
-}
-
 OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   : extractor_(extractorParams(pnh))
   , tracker_(trackerParams(pnh))
@@ -196,6 +177,9 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   const double full_grid_period_s = pnh.param("full_grid_period_s", 0.0);
   grid_pub_ = OccupancyGridPublisher(nh, "predicted_grid", full_grid_period_s, 2);
   v2x_grid_pub_ = OccupancyGridPublisher(nh, "v2x_grid", full_grid_period_s, 2);
+  reconfigure_ = std::make_unique<Reconfigurable<OccupancyPredictionConfig>>(
+      pnh, "occupancy_prediction",
+      [this](const ros::NodeHandle& p, const OccupancyPredictionConfig& c) { reconfigure(p, c); });
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh);
   // Without the static layer the layers hold the predicted dynamic occupancy alone (evaluation).
   const std::string static_topic = pnh.param<std::string>("static_grid_topic", "static_grid");
@@ -209,9 +193,6 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   dynamic_sub_ = nh.subscribe("dynamic_grid", 10, &OccupancyPredictionRos::dynamicCallback, this);
   // A dynamic_grid publishing with full_grid_period_s > 0 sends its changes in between.
   dynamic_updates_sub_ = nh.subscribe("dynamic_grid_updates", 10, &OccupancyPredictionRos::dynamicUpdateCallback, this);
-  reconfigure_ = std::make_unique<Reconfigurable<OccupancyPredictionConfig>>(
-      pnh, "occupancy_prediction",
-      [this](const ros::NodeHandle& p, const OccupancyPredictionConfig& c) { reconfigure(p, c); });
   ROS_INFO("occupancy_prediction: %zu horizons up to %.1f s (%s), update every %.2f s, display %.1f s", h.size(),
            predictor_params_.horizon_max_s,
            predictor_params_.mode == PredictionMode::kPaperExact ? "paper_exact" : "tracked", update_period_s_,
@@ -327,7 +308,7 @@ void OccupancyPredictionRos::updateStaticLayer(const GridGeometry& g, const std:
   resampleNearest(sg, static_grid_->data, g, T, int8_t{ -1 }, static_bands_);
   static_p_.resize(g.size());
   for (size_t i = 0; i < static_p_.size(); ++i)
-    static_p_[i] = bandProbability(static_bands_[i]);
+    static_p_[i] = ProbabilityBands::centre(static_bands_[i]);
   static_cache_ = { static_grid_, g, T };
 }
 
@@ -463,7 +444,7 @@ void OccupancyPredictionRos::processDynamic(const nav_msgs::OccupancyGrid& grid)
   const size_t n = g.size();
   dynamic_p_.resize(n);
   for (size_t i = 0; i < n; ++i)
-    dynamic_p_[i] = bandProbability(grid.data[i]);
+    dynamic_p_[i] = ProbabilityBands::centre(grid.data[i]);
   updateStaticLayer(g, grid.header.frame_id, grid.header.stamp);
 
   // The lidar's position: the hidden half of a pedestrian lies away from it.

@@ -71,3 +71,14 @@ TEST(ProbabilityBands, lowerEdgeRoundTrips)
     EXPECT_EQ(bands.quantize(ProbabilityBands::lowerEdge(v)), v);
   EXPECT_TRUE(std::isnan(ProbabilityBands::lowerEdge(-1)));
 }
+
+TEST(ProbabilityBands, centreReadsEachBandBackInsideItself)
+{
+  const ProbabilityBands bands;
+  for (int8_t v : { ProbabilityBands::kFree, ProbabilityBands::kLow, ProbabilityBands::kMedium, ProbabilityBands::kHigh,
+                    ProbabilityBands::kCertain })
+    EXPECT_EQ(bands.quantize(ProbabilityBands::centre(v)), v) << int(v);
+  EXPECT_FLOAT_EQ(ProbabilityBands::centre(ProbabilityBands::kHigh), 0.575f);
+  EXPECT_TRUE(std::isnan(ProbabilityBands::centre(ProbabilityBands::kUnknown)));
+  EXPECT_TRUE(std::isnan(ProbabilityBands::centre(55)));  // not a band value
+}

@@ -92,6 +92,8 @@ def test_pioneer3dx_default_laser_grid_prediction():
     assert params["/occupancy_prediction/static_grid_topic"] == "static_grid"
     assert params["/occupancy_prediction/use_v2x"] is False
     assert params["/dynamic_grid/grid_frame"] == "odom"
+    # Grids for a remote rviz: full every 5 s, _updates between (the prediction reads both).
+    assert params["/dynamic_grid/full_grid_period_s"] == params["/occupancy_prediction/full_grid_period_s"] == 5.0
 
 
 def test_pioneer3dx_without_prediction():

@@ -186,3 +186,10 @@ def test_chain_through_other_stations_is_split():
     assert groups == [['1:1', '2:3'], ['1:2', '3:4']]
     assert res.contains_source(2, 3).tolist() == [g == ['1:1', '2:3'] for g in
                                                   [sorted(s) for s in res.source_ids()]]
+
+
+def test_fusion_config_is_checked_at_start():
+    for bad in ({"ci_criterion": "trce"}, {"gate_probability": 1.0}, {"max_gate_distance_m": 0.0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            FusionConfig(**bad)
+    assert FusionConfig(ci_criterion="det").ci_criterion == "det"

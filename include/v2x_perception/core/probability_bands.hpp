@@ -89,6 +89,12 @@ public:
   /*! Lower probability edge of a band value (0 for free, NaN for unknown or invalid). */
   static float lowerEdge(int8_t value);
 
+  /*!
+   * What a band value stands for when it is read back as a probability: the centre of its band
+   * (20 -> 0.15, 40 -> 0.3, 70 -> 0.575, 100 -> 0.875), 0 -> 0, NaN for -1 or anything else.
+   */
+  static float centre(int8_t value);
+
 private:
   int8_t free_value_;
 };

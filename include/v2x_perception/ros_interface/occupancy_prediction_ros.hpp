@@ -44,7 +44,7 @@ namespace v2x_perception
  * `predicted_occupancy` (PredictedOccupancy), `predicted_grid` (the layer nearest
  * `~display_horizon_s`) and `v2x_grid` (the V2X-only objects at horizon 0).
  *
- * Band values are read back as the centre of their band (bandProbability()).
+ * Band values are read back as the centre of their band (ProbabilityBands::centre()).
  */
 class OccupancyPredictionRos
 {
@@ -56,7 +56,6 @@ public:
    * Representative probability of a Table 1 value: the centre of its band (20 -> 0.15,
    * 40 -> 0.3, 70 -> 0.575, 100 -> 0.875), 0 for free, NaN for unknown (-1) or any other value.
    */
-  static float bandProbability(int8_t value);
 
 private:
   void staticCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg);

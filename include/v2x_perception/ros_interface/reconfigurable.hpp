@@ -16,7 +16,9 @@ namespace v2x_perception
  * values are put on the parameter server, `apply` reads them with the nodelet's load-time readers
  * and applies them, or throws std::invalid_argument to refuse; then the previous values are
  * restored (in the server's answer and on the parameter server) and the refusal is logged. Its
- * callbacks run on the queue of `pnh` (a nodelet's: between its other callbacks).
+ * callbacks run on the queue of `pnh` (a nodelet's: between its other callbacks). Construct it
+ * before subscribing to any input: the server's first call, from the constructor, only records
+ * the values the nodelet loaded (nothing is rebuilt while a callback may run).
  */
 template <class Config>
 class Reconfigurable
@@ -27,6 +29,12 @@ public:
   Reconfigurable(const ros::NodeHandle& pnh, const std::string& who, Apply apply) : server_(pnh)
   {
     server_.setCallback([this, pnh, who, apply](Config& config, uint32_t) {
+      if (first_)
+      {
+        first_ = false;
+        applied_ = config;
+        return;
+      }
       config.__toServer__(pnh);
       try
       {
@@ -45,6 +53,7 @@ public:
 private:
   dynamic_reconfigure::Server<Config> server_;
   Config applied_;  //!< the values in use (the first callback, at construction, sets them)
+  bool first_ = true;
 };
 
 }  // namespace v2x_perception

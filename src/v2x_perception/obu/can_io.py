@@ -7,7 +7,6 @@ format :class:`can.LogReader` reads (candump ``.log``, Vector ``.asc``, ``.blf``
 
 import math
 import threading
-import time
 from typing import Callable, Iterable, Iterator, Optional, Tuple, Type
 
 import can
@@ -159,10 +158,6 @@ def run_supervised(target: Callable[[], None], stop: threading.Event,
             on_crash(exc, restarts)
             stop.wait(backoff_s)
     return restarts
-
-
-def wall_clock() -> float:
-    return time.time()
 
 
 def write_log(path: str, timed_frames: Iterable[Tuple[float, int, bytes]],

@@ -217,6 +217,3 @@ def radar_msg_to_detections(msg: RadarObjectArray, default_position_std_m: float
                                   (m.dimensions.length, m.dimensions.width, m.dimensions.height)))
     return out
 
-
-def stamp_to_sec(stamp) -> float:
-    return stamp.to_sec() if isinstance(stamp, (rospy.Time, rospy.Duration)) else float(stamp)

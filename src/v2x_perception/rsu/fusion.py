@@ -304,7 +304,7 @@ def _ci_sequential(state: np.ndarray, later: np.ndarray, counts, criterion: str)
 class FusionConfig:
     """:param gate_probability: chi-square gate (2 dof) of the Mahalanobis association test.
     :param ci_criterion: ``'trace'`` or ``'det'``, what CI's omega minimises.
-    :param max_gate_distance_m: upper bound of the KD-tree pre-gate radius [m].
+    :param max_gate_distance_m: upper bound of the pre-gate radius (grid cell or KD-tree) [m].
     :param cov_floor: smallest covariance eigenvalue accepted from senders [m^2, (m/s)^2].
     :param max_prediction_s: objects older than this relative to the fusion stamp are not
         extrapolated further (their age is clamped) [s].
@@ -315,6 +315,16 @@ class FusionConfig:
     max_gate_distance_m: float = 10.0
     cov_floor: float = 1e-4
     max_prediction_s: float = 2.0
+
+    def __post_init__(self):
+        # At start, so that a typo stops the node with its name instead of failing every cycle.
+        if self.ci_criterion not in ('trace', 'det'):
+            raise ValueError("fusion/ci_criterion must be 'trace' or 'det', got %r" % (self.ci_criterion,))
+        if not 0.0 < self.gate_probability < 1.0:
+            raise ValueError("fusion/gate_probability must lie in (0, 1), got %r" % (self.gate_probability,))
+        for name in ('max_gate_distance_m', 'cov_floor', 'max_prediction_s'):
+            if not getattr(self, name) > 0.0:
+                raise ValueError("fusion/%s must be > 0, got %r" % (name, getattr(self, name)))
 
 
 @dataclasses.dataclass

@@ -102,14 +102,6 @@ def rasterise_segments(geometry, segments, segment_half_width_m=None, grid=None)
     return grid
 
 
-def rasterise_pedestrians(geometry, states, grid=None):
-    """Mark the cells covered by :class:`~.scenario.PedestrianState` footprints."""
-    from .simulator import pedestrian_primitives
-    circles, _, ellipses, _ = pedestrian_primitives(states)
-    grid = rasterise_circles(geometry, circles, grid)
-    return rasterise_ellipses(geometry, ellipses, grid)
-
-
 def rasterise_world(geometry, world, segment_half_width_m=None, grid=None):
     """Mark the cells covered by the static :class:`~.scenario.World` (segments and poles)."""
     grid = rasterise_segments(geometry, world.segment_array(), segment_half_width_m, grid)
