@@ -193,3 +193,15 @@ def test_fusion_config_is_checked_at_start():
         with pytest.raises(ValueError, match=next(iter(bad))):
             FusionConfig(**bad)
     assert FusionConfig(ci_criterion="det").ci_criterion == "det"
+
+
+def test_config_from_params_converts_names_and_refuses_bad_types():
+    from v2x_perception.node_runner import config_from_dict
+    config, unknown = config_from_dict(FusionConfig, {"gate_probability": 0.99, "max_gate_distance_m": 5,
+                                                      "ci_criterion": "det", "ci_critrion": "det"}, "/rsu/fusion")
+    assert config.max_gate_distance_m == 5.0 and isinstance(config.max_gate_distance_m, float)
+    assert config.ci_criterion == "det" and unknown == ["ci_critrion"]
+    with pytest.raises(ValueError, match="/rsu/fusion/gate_probability must be float"):
+        config_from_dict(FusionConfig, {"gate_probability": "high"}, "/rsu/fusion")
+    with pytest.raises(ValueError, match="ci_criterion"):
+        config_from_dict(FusionConfig, {"ci_criterion": "trce"}, "/rsu/fusion")

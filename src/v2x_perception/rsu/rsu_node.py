@@ -3,7 +3,6 @@ sends each vehicle the objects in its range in its local frame plus an advisory,
 the crossing's signal. See the README section "rsu_node" for topics and parameters.
 """
 
-import dataclasses
 import gc
 import math
 import os
@@ -25,7 +24,7 @@ from v2x_perception.rsu.recommender import (AdvisoryRepetition, Recommender,
 from v2x_perception.rsu.ros_link import LinkNode, preserialised
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
 from v2x_perception.v2x.objects import StationType
-from v2x_perception.node_runner import run_node
+from v2x_perception.node_runner import config_from_params, run_node
 
 DEFAULT_PORT = 47000
 
@@ -38,17 +37,6 @@ def parse_address(text, default_port=DEFAULT_PORT):
     return host, int(port)
 
 
-def _dataclass_from_params(cls, ns, **fixed):
-    """Fill a config dataclass from the private parameters under ``ns`` (unknown keys warn)."""
-    values = rospy.get_param(ns, {}) or {}
-    names = {f.name for f in dataclasses.fields(cls)}
-    for key in sorted(set(values) - names):
-        rospy.logwarn('unknown parameter %s/%s ignored', rospy.resolve_name(ns), key)
-    kwargs = {k: v for k, v in values.items() if k in names}
-    kwargs.update(fixed)
-    return cls(**kwargs)
-
-
 class RsuNode:
     def __init__(self):
         self.frame_id = rospy.get_param('~frame_id', 'map')
@@ -59,7 +47,7 @@ class RsuNode:
         self.advisories_due = AdvisoryRepetition(float(rospy.get_param('~advisory_refresh_s',
                                                                          1.0)))
         self.store = StationStore(float(rospy.get_param('~expiry_s', 1.0)))
-        self.fuser = Fuser(_dataclass_from_params(FusionConfig, '~fusion'))
+        self.fuser = Fuser(config_from_params(FusionConfig, '~fusion'))
         default = rospy.get_param('~range/default', {}) or {}
         self.default_range = RangeModel.from_degrees(default.get('radius_m', 50.0),
                                                      default.get('fov_deg', 360.0))
@@ -72,9 +60,9 @@ class RsuNode:
                                  (rospy.get_param('~obu_addresses', {}) or {}).items()}
         polygon = [tuple(p) for p in rospy.get_param('~crossing_polygon',
                                                      list(SignalConfig.crossing_polygon))]
-        self.optimizer = TrafficOptimizer(_dataclass_from_params(
+        self.optimizer = TrafficOptimizer(config_from_params(
             SignalConfig, '~signal', crossing_polygon=polygon), start_s=rospy.Time.now().to_sec())
-        self.recommender = Recommender(polygon, _dataclass_from_params(RecommenderConfig,
+        self.recommender = Recommender(polygon, config_from_params(RecommenderConfig,
                                                                        '~recommender'))
         from v2x_perception.msg import Advisory, SignalState, V2XObjectList
 
