@@ -46,6 +46,40 @@ def _name(pid):
     return os.path.basename(words[0]) if words else None
 
 
+def summarise(rows, warmup_s):
+    """The soak's figures from its samples (the CSV rows, numbers or their text): per process the
+    RSS at the first sample after ``warmup_s`` and at the end, its growth, the mean CPU; the scans
+    lost between the simulator and the grid, and those dropped for tf or rejected, in all and
+    after the warm-up."""
+    rows = [{k: (float(v) if isinstance(v, str) and v not in ("", "None") else (None if v in ("", "None") else v))
+             for k, v in r.items()} for r in rows]
+    if not rows:
+        return {"samples": 0}
+    names = sorted({k[:-len(".rss_kb")] for r in rows for k in r if k.endswith(".rss_kb")})
+    after = [r for r in rows if r["wall_s"] >= warmup_s] or rows[-1:]
+    out = {"samples": len(rows), "duration_s": rows[-1]["wall_s"], "warmup_s": warmup_s, "processes": {}}
+    for n in names:
+        rss = [r.get(n + ".rss_kb") for r in after if r.get(n + ".rss_kb")]
+        cpu = [r.get(n + ".cpu_pct") for r in rows if r.get(n + ".cpu_pct") is not None]
+        if not rss:
+            continue
+        out["processes"][n] = {
+            "rss_after_warmup_kb": rss[0], "rss_end_kb": rss[-1], "rss_max_kb": max(rss),
+            "rss_growth_pct": round(100.0 * (rss[-1] - rss[0]) / rss[0], 2),
+            "cpu_mean_pct": round(sum(cpu) / len(cpu), 1) if cpu else None}
+    last = rows[-1]
+    out["scans_sent"] = int(last["scans_sent"])
+    out["grid_received"] = int(last["grid_received"])
+    # The grid's totals lag by up to one report (1 s): every scan sent by the previous sample
+    # must have reached the grid by this one.
+    prev = rows[-2] if len(rows) > 1 else {"scans_sent": 0}
+    out["scans_lost_before_grid"] = int(max(0, prev["scans_sent"] - last["grid_received"]))
+    for key in ("grid_dropped_for_tf", "grid_rejected"):
+        out[key] = int(last[key])
+        out[key + "_after_warmup"] = int(last[key] - after[0][key])
+    return out
+
+
 def launch_processes(parent):
     """name -> pid of the processes whose parent is ``parent`` (roslaunch)."""
     out = {}
@@ -133,31 +167,7 @@ class SoakMonitor:
         self.file.flush()
 
     def summary(self):
-        rows = self.rows
-        if not rows:
-            return {"samples": 0}
-        names = sorted({k[:-len(".rss_kb")] for r in rows for k in r if k.endswith(".rss_kb")})
-        after = [r for r in rows if r["wall_s"] >= self.warmup_s] or rows[-1:]
-        out = {"samples": len(rows), "duration_s": rows[-1]["wall_s"], "warmup_s": self.warmup_s, "processes": {}}
-        for n in names:
-            rss = [r.get(n + ".rss_kb") for r in after if r.get(n + ".rss_kb")]
-            cpu = [r.get(n + ".cpu_pct") for r in rows if r.get(n + ".cpu_pct") is not None]
-            if not rss:
-                continue
-            out["processes"][n] = {
-                "rss_after_warmup_kb": rss[0], "rss_end_kb": rss[-1], "rss_max_kb": max(rss),
-                "rss_growth_pct": round(100.0 * (rss[-1] - rss[0]) / rss[0], 2),
-                "cpu_mean_pct": round(sum(cpu) / len(cpu), 1) if cpu else None}
-        last = rows[-1]
-        out["scans_sent"] = last["scans_sent"]
-        out["grid_received"] = last["grid_received"]
-        # The grid's totals lag by up to one report (1 s): every scan sent by the previous sample
-        # must have reached the grid by this one.
-        prev = rows[-2] if len(rows) > 1 else {"scans_sent": 0}
-        out["scans_lost_before_grid"] = max(0, prev["scans_sent"] - last["grid_received"])
-        out["grid_dropped_for_tf"] = last["grid_dropped_for_tf"]
-        out["grid_rejected"] = last["grid_rejected"]
-        return out
+        return summarise(self.rows, self.warmup_s)
 
     def _finish(self):
         self.stop.set()
