@@ -15,3 +15,5 @@ max_future_s: 0.5           # how far a timestamp may lead this clock [s]
 replay_window: 256          # anti-replay window [datagrams]
 max_datagram_bytes: 65000   # largest datagram sent or accepted [bytes]; larger lists are segmented
 diagnostics_period_s: 1.0   # /diagnostics period [s]
+diagnostics_no_input_error_s: 5.0  # ERROR after this long without an accepted datagram from the RSU
+                            # (it sends the signal state every cycle) [s]; 0 = never

@@ -479,3 +479,39 @@ def test_restarted_obu_link_node_rejects_a_replay(keys, tmp_path):
     finally:
         h.close()
         raw.close()
+
+
+def test_link_diagnostics_error_while_nothing_is_accepted(tmp_path, keys):
+    """obu_link_node's status: ERROR after diagnostics_no_input_error_s without an accepted
+    datagram (the RSU silent), OK again once one arrives."""
+    from v2x_perception.msg import Advisory
+    from v2x_perception.rsu.ros_link import serialize, type_hash
+
+    h = Harness(str(tmp_path))
+    raw = UdpEndpoint('127.0.0.1', 0)
+    port = free_port(socket.SOCK_DGRAM)
+    try:
+        uri = h.master()
+        h.probe('probe', uri, [('/diagnostics', 'DiagnosticArray')])
+        h.node('obu_link_node', 'obu_link', uri, {
+            'station_id': 1, 'rsu_address': '127.0.0.1', 'rsu_port': 1, 'rsu_station_id': RSU,
+            'bind_address': '127.0.0.1', 'port': port, 'trust_store': keys, 'max_age_s': 60.0,
+            'diagnostics_period_s': 0.5, 'diagnostics_no_input_error_s': 1.5})
+
+        def wait_level(level, accepted, timeout_s=60.0):
+            for rec in h.records(timeout_s):
+                for status in rec.get('status', []):
+                    if (status['name'] == 'obu_link: v2x link' and status['level'] == level and
+                            int(status['values'].get('accepted', 0)) == accepted):
+                        return status
+            h.check_alive()
+            raise AssertionError('no status of level %d\n%s' % (level, h.log_tails()))
+        assert 'no datagram accepted' in wait_level(2, 0)['message']
+        raw.send(encode(Envelope(msg_type=MsgType.ADVISORY, station_id=RSU, sequence=time.time_ns() // 1000,
+                                 timestamp_ns=time.time_ns(), payload=serialize(Advisory(station_id=1)),
+                                 destination_id=1, type_hash=type_hash(Advisory)), signer(keys, RSU)),
+                 ('127.0.0.1', port))
+        assert wait_level(0, 1)['message'] == 'ok'  # OK again with the first accepted datagram
+    finally:
+        h.close()
+        raw.close()

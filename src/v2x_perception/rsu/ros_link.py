@@ -130,6 +130,9 @@ class LinkNode:
         self._last_counters = {}
         self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=5)
         period = _param('~diagnostics_period_s', 1.0, float)
+        # ERROR after this long without an accepted datagram (as the nodelets' "no input"); 0 = never.
+        self.no_input_error_s = _param('~diagnostics_no_input_error_s', 0.0, float)
+        self._last_accepted = (0, time.monotonic())
         self._diag_timer = rospy.Timer(rospy.Duration(period), self._publish_diagnostics)
         self._thread = threading.Thread(target=self._receive_loop, name='v2x-link-rx',
                                         daemon=True)
@@ -337,9 +340,17 @@ class LinkNode:
         self._last_counters = dict(rejected)
         status = DiagnosticStatus(name='%s: v2x link' % self.name.lstrip('/'),  # as diagnostic_updater names it
                                   hardware_id='station_%d' % self.station_id)
+        problems = ['rejected since last report: ' + ', '.join('%s %d' % kv for kv in sorted(new.items()))] \
+            if new else []
         status.level = DiagnosticStatus.WARN if new else DiagnosticStatus.OK
-        status.message = ('rejected since last report: ' + ', '.join(
-            '%s %d' % kv for kv in sorted(new.items()))) if new else 'ok'
+        accepted, since = counters.get(Reason.ACCEPTED.value, 0), time.monotonic()
+        if accepted != self._last_accepted[0]:
+            self._last_accepted = (accepted, since)
+        silent_s = since - self._last_accepted[1]
+        if self.no_input_error_s > 0.0 and silent_s >= self.no_input_error_s:
+            status.level = DiagnosticStatus.ERROR
+            problems.insert(0, 'no datagram accepted for %.0f s' % silent_s)
+        status.message = '; '.join(problems) or 'ok'
         values = dict(counters)
         values.update(self.status_values())
         status.values = [KeyValue(key=str(k), value=str(v)) for k, v in sorted(values.items())]
