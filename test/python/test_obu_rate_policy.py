@@ -141,5 +141,5 @@ def test_config_validation():
     with pytest.raises(ValueError):
         RatePolicyConfig(min_interval_s=2.0, max_interval_s=1.0).validate()
     with pytest.raises(ValueError):
-        RatePolicyConfig(distance_m=0.0).validate()
+        RatePolicyConfig(distance_threshold_m=0.0).validate()
     assert SendDecision(False).reasons == ()

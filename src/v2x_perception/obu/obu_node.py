@@ -17,7 +17,7 @@ from v2x_perception.obu.ros_conversions import (lookup_rigid, radar_msg_to_detec
                                                 rigid_from_pose)
 from v2x_perception.v2x.conversions import object_list_from_msg, object_list_to_msg
 from v2x_perception.v2x.objects import EgoState, StationType
-from v2x_perception.node_runner import run_node
+from v2x_perception.node_runner import config_from_dict, run_node
 
 
 def lidar_tracks_from_msg(msg, include_coasting: bool = False):
@@ -61,16 +61,8 @@ class ObuNode:
         self.vru_max_size_m = float(rospy.get_param("~vru_max_size_m", 2.0))
         self.lidar_bias_std = float(rospy.get_param("~lidar_centroid_bias_std_m", 0.15))
         check = float(rospy.get_param("~check_period_s", 0.02))
-        cfg = RatePolicyConfig(
-            min_interval_s=float(rospy.get_param("~min_interval_s", 0.1)),
-            max_interval_s=float(rospy.get_param("~max_interval_s", 1.0)),
-            distance_m=float(rospy.get_param("~distance_threshold_m", 4.0)),
-            heading_deg=float(rospy.get_param("~heading_threshold_deg", 4.0)),
-            speed_change_mps=float(rospy.get_param("~speed_threshold_mps", 0.5)),
-            heading_min_speed_mps=float(rospy.get_param("~heading_min_speed_mps", 0.5)),
-            n_gen=int(rospy.get_param("~n_gen", 3)),
-            pedestrian_max_unsent_s=float(rospy.get_param("~pedestrian_max_unsent_s", 0.5)),
-            send_on_vru_update=bool(rospy.get_param("~send_on_vru_update", False)))
+        # The send rules' parameters are the config's field names, checked at start.
+        cfg = config_from_dict(RatePolicyConfig, rospy.get_param("~", {}), rospy.get_name())[0].validate()
         # The rules also run the moment a section delivers, not only at the next check.
         self.check_on_new_data = bool(rospy.get_param("~check_on_new_data", True))
         self.policy = SendRatePolicy(cfg)

@@ -4,8 +4,8 @@ CAM (EN 302 637-2 V1.3.2, section 6.1.3), checked every ``check_period_s`` (T_Ch
 T_GenCamMin):
 
 1. at least ``min_interval_s`` (T_GenCamMin, 100 ms) since the last message, and since then the
-   ego position moved by ``distance_m`` (4 m), the velocity heading changed by ``heading_deg``
-   (4 deg) or the speed changed by ``speed_change_mps`` (0.5 m/s) or more: send now and set
+   ego position moved by ``distance_threshold_m`` (4 m), the velocity heading changed by ``heading_threshold_deg``
+   (4 deg) or the speed changed by ``speed_threshold_mps`` (0.5 m/s) or more: send now and set
    T_GenCam to the elapsed time;
 2. otherwise send when T_GenCam has elapsed; after ``n_gen`` (N_GenCam, 3) such messages in a
    row T_GenCam returns to ``max_interval_s`` (T_GenCamMax, 1000 ms).
@@ -34,13 +34,14 @@ _EPS = 1e-9
 
 @dataclasses.dataclass
 class RatePolicyConfig:
-    """Thresholds of :class:`SendRatePolicy` (defaults: the ETSI values)."""
+    """Thresholds of :class:`SendRatePolicy` (defaults: the ETSI values); the field names are
+    the obu_node's parameter names."""
 
     min_interval_s: float = 0.1
     max_interval_s: float = 1.0
-    distance_m: float = 4.0
-    heading_deg: float = 4.0
-    speed_change_mps: float = 0.5
+    distance_threshold_m: float = 4.0
+    heading_threshold_deg: float = 4.0
+    speed_threshold_mps: float = 0.5
     heading_min_speed_mps: float = 0.5
     n_gen: int = 3
     pedestrian_max_unsent_s: float = 0.5
@@ -50,7 +51,8 @@ class RatePolicyConfig:
         if not 0.0 < self.min_interval_s <= self.max_interval_s:
             raise ValueError("need 0 < min_interval_s <= max_interval_s, got %r, %r"
                              % (self.min_interval_s, self.max_interval_s))
-        for name in ("distance_m", "heading_deg", "speed_change_mps", "pedestrian_max_unsent_s"):
+        for name in ("distance_threshold_m", "heading_threshold_deg", "speed_threshold_mps",
+                     "pedestrian_max_unsent_s"):
             if not getattr(self, name) > 0.0:
                 raise ValueError("%s must be > 0, got %r" % (name, getattr(self, name)))
         if self.n_gen < 1:
@@ -112,14 +114,14 @@ class SendRatePolicy:
         reasons: List[str] = []
         # ">= threshold" (ETSI: "exceeds"): the difference has measure zero, but at exactly
         # 40 m/s = 144 km/h it makes the 100 ms interval deterministic instead of float noise.
-        if np.linalg.norm(pos - self._last_pos) >= cfg.distance_m - _EPS:
+        if np.linalg.norm(pos - self._last_pos) >= cfg.distance_threshold_m - _EPS:
             reasons.append("distance")
         speed, last_speed = float(np.linalg.norm(vel)), float(np.linalg.norm(self._last_vel))
-        if abs(speed - last_speed) >= cfg.speed_change_mps - _EPS:
+        if abs(speed - last_speed) >= cfg.speed_threshold_mps - _EPS:
             reasons.append("speed")
         if min(speed, last_speed) >= cfg.heading_min_speed_mps:
             dh = math.remainder(_heading(vel) - _heading(self._last_vel), math.tau)
-            if abs(math.degrees(dh)) >= cfg.heading_deg - _EPS:
+            if abs(math.degrees(dh)) >= cfg.heading_threshold_deg - _EPS:
                 reasons.append("heading")
         if not reasons and elapsed >= self.t_gen_s - _EPS:
             reasons.append("timer")
