@@ -72,7 +72,8 @@ def _scans_in_map(bag):
     """{stamp_ns: _ScanInMap} for every scan whose laser pose is in the bag's tf."""
     import rospy
     import tf2_py
-    from v2x_perception.sim.geometry import Pose2D, yaw_from_quaternion
+    from v2x_perception.sim.geometry import Pose2D
+    from v2x_perception.v2x.objects import quaternion_to_yaw
     from v2x_perception.sim.topview import _as_transform_stamped
 
     buffer = tf2_py.BufferCore(rospy.Duration(1.0e6))
@@ -89,7 +90,7 @@ def _scans_in_map(bag):
         except tf2_py.TransformException:
             continue
         q = tf.transform.rotation
-        pose = Pose2D(tf.transform.translation.x, tf.transform.translation.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        pose = Pose2D(tf.transform.translation.x, tf.transform.translation.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
         scans[msg.header.stamp.to_nsec()] = _ScanInMap(pose, msg)
     return scans
 

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from v2x_perception.sim.geometry import (Pose2D, cast_rays, directions_from_angles,
-                                         distance_to_boundaries, quaternion_from_yaw,
-                                         ray_circle_distances, ray_ellipse_distances,
-                                         ray_segment_distances, yaw_from_quaternion)
+                                         distance_to_boundaries, ray_circle_distances,
+                                         ray_ellipse_distances, ray_segment_distances)
 
 ORIGIN = (0.0, 0.0)
 PLUS_X = np.array([[1.0, 0.0]])
@@ -165,11 +164,6 @@ def test_pose_compose_inverse_and_apply():
     identity = a.compose(a.inverse())
     assert (identity.x_m, identity.y_m, identity.yaw_rad) == pytest.approx((0, 0, 0), abs=1e-12)
     np.testing.assert_allclose(a.apply([[1.0, 0.0]]), [[1.0, 3.0]], atol=1e-12)
-
-
-def test_quaternion_yaw_round_trip():
-    for yaw in (-3.0, -0.5, 0.0, 1.0, 3.1):
-        assert yaw_from_quaternion(*quaternion_from_yaw(yaw)) == pytest.approx(yaw)
 
 
 def test_distance_to_boundaries_segment_circle_ellipse():

@@ -8,13 +8,13 @@ from types import SimpleNamespace as NS
 import numpy as np
 import pytest
 
-from v2x_perception.sim.geometry import quaternion_from_yaw
+from v2x_perception.v2x.objects import yaw_to_quaternion
 from v2x_perception.testing.harness import (grid_geometry_from_map_metadata, occupancy_to_bool,
                                             rasterise_ground_truth)
 
 
 def map_metadata(resolution, width, height, x, y, yaw=0.0):
-    qx, qy, qz, qw = quaternion_from_yaw(yaw)
+    qx, qy, qz, qw = yaw_to_quaternion(yaw)
     return NS(resolution=resolution, width=width, height=height,
               origin=NS(position=NS(x=x, y=y, z=0.0),
                         orientation=NS(x=qx, y=qy, z=qz, w=qw)))

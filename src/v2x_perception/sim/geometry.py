@@ -221,16 +221,6 @@ def normalize_angle(angle_rad):
     return (angle_rad + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def yaw_from_quaternion(x, y, z, w):
-    """Yaw [rad] (rotation about z) of a quaternion; roll and pitch are ignored."""
-    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
-
-
-def quaternion_from_yaw(yaw_rad):
-    """Quaternion ``(x, y, z, w)`` of a pure rotation about z by ``yaw_rad``."""
-    return (0.0, 0.0, float(np.sin(0.5 * yaw_rad)), float(np.cos(0.5 * yaw_rad)))
-
-
 def distance_to_boundaries(points, segments=(), circles=(), ellipses=(), ellipse_samples=720):
     """Distance from each point to the nearest primitive boundary (for checking lidar hits).
 

@@ -60,7 +60,8 @@ Name                      Type     Default            Meaning
 import math
 import time
 
-from .geometry import Pose2D, quaternion_from_yaw
+from .geometry import Pose2D
+from ..v2x.objects import yaw_to_quaternion
 from .scenario import load_scenario, with_ego_pose, with_overrides
 from .simulator import LaserMount, Simulator
 
@@ -85,7 +86,7 @@ def transform_message(parent, child, pose, stamp, z_m=0.0):
     msg.transform.translation.y = pose.y_m
     msg.transform.translation.z = z_m
     (msg.transform.rotation.x, msg.transform.rotation.y, msg.transform.rotation.z,
-     msg.transform.rotation.w) = quaternion_from_yaw(pose.yaw_rad)
+     msg.transform.rotation.w) = yaw_to_quaternion(pose.yaw_rad)
     return msg
 
 
@@ -139,7 +140,7 @@ def odometry_message(pose, velocity_map, stamp, frame_id, child_frame_id):
     msg.child_frame_id = child_frame_id
     msg.pose.pose.position.x, msg.pose.pose.position.y = pose.x_m, pose.y_m
     (msg.pose.pose.orientation.x, msg.pose.pose.orientation.y, msg.pose.pose.orientation.z,
-     msg.pose.pose.orientation.w) = quaternion_from_yaw(pose.yaw_rad)
+     msg.pose.pose.orientation.w) = yaw_to_quaternion(pose.yaw_rad)
     c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
     vx, vy = float(velocity_map[0]), float(velocity_map[1])
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = c * vx + s * vy, -s * vx + c * vy

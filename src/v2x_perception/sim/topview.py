@@ -96,7 +96,8 @@ def data_from_bag(bag_path, world=None, scan_topic="/scan", ground_truth_topic="
     import rosbag
     import rospy
     import tf2_py
-    from .geometry import Pose2D, yaw_from_quaternion
+    from .geometry import Pose2D
+    from ..v2x.objects import quaternion_to_yaw
 
     buffer = tf2_py.BufferCore(rospy.Duration(1.0e6))
     data = TopViewData(title="bag %s" % bag_path, world=world or World())
@@ -122,7 +123,7 @@ def data_from_bag(bag_path, world=None, scan_topic="/scan", ground_truth_topic="
                 continue
             q = tf.transform.rotation
             pose = Pose2D(tf.transform.translation.x, tf.transform.translation.y,
-                          yaw_from_quaternion(q.x, q.y, q.z, q.w))
+                          quaternion_to_yaw(q.x, q.y, q.z, q.w))
             laser_track.append((pose.x_m, pose.y_m))
             if data.num_scans % scan_stride == 0:
                 pts, _ = scan_to_points(msg.ranges, msg.angle_min, msg.angle_increment,

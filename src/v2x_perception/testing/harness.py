@@ -17,7 +17,8 @@ import time
 
 import numpy as np
 
-from v2x_perception.sim.geometry import Pose2D, yaw_from_quaternion
+from v2x_perception.sim.geometry import Pose2D
+from v2x_perception.v2x.objects import quaternion_to_yaw
 from v2x_perception.sim.lidar import scan_to_points
 from v2x_perception.sim.raster import (GridComparison, GridGeometry, compare_grids,
                                        rasterise_circles, rasterise_ellipses, rasterise_world)
@@ -114,7 +115,7 @@ def grid_geometry_from_map_metadata(info):
     q = info.origin.orientation
     return GridGeometry(float(info.resolution), int(info.width), int(info.height),
                         float(info.origin.position.x), float(info.origin.position.y),
-                        yaw_from_quaternion(q.x, q.y, q.z, q.w))
+                        quaternion_to_yaw(q.x, q.y, q.z, q.w))
 
 
 def ground_truth_primitives(gt_msg):
@@ -184,7 +185,7 @@ def laser_pose_in_map(tf_buffer, scan_msg, map_frame="map", timeout_s=DEFAULT_TI
     tf = tf_buffer.lookup_transform_core(map_frame, frame, stamp)
     q = tf.transform.rotation
     return Pose2D(tf.transform.translation.x, tf.transform.translation.y,
-                  yaw_from_quaternion(q.x, q.y, q.z, q.w))
+                  quaternion_to_yaw(q.x, q.y, q.z, q.w))
 
 
 def scan_points_in_map(scan_msg, laser_pose):
