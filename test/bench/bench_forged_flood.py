@@ -24,10 +24,10 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'src'))
 
-from v2x_perception.rsu import security  # noqa: E402
-from v2x_perception.rsu.envelope import (HEADER, MAGIC, SIG_ALG_ECDSA_P256_SHA256,  # noqa: E402
+from v2x_perception.link import security  # noqa: E402
+from v2x_perception.link.envelope import (HEADER, MAGIC, SIG_ALG_ECDSA_P256_SHA256,  # noqa: E402
                                          VERSION, MsgType, SecurityPolicy)
-from v2x_perception.rsu.transport import FailureBudget, SecureLink, UdpEndpoint  # noqa: E402
+from v2x_perception.link.transport import FailureBudget, SecureLink, UdpEndpoint  # noqa: E402
 
 RSU, VEHICLE, CLAIMED = 1000, 1, 2
 CYCLE_S = 0.1

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'src'))
 
-from v2x_perception.rsu.batch import ObjectBatch  # noqa: E402
+from v2x_perception.v2x.batch import ObjectBatch  # noqa: E402
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore  # noqa: E402
 from v2x_perception.rsu.polar_filter import (RangeModel, localise_flat,  # noqa: E402
                                              select_flat)

@@ -53,9 +53,9 @@ try:  # the workspace's package (with the generated messages) if it is on the pa
 except ImportError:
     sys.path.insert(0, os.path.join(HERE, '..', '..', 'src'))
 
-from v2x_perception.rsu import compact_codec, envelope, list_codec, security  # noqa: E402
-from v2x_perception.rsu.batch import ObjectBatch  # noqa: E402
-from v2x_perception.rsu.envelope import HEADER, HEADER_BYTES, MsgType  # noqa: E402
+from v2x_perception.link import compact_codec, envelope, list_codec, security  # noqa: E402
+from v2x_perception.v2x.batch import ObjectBatch  # noqa: E402
+from v2x_perception.link.envelope import HEADER, HEADER_BYTES, MsgType  # noqa: E402
 
 RSU_ID = 1000
 MARKER_BASE = 2 ** 31  # marker object ids: MARKER_BASE + list number
@@ -68,9 +68,9 @@ def sender(args):
     the time it is due), so that during the run each costs one sendto; the start time, chosen
     once they are ready, goes to stdout."""
     from bench_rsu import make_world
-    from v2x_perception.rsu.batch import ObjectBatch
-    from v2x_perception.rsu.envelope import Envelope
-    from v2x_perception.rsu.transport import UdpEndpoint
+    from v2x_perception.v2x.batch import ObjectBatch
+    from v2x_perception.link.envelope import Envelope
+    from v2x_perception.link.transport import UdpEndpoint
     from v2x_perception.v2x.objects import EgoState, StationType
 
     rng = np.random.default_rng(args.seed)
@@ -277,10 +277,10 @@ def cpu_per_cycle(n_obus, n_objects, seed, cycles=5, wire=None):
     less sensitive to other load than wall time. ``wire``: :class:`CompactWire` (default) or
     :class:`V1Wire`, the object-list payloads."""
     from bench_rsu import make_world, obu_list
-    from v2x_perception.rsu.envelope import SecurityPolicy
+    from v2x_perception.link.envelope import SecurityPolicy
     from v2x_perception.rsu.fusion import Fuser, StationStore
     from v2x_perception.rsu.polar_filter import RangeModel, localise_flat, select_flat
-    from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+    from v2x_perception.link.transport import SecureLink, UdpEndpoint
     from v2x_perception.v2x.objects import EgoState
 
     tmp = tempfile.mkdtemp(prefix='bench_rsu_cpu_')
@@ -374,7 +374,7 @@ def markers(datagram, sid):
 
 def measure(args, n_obus, n_objects):
     """One run of the real node at ``n_obus`` x ``n_objects``; returns the figures."""
-    from v2x_perception.rsu.multimaster import Harness, free_port
+    from v2x_perception.testing.multimaster import Harness, free_port
 
     tmp = tempfile.mkdtemp(prefix='bench_rsu_node_')
     keys = os.path.join(tmp, 'keys')
@@ -545,7 +545,7 @@ def main():
     args = ap.parse_args()
     if args.sender:
         return sender(args)
-    from v2x_perception.rsu.multimaster import DEVEL_SETUP
+    from v2x_perception.testing.multimaster import DEVEL_SETUP
 
     if not os.path.exists(DEVEL_SETUP) or not shutil.which('rosmaster', path='/usr/bin'):
         print('skipped: needs the built workspace (make build) and rosmaster')

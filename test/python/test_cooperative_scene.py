@@ -22,7 +22,7 @@ import tempfile
 
 import pytest
 
-from v2x_perception.rsu.multimaster import DEVEL_SETUP
+from v2x_perception.testing.multimaster import DEVEL_SETUP
 
 pytestmark = pytest.mark.skipif(
     not os.path.exists(DEVEL_SETUP) or not shutil.which('rosmaster', path='/usr/bin'),

@@ -244,6 +244,6 @@ def test_demo_launch_trust_stores_hold_public_keys_only():
 
 def test_obu_link_code_default_rsu_station_id_matches_its_config():
     import yaml
-    from v2x_perception.rsu.obu_link_node import DEFAULT_RSU_STATION_ID
+    from v2x_perception.link.obu_link_node import DEFAULT_RSU_STATION_ID
     with open(os.path.join(REPO, "config", "obu_link.yaml")) as f:
         assert yaml.safe_load(f)["rsu_station_id"] == DEFAULT_RSU_STATION_ID == 1000

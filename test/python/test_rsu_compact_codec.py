@@ -12,9 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from v2x_perception.rsu import compact_codec, list_codec
-from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
-from v2x_perception.rsu.compact_codec import Sources
+from v2x_perception.link import compact_codec, list_codec
+from v2x_perception.v2x.batch import EGO_OBJECT_ID, ObjectBatch
+from v2x_perception.link.compact_codec import Sources
 from v2x_perception.testing.codec_cases import (assert_batches_equal, corruptions,
                                                 fill_random_head, fill_random_object_head,
                                                 list_head_case, serialize, shared_scene_part,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from v2x_perception.rsu.batch import ObjectBatch
+from v2x_perception.v2x.batch import ObjectBatch
 from v2x_perception.rsu.fusion import (Fuser, FusionConfig, StationStore, chi2_quantile_2dof,
                                        ci_omega, covariance_intersection, mahalanobis2)
 from v2x_perception.v2x.objects import EgoState, ObjectClass, V2XObject

@@ -19,10 +19,10 @@ import time
 import numpy as np
 import pytest
 
-from v2x_perception.rsu import security
-from v2x_perception.rsu.envelope import Envelope, decode, encode
-from v2x_perception.rsu.multimaster import DEVEL_SETUP, Harness, free_port
-from v2x_perception.rsu.transport import LossyRelay
+from v2x_perception.link import security
+from v2x_perception.link.envelope import Envelope, decode, encode
+from v2x_perception.testing.multimaster import DEVEL_SETUP, Harness, free_port
+from v2x_perception.testing.lossy_relay import LossyRelay
 
 pytestmark = pytest.mark.skipif(
     not os.path.exists(DEVEL_SETUP) or not shutil.which('rosmaster', path='/usr/bin'),
@@ -173,10 +173,10 @@ def test_rsu_node_publishes_codec_lists_that_genpy_reads(tmp_path):
     (compact_codec) are read by genpy subscribers and by genpy deserialize, with the expected
     content."""
     from v2x_perception.msg import V2XCompactObjectList
-    from v2x_perception.rsu import compact_codec, list_codec
-    from v2x_perception.rsu.batch import ObjectBatch
-    from v2x_perception.rsu.envelope import MsgType, SecurityPolicy
-    from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+    from v2x_perception.link import compact_codec, list_codec
+    from v2x_perception.v2x.batch import ObjectBatch
+    from v2x_perception.link.envelope import MsgType, SecurityPolicy
+    from v2x_perception.link.transport import SecureLink, UdpEndpoint
     from v2x_perception.v2x.objects import EgoState
 
     keys = str(tmp_path / 'keys')

@@ -6,11 +6,11 @@ import time
 
 import pytest
 
-from v2x_perception.rsu import security
-from v2x_perception.rsu.envelope import (HEADER_BYTES, VERSION, Envelope, EnvelopeError, MsgType,
+from v2x_perception.link import security
+from v2x_perception.link.envelope import (HEADER_BYTES, VERSION, Envelope, EnvelopeError, MsgType,
                                          Reason, ReplayWindow, SecurityPolicy, decode, encode)
-from v2x_perception.rsu.transport import (LossyRelay, SecureLink, SegmentAssembler,
-                                          UdpEndpoint)
+from v2x_perception.link.transport import SecureLink, SegmentAssembler, UdpEndpoint
+from v2x_perception.testing.lossy_relay import LossyRelay
 
 NOW = 1_700_000_000 * 10**9
 

@@ -12,11 +12,11 @@ import time
 import numpy as np
 import pytest
 
-from v2x_perception.rsu import compact_codec, envelope, security
-from v2x_perception.rsu.envelope import Envelope, MsgType, Reason, SecurityPolicy, encode
-from v2x_perception.rsu.link_process import LinkProcess
-from v2x_perception.rsu.multimaster import DEVEL_SETUP, Harness, free_port
-from v2x_perception.rsu.transport import (SEGMENT_COST_BYTES, SecureLink, SegmentAssembler,
+from v2x_perception.link import compact_codec, envelope, security
+from v2x_perception.link.envelope import Envelope, MsgType, Reason, SecurityPolicy, encode
+from v2x_perception.link.link_process import LinkProcess
+from v2x_perception.testing.multimaster import DEVEL_SETUP, Harness, free_port
+from v2x_perception.link.transport import (SEGMENT_COST_BYTES, SecureLink, SegmentAssembler,
                                           UdpEndpoint)
 from v2x_perception.testing.wait import collect_until_restarted
 
@@ -333,7 +333,7 @@ def test_a_forging_source_spends_its_verification_budget_then_is_dropped_unverif
     """Forged datagrams (fresh, addressed to us, trusted id, wrong signature) from one source
     cost a verification each up to its burst, then none (verify_budget) until its budget refills;
     another source's valid lists are verified and accepted all along."""
-    from v2x_perception.rsu.transport import FailureBudget
+    from v2x_perception.link.transport import FailureBudget
     calls = count_verifications(monkeypatch)
     clock = [0.0]
     rx = SecureLink(UdpEndpoint('127.0.0.1', 0), RSU, None,
@@ -420,7 +420,7 @@ def test_restarted_obu_link_node_rejects_a_replay(keys, tmp_path):
     same port; the captured advisory (well within max_age_s) is rejected as before_start, a
     fresh one is accepted."""
     from v2x_perception.msg import Advisory
-    from v2x_perception.rsu.ros_link import serialize, type_hash
+    from v2x_perception.link.ros_link import serialize, type_hash
 
     h = Harness(str(tmp_path))
     raw = UdpEndpoint('127.0.0.1', 0)
@@ -485,7 +485,7 @@ def test_link_diagnostics_error_while_nothing_is_accepted(tmp_path, keys):
     """obu_link_node's status: ERROR after diagnostics_no_input_error_s without an accepted
     datagram (the RSU silent), OK again once one arrives."""
     from v2x_perception.msg import Advisory
-    from v2x_perception.rsu.ros_link import serialize, type_hash
+    from v2x_perception.link.ros_link import serialize, type_hash
 
     h = Harness(str(tmp_path))
     raw = UdpEndpoint('127.0.0.1', 0)

@@ -10,11 +10,11 @@ import time
 import numpy as np
 import pytest
 
-from v2x_perception.rsu import compact_codec, link_process, security
-from v2x_perception.rsu.batch import ObjectBatch
-from v2x_perception.rsu.envelope import Envelope, MsgType, SecurityPolicy, decode, encode
-from v2x_perception.rsu.link_process import LinkProcess
-from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+from v2x_perception.link import compact_codec, link_process, security
+from v2x_perception.v2x.batch import ObjectBatch
+from v2x_perception.link.envelope import Envelope, MsgType, SecurityPolicy, decode, encode
+from v2x_perception.link.link_process import LinkProcess
+from v2x_perception.link.transport import SecureLink, UdpEndpoint
 from v2x_perception.testing.wait import collect_until_restarted
 from v2x_perception.v2x.objects import EgoState
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from v2x_perception.rsu.batch import ObjectBatch
+from v2x_perception.v2x.batch import ObjectBatch
 from v2x_perception.rsu.polar_filter import (RangeModel, global_to_local, in_range,
                                              local_to_global, select_for_vehicles, wrap_angle)
 from v2x_perception.v2x.objects import ObjectClass, V2XObject
@@ -137,7 +137,7 @@ def test_localise_flat_equals_per_vehicle():
 
 
 def test_demo_world_occlusion():
-    from v2x_perception.rsu.demo_world import DemoWorld
+    from v2x_perception.demo.world import DemoWorld
 
     w = DemoWorld()
     lists = [w.object_list(k, k + 1, 0.0, 100.0) for k in range(3)]

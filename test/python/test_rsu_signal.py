@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from v2x_perception.rsu.batch import ObjectBatch
+from v2x_perception.v2x.batch import ObjectBatch
 from v2x_perception.rsu.recommender import Action, Recommender, ray_polygon_interval
 from v2x_perception.rsu.traffic_optimizer import (Phase, SignalConfig, TrafficOptimizer,
                                                   points_in_polygon)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from v2x_perception.rsu import fusion as F
-from v2x_perception.rsu.batch import ObjectBatch
+from v2x_perception.v2x.batch import ObjectBatch
 from v2x_perception.rsu.fusion import (Fuser, FusionConfig, StationStore, covariance_intersection,
                                        ego_batch)
 from v2x_perception.rsu.polar_filter import (RangeModel, global_to_local, in_range,

@@ -24,8 +24,8 @@ import tempfile
 import time
 import xmlrpc.client
 
-from v2x_perception.rsu import security
-from v2x_perception.rsu.multimaster import Harness, free_port
+from v2x_perception.link import security
+from v2x_perception.testing.multimaster import Harness, free_port
 
 SCENARIO = "v2x_crossing"
 RSU_ID, A_ID, B_ID = 1000, 1, 2

@@ -38,7 +38,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from v2x_perception.rsu.batch import (EGO_OBJECT_ID, ObjectBatch, argsort_pairs,
+from v2x_perception.v2x.batch import (EGO_OBJECT_ID, ObjectBatch, argsort_pairs,
                                       source_id_string, source_key)
 from v2x_perception.v2x.objects import EgoState, ObjectClass, Sensor
 

@@ -19,7 +19,7 @@ from typing import List, Sequence, Tuple
 
 import numpy as np
 
-from v2x_perception.rsu.batch import ObjectBatch, argsort_pairs
+from v2x_perception.v2x.batch import ObjectBatch, argsort_pairs
 
 TWO_PI = 2.0 * math.pi
 

@@ -27,7 +27,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from v2x_perception.rsu.batch import ObjectBatch
+from v2x_perception.v2x.batch import ObjectBatch
 from v2x_perception.rsu.traffic_optimizer import Phase, SignalOutput, points_in_polygon
 from v2x_perception.v2x.objects import ObjectClass
 

@@ -14,28 +14,18 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import numpy as np  # noqa: E402
 import rospy
 
-from v2x_perception.rsu import compact_codec, list_codec
-from v2x_perception.rsu.batch import EGO_OBJECT_ID
-from v2x_perception.rsu.envelope import MsgType
+from v2x_perception.link import compact_codec, list_codec
+from v2x_perception.v2x.batch import EGO_OBJECT_ID
+from v2x_perception.link.envelope import MsgType
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
 from v2x_perception.rsu.polar_filter import RangeModel, localise_flat, select_flat
 from v2x_perception.rsu.recommender import (AdvisoryRepetition, Recommender,
                                             RecommenderConfig)
-from v2x_perception.rsu.ros_link import LinkNode, preserialised
+from v2x_perception.link.ros_link import LinkNode, preserialised
+from v2x_perception.link.transport import DEFAULT_PORT, parse_address
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
 from v2x_perception.v2x.objects import StationType
 from v2x_perception.node_runner import config_from_params, run_node
-
-DEFAULT_PORT = 47000
-
-
-def parse_address(text, default_port=DEFAULT_PORT):
-    """"host:port" or "host" -> (host, port)."""
-    host, _, port = str(text).rpartition(':')
-    if not host:
-        return str(text), default_port
-    return host, int(port)
-
 
 class RsuNode:
     def __init__(self):

@@ -22,7 +22,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from v2x_perception.rsu.batch import ObjectBatch
+from v2x_perception.v2x.batch import ObjectBatch
 from v2x_perception.v2x.objects import ObjectClass
 
 

@@ -1,1 +1,3 @@
-"""Helpers for the package's tests (rostest harness). Import rospy only where needed."""
+"""Test scaffolding (import rospy only where needed): the rostest runner and waits, the harness of
+stations on their own ROS masters (:mod:`.multimaster`) with its probe and synthetic OBU nodes,
+a seeded lossy UDP relay (:mod:`.lossy_relay`), raw grids, codec cases, rviz screenshots."""

@@ -39,7 +39,7 @@ def corruptions(good: bytes, rng: np.random.Generator, count: int = 2000) -> Lis
 
 
 def assert_batches_equal(got, ref):
-    """Every column of two :class:`~v2x_perception.rsu.batch.ObjectBatch` equal, bit for bit,
+    """Every column of two :class:`~v2x_perception.v2x.batch.ObjectBatch` equal, bit for bit,
     with the same shapes and dtypes, and the same source ids."""
     for name in ('station', 'object_id', 'stamp', 'cls', 'cls_conf', 'pos', 'pos_cov', 'vel',
                  'vel_cov', 'yaw', 'z', 'dims', 'sensors', 'existence'):

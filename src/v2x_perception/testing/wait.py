@@ -14,7 +14,7 @@ def wait_for(predicate, timeout_s=30.0, poll_s=0.02):
 
 
 def collect_until_restarted(process, timeout_s=30.0):
-    """Collect from a :class:`~v2x_perception.rsu.link_process.LinkProcess` (as the RSU does every
+    """Collect from a :class:`~v2x_perception.link.link_process.LinkProcess` (as the RSU does every
     cycle) until its child, killed, has been restarted once; True if it was within ``timeout_s``."""
     deadline = time.monotonic() + timeout_s
     while process.restarts == 0 and time.monotonic() < deadline:

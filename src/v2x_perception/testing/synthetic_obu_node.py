@@ -1,4 +1,4 @@
-"""rospy stand-in for a vehicle's OBU perception: publishes :mod:`.demo_world`'s object list
+"""rospy stand-in for a vehicle's OBU perception: publishes :mod:`v2x_perception.demo.world`'s object list
 of one vehicle on ``obu/object_list`` at ``~rate_hz``.
 
 Parameters: ``~vehicle_index`` (int, 0..2), ``~station_id`` (int), ``~rate_hz`` (float, 10),
@@ -11,7 +11,7 @@ import math
 
 import rospy
 
-from v2x_perception.rsu.demo_world import DemoWorld, Mover
+from v2x_perception.demo.world import DemoWorld, Mover
 from v2x_perception.v2x import conversions
 
 

@@ -24,9 +24,9 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from v2x_perception.rsu import list_codec
-from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch, source_id_string
-from v2x_perception.rsu.list_codec import DecodedList, time_from_sec, time_to_sec
+from v2x_perception.link import list_codec
+from v2x_perception.v2x.batch import EGO_OBJECT_ID, ObjectBatch, source_id_string
+from v2x_perception.link.list_codec import DecodedList, time_from_sec, time_to_sec
 from v2x_perception.v2x.objects import EgoState, ObjectClass, StationType
 
 #: md5sum of v2x_perception/V2XCompactObjectList (with V2XCompactObject) this layout implements.

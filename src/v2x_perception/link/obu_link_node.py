@@ -4,10 +4,10 @@ the RSU sends back. See the README section "obu_link_node" for topics and parame
 
 import rospy
 
-from v2x_perception.rsu import compact_codec
-from v2x_perception.rsu.envelope import MsgType
-from v2x_perception.rsu.ros_link import LinkNode, preserialised
-from v2x_perception.rsu.rsu_node import DEFAULT_PORT, parse_address
+from v2x_perception.link import compact_codec
+from v2x_perception.link.envelope import MsgType
+from v2x_perception.link.ros_link import LinkNode, preserialised
+from v2x_perception.link.transport import DEFAULT_PORT, parse_address
 from v2x_perception.node_runner import run_node
 
 

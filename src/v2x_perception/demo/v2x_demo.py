@@ -13,9 +13,9 @@ import argparse
 import tempfile
 import time
 
-from v2x_perception.rsu import security
-from v2x_perception.rsu.multimaster import Harness, free_port
-from v2x_perception.rsu.transport import LossyRelay
+from v2x_perception.link import security
+from v2x_perception.testing.multimaster import Harness, free_port
+from v2x_perception.testing.lossy_relay import LossyRelay
 
 RSU_ID = 1000
 

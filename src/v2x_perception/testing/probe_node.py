@@ -1,6 +1,6 @@
 """Probe node for tests and the demo: prints one JSON line per received message.
 
-Usage: ``python3 -c 'from v2x_perception.rsu.probe_node import main; main()' __name:=probe
+Usage: ``python3 -c 'from v2x_perception.testing.probe_node import main; main()' __name:=probe
 topic=Type ...`` with Type one of V2XObjectList, Advisory, SignalState, DiagnosticArray.
 """
 

@@ -91,7 +91,7 @@ class Harness:
 
     def probe(self, name: str, uri: str, topics):
         """A probe node printing one JSON line per message on ``topics`` [(topic, type)]."""
-        cmd = [PYTHON, '-c', 'from v2x_perception.rsu.probe_node import main; main()',
+        cmd = [PYTHON, '-c', 'from v2x_perception.testing.probe_node import main; main()',
                '__name:=' + name] + ['%s=%s' % t for t in topics]
         return self._spawn(cmd, uri, name, probe=name)
 

@@ -49,7 +49,7 @@ import time
 from collections import OrderedDict
 from typing import Dict, Optional, Tuple
 
-from v2x_perception.rsu.security import SIGNATURE_BYTES, Signer, TrustStore, verify_signature
+from v2x_perception.link.security import SIGNATURE_BYTES, Signer, TrustStore, verify_signature
 
 MAGIC = b'V2XL'
 VERSION = 2

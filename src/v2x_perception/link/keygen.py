@@ -14,7 +14,7 @@ import argparse
 import os
 import sys
 
-from v2x_perception.rsu import security
+from v2x_perception.link import security
 
 
 def main(argv=None):

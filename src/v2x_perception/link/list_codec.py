@@ -26,7 +26,7 @@ from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
-from v2x_perception.rsu.batch import EGO_OBJECT_ID, ObjectBatch
+from v2x_perception.v2x.batch import EGO_OBJECT_ID, ObjectBatch
 from v2x_perception.v2x.objects import EgoState, ObjectClass, StationType
 
 #: md5sum of v2x_perception/V2XObjectList (with V2XObject) that this layout implements.

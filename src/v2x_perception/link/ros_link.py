@@ -15,10 +15,10 @@ import time
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from v2x_perception.rsu import compact_codec, security
-from v2x_perception.rsu.envelope import MsgType, Reason, SecurityPolicy
-from v2x_perception.rsu.link_process import LinkProcess
-from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+from v2x_perception.link import compact_codec, security
+from v2x_perception.link.envelope import MsgType, Reason, SecurityPolicy
+from v2x_perception.link.link_process import LinkProcess
+from v2x_perception.link.transport import SecureLink, UdpEndpoint
 
 
 def message_classes():

@@ -12,7 +12,7 @@ that order: all of the station's datagrams then come from one sequence counter, 
 receiver's replay window would reject the numbers of a second counter).
 
 Parent side: :class:`LinkProcess` (no rospy). Child: ``python3 -m
-v2x_perception.rsu.link_process CONFIG`` with the bound socket inherited as a file descriptor;
+v2x_perception.link.link_process CONFIG`` with the bound socket inherited as a file descriptor;
 the child exits when its stdin closes (the parent ended).
 
 Protocol. Messages are framed pickles (protocol 5, the arrays' memory out of band): the pickle's
@@ -49,9 +49,9 @@ import threading
 import time
 from typing import Dict, List, Optional, Tuple
 
-from v2x_perception.rsu.envelope import Reason, SecurityPolicy
-from v2x_perception.rsu.security import Signer, TrustStore
-from v2x_perception.rsu.transport import SecureLink, UdpEndpoint
+from v2x_perception.link.envelope import Reason, SecurityPolicy
+from v2x_perception.link.security import Signer, TrustStore
+from v2x_perception.link.transport import SecureLink, UdpEndpoint
 
 _FRAME_HEAD = struct.Struct('<QI')  # pickle bytes, number of out-of-band buffers
 #: A dead child is started again after this long [s].
@@ -115,7 +115,7 @@ class LinkProcess:
         env['PYTHONPATH'] = os.pathsep.join(p for p in (package_root,
                                                         env.get('PYTHONPATH', '')) if p)
         self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'v2x_perception.rsu.link_process',
+            [sys.executable, '-m', 'v2x_perception.link.link_process',
              json.dumps(self.config)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
             pass_fds=(self.config['fd'],), env=env, bufsize=0)
         # Written without blocking: a child that stops reading must not stop the RSU's cycle.
@@ -303,7 +303,7 @@ def serve(config: Dict, requests, answers):
     job."""
     import numpy as np
 
-    from v2x_perception.rsu import compact_codec
+    from v2x_perception.link import compact_codec
 
     store = TrustStore.load(config['trust_store']) if config['trust_store'] else TrustStore()
     # Started when the parent spawned this child, not when it got here: datagrams stamped in

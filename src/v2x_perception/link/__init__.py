@@ -1,0 +1,16 @@
+"""The OBU <-> RSU link (issue 8): everything between an object list on a vehicle and the RSU's
+fusion, and back. ROS-free modules (importable and testable without a master):
+
+* :mod:`.security` -- ECDSA P-256 station keys and the trust store.
+* :mod:`.envelope` -- the versioned, signed wire format and the receive-side checks.
+* :mod:`.transport` -- UDP endpoint, secure link (sign/verify/segment), addresses.
+* :mod:`.list_codec` -- V2XObjectList payloads straight from/to batches (genpy's exact bytes).
+* :mod:`.compact_codec` -- V2XCompactObjectList, the link's object lists (one datagram per 200
+  objects), from/to batches and from/to V2XObjectList.
+* :mod:`.link_process` -- the RSU's link (verify, reassemble, parse; sign and send) in a child
+  process.
+* :mod:`.keygen` -- station key pairs (``v2x_keygen``).
+
+rospy layer: :mod:`.ros_link` (the link of a node: parameters, receive thread or link process,
+diagnostics) and :mod:`.obu_link_node` (the vehicle's side).
+"""
