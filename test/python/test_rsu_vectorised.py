@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from v2x_perception.rsu import fusion as F
+from v2x_perception.rsu.fusion import association as A, covariance as CI
+from v2x_perception.v2x import batch as batch_mod
 from v2x_perception.v2x.batch import ObjectBatch
 from v2x_perception.rsu.fusion import (Fuser, FusionConfig, StationStore, covariance_intersection,
                                        ego_batch)
@@ -52,8 +53,8 @@ def prepared(fuser, objects, stamp):
     """The batch Fuser.fuse works on (regularised, predicted), as in fuse()."""
     cfg = fuser.config
     b = dataclasses.replace(objects)
-    b.pos_cov = F.regularise(objects.pos_cov, cfg.cov_floor)
-    b.vel_cov = F.regularise(objects.vel_cov, cfg.cov_floor)
+    b.pos_cov = CI.regularise(objects.pos_cov, cfg.cov_floor)
+    b.vel_cov = CI.regularise(objects.vel_cov, cfg.cov_floor)
     b.stamp = np.maximum(objects.stamp, stamp - cfg.max_prediction_s)
     return b.predicted(stamp)
 
@@ -79,7 +80,7 @@ def ref_gated_pairs(b, gate, radius):
     ok = (b.cls[i] == b.cls[j]) & (b.station[i] != b.station[j]) & \
         (np.hypot(d[:, 0], d[:, 1]) <= radius)
     i, j = i[ok], j[ok]
-    d2 = F.mahalanobis2(b.pos[i], b.pos_cov[i], b.pos[j], b.pos_cov[j])
+    d2 = CI.mahalanobis2(b.pos[i], b.pos_cov[i], b.pos[j], b.pos_cov[j])
     ok = d2 <= gate
     return i[ok], j[ok], d2[ok]
 
@@ -168,12 +169,12 @@ def ref_fuse_clusters(b, labels, crit):
 
 def prev_fuse_clusters(b, labels, crit):
     """The previous Fuser._fuse_clusters: one _ci_components call per rank, on (2, n) stacks."""
-    order = F._cluster_order(labels, b.station, b.object_id)
+    order = A._cluster_order(labels, b.station, b.object_id)
     lab = labels[order]
     starts = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
     sizes = np.diff(np.r_[starts, len(lab)])
     n = len(starts)
-    by_size = F._stable_argsort_small(sizes.max() - sizes)
+    by_size = A._stable_argsort_small(sizes.max() - sizes)
     sz, at = sizes[by_size], starts[by_size]
     pc, vc = b.pos_cov.reshape(-1, 4), b.vel_cov.reshape(-1, 4)
 
@@ -189,7 +190,7 @@ def prev_fuse_clusters(b, labels, crit):
     for rank in range(1, int(sz[0])):
         m = int(np.count_nonzero(sz > rank))
         rows = at[:m] + rank
-        (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]), _ = F._ci_components(
+        (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]), _ = CI._ci_components(
             (x1[:, :m], x2[:, :m]), (p11[:, :m], p12[:, :m], p22[:, :m]),
             (mx1[:, rows], mx2[:, rows]), (mp11[:, rows], mp12[:, rows], mp22[:, rows]), crit)
         tr = tr_all[rows]
@@ -201,9 +202,9 @@ def prev_fuse_clusters(b, labels, crit):
     best = order[best[back]]
     return order, starts, {
         'pos': np.stack([x1[0], x2[0]], axis=1),
-        'pos_cov': F._cov_from_components(p11[0], p12[0], p22[0]),
+        'pos_cov': CI._cov_from_components(p11[0], p12[0], p22[0]),
         'vel': np.stack([x1[1], x2[1]], axis=1),
-        'vel_cov': F._cov_from_components(p11[1], p12[1], p22[1]),
+        'vel_cov': CI._cov_from_components(p11[1], p12[1], p22[1]),
         'yaw': b.yaw[best], 'z': b.z[best], 'dims': b.dims[best]}
 
 
@@ -222,7 +223,7 @@ def test_gated_pairs_equal_brute_force(seed, n, stations, spread, same_place):
         return
     i, j, d2 = f._gated_pairs(b)
     radius = min(f.config.max_gate_distance_m,
-                 math.sqrt(f.gate * 2.0 * float(F._max_eig2(b.pos_cov).max())))
+                 math.sqrt(f.gate * 2.0 * float(CI._max_eig2(b.pos_cov).max())))
     ri, rj, rd = ref_gated_pairs(b, f.gate, radius)
     got = sorted(zip(np.minimum(i, j).tolist(), np.maximum(i, j).tolist(), d2.tolist()))
     want = sorted(zip(ri.tolist(), rj.tolist(), rd.tolist()))
@@ -239,9 +240,9 @@ def test_components_and_split_equal_reference(seed, n, stations, spread, same_pl
         return
     i, j, d2 = f._gated_pairs(b)
     want_labels, want_bad = ref_components(n, i, j, b.station)
-    si = F._dense_index(b.station)
+    si = A._dense_index(b.station)
     assert np.array_equal(si, np.searchsorted(np.unique(b.station), b.station))
-    for args in ((), (si, F._stable_argsort_small(si))):
+    for args in ((), (si, A._stable_argsort_small(si))):
         labels, bad = Fuser._components(n, i, j, b.station, *args)
         assert np.array_equal(labels, want_labels) and np.array_equal(bad, want_bad)
     if len(want_bad):
@@ -384,8 +385,8 @@ def test_dense_index_and_stable_argsort_edge_cases():
     rng = np.random.default_rng(8)
     for v in (np.zeros(0, np.int64), np.array([5]), np.array([3, 3, 3]), rng.integers(0, 9, 50),
               np.sort(rng.integers(0, 2 ** 40, 50)), rng.integers(0, 2 ** 40, 50)):
-        assert np.array_equal(F._dense_index(v), np.searchsorted(np.unique(v), v))
-        assert np.array_equal(F._stable_argsort_small(v), np.argsort(v, kind='stable'))
+        assert np.array_equal(A._dense_index(v), np.searchsorted(np.unique(v), v))
+        assert np.array_equal(A._stable_argsort_small(v), np.argsort(v, kind='stable'))
 
 
 def test_stable_key_order_equals_stable_argsort():
@@ -393,9 +394,9 @@ def test_stable_key_order_equals_stable_argsort():
     for n in (0, 1, 7, 3000):
         station = rng.choice([0, 3, 2 ** 16 + 1, 2 ** 31 - 1], n).astype(np.int64)
         object_id = rng.choice([0, 1, 2 ** 16, 2 ** 32 - 1, 77], n).astype(np.int64)
-        for keys in (F.source_key(station, object_id), np.zeros(n, np.int64),
-                     rng.integers(0, 40, n), F.source_key(station, object_id) - 2 ** 40):
-            assert np.array_equal(F._stable_key_order(keys), np.argsort(keys, kind='stable'))
+        for keys in (batch_mod.source_key(station, object_id), np.zeros(n, np.int64),
+                     rng.integers(0, 40, n), batch_mod.source_key(station, object_id) - 2 ** 40):
+            assert np.array_equal(A._stable_key_order(keys), np.argsort(keys, kind='stable'))
 
 
 @pytest.mark.parametrize('seed', range(6))
@@ -406,13 +407,13 @@ def test_cluster_order_equals_lexsort(seed):
     station = rng.choice([1, 2, 9, 2 ** 31 - 1], n).astype(np.int64)
     object_id = rng.choice([0, 5, 6, 2 ** 32 - 1, int(rng.integers(0, 99))], n).astype(np.int64)
     want = np.lexsort((object_id, station, labels))
-    assert np.array_equal(F._cluster_order(labels, station, object_id), want)
-    key_order = np.argsort(F.source_key(station, object_id), kind='stable')
-    assert np.array_equal(F._cluster_order(labels, station, object_id, key_order), want)
+    assert np.array_equal(A._cluster_order(labels, station, object_id), want)
+    key_order = np.argsort(batch_mod.source_key(station, object_id), kind='stable')
+    assert np.array_equal(A._cluster_order(labels, station, object_id, key_order), want)
     # Keys outside the int64 packing (negative ids, huge stations) take the lexsort path.
     object_id[:1] = -3
     station[-1:] = 2 ** 40
-    assert np.array_equal(F._cluster_order(labels, station, object_id),
+    assert np.array_equal(A._cluster_order(labels, station, object_id),
                           np.lexsort((object_id, station, labels)))
 
 
@@ -469,7 +470,7 @@ def test_clip_unit_equals_clip_then_nan_to_zero():
         r = rng.choice(special, (2, n))
         want = np.clip(r, 0.0, 1.0)
         want = np.where(np.isnan(want), 0.0, want)
-        assert F._clip_unit(r.copy()).tobytes() == want.tobytes()
+        assert CI._clip_unit(r.copy()).tobytes() == want.tobytes()
 
 
 def test_ci_components_equal_covariance_intersection():
@@ -479,9 +480,9 @@ def test_ci_components_equal_covariance_intersection():
     pa, pb = random_cov(rng, n), random_cov(rng, n)
     pb[:50] = pa[:50]  # identical inputs: the tie goes to w = 0.5
     for crit in ('trace', 'det'):
-        (x1, x2), (p11, p12, p22), w = F._ci_components(
-            (xa[:, 0], xa[:, 1]), F._sym_components(pa), (xb[:, 0], xb[:, 1]),
-            F._sym_components(pb), crit)
+        (x1, x2), (p11, p12, p22), w = CI._ci_components(
+            (xa[:, 0], xa[:, 1]), CI._sym_components(pa), (xb[:, 0], xb[:, 1]),
+            CI._sym_components(pb), crit)
         for k in range(0, n, 37):  # one by one, the public function
             x, p, wk = covariance_intersection(xa[k], pa[k], xb[k], pb[k], crit)
             assert np.allclose([x1[k], x2[k]], x) and np.allclose(w[k], wk)
@@ -682,9 +683,9 @@ def test_fused_with_source_equals_contains_source():
         b = random_batch(rng, 30, stations=(sid,), spread=6.0)
         store.update(sid, 10.0, EgoState(position=rng.normal(size=2)), b, received_s=0.0)
     res = Fuser().fuse(store.all_objects(), 10.0)
-    own = res.fused_with_source(F.EGO_OBJECT_ID)
+    own = res.fused_with_source(batch_mod.EGO_OBJECT_ID)
     assert sorted(own) == [3, 4, 8]
     for sid in (3, 4, 8, 99):
-        want = np.flatnonzero(res.contains_source(sid, F.EGO_OBJECT_ID))
+        want = np.flatnonzero(res.contains_source(sid, batch_mod.EGO_OBJECT_ID))
         assert np.array_equal(np.sort(own.get(sid, np.zeros(0, np.int64))), want)
     assert np.array_equal(np.sort(res.fused_with_source(123456).get(3, [])), [])
