@@ -7,6 +7,7 @@ ROS-free modules (importable and testable without a master or a built workspace)
 * :mod:`.fusion` -- multi-vehicle fusion (chi-square gating, Covariance Intersection, stable ids).
 * :mod:`.traffic_optimizer` -- pedestrian-phase signal control of the crossing.
 * :mod:`.recommender` -- per-vehicle PROCEED / SLOW_DOWN / STOP advisories.
+* :mod:`.cycle` -- one RSU cycle: fuse, filter per vehicle, localise, advise (the node sends it).
 
 rospy layer: :mod:`.rsu_node`.
 """

@@ -15,10 +15,10 @@ import numpy as np  # noqa: E402
 import rospy
 
 from v2x_perception.link import compact_codec, list_codec
-from v2x_perception.v2x.batch import EGO_OBJECT_ID
 from v2x_perception.link.envelope import MsgType
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
-from v2x_perception.rsu.polar_filter import RangeModel, localise_flat, select_flat
+from v2x_perception.rsu.cycle import RsuCycle
+from v2x_perception.rsu.polar_filter import RangeModel
 from v2x_perception.rsu.recommender import (AdvisoryRepetition, Recommender,
                                             RecommenderConfig)
 from v2x_perception.link.ros_link import LinkNode, preserialised
@@ -32,12 +32,12 @@ class RsuNode:
         self.frame_id = rospy.get_param('~frame_id', 'map')
         self.vehicle_frame_id = rospy.get_param('~vehicle_frame_id', 'base_link')
         self.include_ego = bool(rospy.get_param('~include_ego_objects', True))
-        self.exclude_self = bool(rospy.get_param('~exclude_self', True))
+        exclude_self = bool(rospy.get_param('~exclude_self', True))
         self.send_signal = bool(rospy.get_param('~send_signal_state', True))
         self.advisories_due = AdvisoryRepetition(float(rospy.get_param('~advisory_refresh_s',
                                                                          1.0)))
         self.store = StationStore(float(rospy.get_param('~expiry_s', 1.0)))
-        self.fuser = Fuser(config_from_params(FusionConfig, '~fusion'))
+        fuser = Fuser(config_from_params(FusionConfig, '~fusion'))
         default = rospy.get_param('~range/default', {}) or {}
         self.default_range = RangeModel.from_degrees(default.get('radius_m', 50.0),
                                                      default.get('fov_deg', 360.0))
@@ -52,8 +52,9 @@ class RsuNode:
                                                      list(SignalConfig.crossing_polygon))]
         self.optimizer = TrafficOptimizer(config_from_params(
             SignalConfig, '~signal', crossing_polygon=polygon), start_s=rospy.Time.now().to_sec())
-        self.recommender = Recommender(polygon, config_from_params(RecommenderConfig,
-                                                                       '~recommender'))
+        recommender = Recommender(polygon, config_from_params(RecommenderConfig, '~recommender'))
+        self.cycle = RsuCycle(fuser, self.optimizer, recommender, self._range, self.include_ego, exclude_self,
+                              self.store.expiry_s)
         from v2x_perception.msg import Advisory, SignalState, V2XObjectList
 
         if V2XObjectList._md5sum != list_codec.MD5SUM:
@@ -147,7 +148,7 @@ class RsuNode:
             self.store.expire(t)
             entries = [self.store.entries[s] for s in sorted(self.store.entries)]
             objects = self.store.all_objects(include_ego=self.include_ego)
-        fused = self.fuser.fuse(objects, t)
+        fused = self.cycle.fuse(objects, t)
         # Ask the receiver now and at the end of the cycle: each answer is prepared while this
         # cycle still works, so the next drain only waits for the last few ms (on arrival the
         # next cycle's wait asks instead).
@@ -164,47 +165,24 @@ class RsuNode:
                                           self.link.station_id, int(StationType.ROADSIDE_UNIT))
             self.fused_pub.publish(preserialised(list_codec.encode(
                 head, list_codec.object_records(fused.batch, tails.count), tails)))
-        # Vehicle poses predicted to the fusion stamp: the local frame of the sent lists.
-        vehicles = []
-        for e in entries:
-            dt = min(max(t - e.stamp_s, 0.0), self.store.expiry_s)
-            vehicles.append((e.ego.position + e.ego.velocity * dt, e.ego.yaw, self._range(
-                e.station_id)))
-        idx, offsets = select_flat(fused.batch.pos, vehicles)
-        if self.exclude_self and self.include_ego and len(idx):
-            # Drop the fused object that is the vehicle itself from the vehicle's own list.
-            own = fused.fused_with_source(EGO_OBJECT_ID)  # one fused object per station
-            own_k = np.array([own[e.station_id][0] if e.station_id in own else -1
-                              for e in entries], dtype=np.int64)
-            owner = np.repeat(np.arange(len(entries)), np.diff(offsets))
-            keep = idx != own_k[owner]
-            idx, owner = idx[keep], owner[keep]
-            offsets = np.r_[0, np.cumsum(np.bincount(owner, minlength=len(entries)))]
-        local = localise_flat(fused.batch, idx, offsets, vehicles)
-        # The downlink lists (compact_codec): the records of all vehicles in one array.
-        sources = compact_codec.Sources.from_groups(fused.station, fused.object_id, fused.order,
-                                                    fused.starts).take(idx)
-        records = compact_codec.object_records(local, sources.count)
+        plan = self.cycle.plan(t, entries, fused, signal)
         head = compact_codec.encode_head(now.secs, now.nsecs, self.vehicle_frame_id,
                                          self.link.station_id, int(StationType.ROADSIDE_UNIT))
         receivers = []  # (address, station id, rows of its list in records)
-        advice = self.recommender.advise_many([v[0] for v in vehicles],
-                                              [e.ego.yaw for e in entries],
-                                              [e.ego.speed_mps for e in entries], signal,
-                                              fused.batch)
+        offsets, advice = plan.offsets, plan.advice
         for k, e in enumerate(entries):
             addr = self.static_addresses.get(e.station_id, e.address)
             if addr is None:
                 continue
             receivers.append((addr, e.station_id, (offsets[k], offsets[k + 1])))
             if self.advisories_due.due(e.station_id, advice[k], t):
-                adv = self._advisory_msg(now, e.station_id, advice[k], vehicles[k][0],
+                adv = self._advisory_msg(now, e.station_id, advice[k], plan.vehicles[k][0],
                                          e.ego.yaw)
                 self.advisory_pub.publish(adv)
                 self.link.send(MsgType.ADVISORY, adv, addr, e.station_id)
         # One job for the link process, which segments, signs and sends every vehicle's list.
-        self.sent_lists += self.link.send_lists(MsgType.OBJECT_LIST_DOWN, head, records,
-                                                sources, receivers)
+        self.sent_lists += self.link.send_lists(MsgType.OBJECT_LIST_DOWN, head, plan.records,
+                                                plan.sources, receivers)
         self.advisories_due.forget_all_but([e.station_id for e in entries])
         if self.send_signal and receivers:
             # The same state for everyone: one signed datagram (destination 0) sent to all.
