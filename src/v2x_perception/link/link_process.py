@@ -298,141 +298,137 @@ class LinkProcess:
             self.proc.wait()
 
 
-def serve(config: Dict, requests, answers):
-    """The child: receive and send until ``requests`` closes; answer each ``?``, run each send
-    job."""
-    import numpy as np
+class LinkServer:
+    """The child: receives and verifies datagrams, holds the newest list per station, answers the
+    parent's ``?`` and ``W`` and runs its send jobs (``S``), until the request pipe closes."""
 
-    from v2x_perception.link import compact_codec
+    def __init__(self, config: Dict, requests, answers):
+        from v2x_perception.link import compact_codec
 
-    store = TrustStore.load(config['trust_store']) if config['trust_store'] else TrustStore()
-    # Started when the parent spawned this child, not when it got here: datagrams stamped in
-    # between wait in the socket and are new (see envelope's module doc on restarts).
-    policy = SecurityPolicy(store, started_ns=config.get('started_ns'), **config['policy'])
-    endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
-    signer = Signer.from_file(config['private_key']) if config.get('private_key') else None
-    link = SecureLink(endpoint, config.get('station_id', 0), signer, policy, config['max_bytes'])
-    list_types = {int(k): v for k, v in config['list_types'].items()}
-    # (station, type) -> (envelopes, addr, parsed, records) of the newest list
-    held: Dict[Tuple[int, int], Tuple] = {}
-    others: List[Tuple] = []
-    rejects: Dict[str, Tuple[str, str, Tuple]] = {}
-    superseded = 0
-    arrival_asked = False  # a 'W' is not answered yet
-    receive_errors = 0  # received lists whose handling raised (counted, the child goes on)
-    send_failures = 0
-    segmented = 0  # object lists sent in more than one datagram
+        self.codec = compact_codec
+        store = TrustStore.load(config['trust_store']) if config['trust_store'] else TrustStore()
+        # Started when the parent spawned this child, not when it got here: datagrams stamped in
+        # between wait in the socket and are new (see envelope's module doc on restarts).
+        self.policy = SecurityPolicy(store, started_ns=config.get('started_ns'), **config['policy'])
+        self.endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
+        signer = Signer.from_file(config['private_key']) if config.get('private_key') else None
+        self.link = SecureLink(self.endpoint, config.get('station_id', 0), signer, self.policy,
+                               config['max_bytes'])
+        self.list_types = {int(k): v for k, v in config['list_types'].items()}
+        self.requests = requests
+        # (station, type) -> (envelopes, addr, parsed, records) of the newest list
+        self.held: Dict[Tuple[int, int], Tuple] = {}
+        self.others: List[Tuple] = []
+        self.rejects: Dict[str, Tuple[str, str, Tuple]] = {}
+        self.superseded = 0
+        self.arrival_asked = False  # a 'W' is not answered yet
+        self.receive_errors = 0  # received lists whose handling raised (counted, the child goes on)
+        self.send_failures = 0
+        self.segmented = 0  # object lists sent in more than one datagram
+        # Answers are written by a thread: while the parent is not reading, the pipe fills and
+        # the write blocks, and receiving must go on meanwhile.
+        self.outbox: 'queue.Queue[Optional[List]]' = queue.Queue()
+        self.writer = threading.Thread(target=self._write_answers, args=(answers,), name='answers',
+                                       daemon=True)
+        self.writer.start()
 
-    def stamp(parsed):
-        return parsed.head[0], parsed.head[1]  # (secs, nsecs) of the list
-
-    def on_reject(reason: Reason, detail: str, addr):
-        rejects[reason.value] = (reason.value, detail, addr)
-
-    def take(envelopes, addr):
-        parsed = rec = None
-        msg_type = int(envelopes[0].msg_type)
-        if msg_type in list_types:
-            try:
-                if any(e.type_hash not in (0, list_types[msg_type]) for e in envelopes):
-                    raise ValueError('message definition differs (type hash %08x, expected '
-                                     '%08x)' % (envelopes[0].type_hash, list_types[msg_type]))
-                parsed, rec = compact_codec.parse_lists([e.payload for e in envelopes])
-            except ValueError as e:
-                policy.count(Reason.BAD_PAYLOAD)
-                on_reject(Reason.BAD_PAYLOAD, 'station %d: %s' % (envelopes[0].station_id, e),
-                          addr)
-                return
-        for e in envelopes:  # checked; only the metadata travels on
-            e.signed_bytes = e.signature = b''
-            if parsed is not None:
-                e.payload = b''
-        return envelopes, addr, parsed, rec
-
-    # Answers are written by a thread: while the parent is not reading, the pipe fills and the
-    # write blocks, and receiving must go on meanwhile.
-    outbox: 'queue.Queue[Optional[List]]' = queue.Queue()
-
-    def write_answers():
+    def _write_answers(self, answers):
         while True:
-            parts = outbox.get()
+            parts = self.outbox.get()
             if parts is None:
                 return
             for part in parts:
                 answers.write(part)
             answers.flush()
 
-    writer = threading.Thread(target=write_answers, name='answers', daemon=True)
-    writer.start()
+    def _on_reject(self, reason: Reason, detail: str, addr):
+        self.rejects[reason.value] = (reason.value, detail, addr)
 
-    def answer():
-        nonlocal held, others, rejects
-        items = others + list(held.values())
-        held, others = {}, []
-        counters = policy.snapshot()
+    def _take(self, envelopes, addr):
+        parsed = rec = None
+        msg_type = int(envelopes[0].msg_type)
+        if msg_type in self.list_types:
+            try:
+                if any(e.type_hash not in (0, self.list_types[msg_type]) for e in envelopes):
+                    raise ValueError('message definition differs (type hash %08x, expected '
+                                     '%08x)' % (envelopes[0].type_hash, self.list_types[msg_type]))
+                parsed, rec = self.codec.parse_lists([e.payload for e in envelopes])
+            except ValueError as e:
+                self.policy.count(Reason.BAD_PAYLOAD)
+                self._on_reject(Reason.BAD_PAYLOAD, 'station %d: %s' % (envelopes[0].station_id, e), addr)
+                return None
+        for e in envelopes:  # checked; only the metadata travels on
+            e.signed_bytes = e.signature = b''
+            if parsed is not None:
+                e.payload = b''
+        return envelopes, addr, parsed, rec
+
+    def _answer(self):
+        import numpy as np
+
+        items = self.others + list(self.held.values())
+        self.held, self.others = {}, []
+        link = self.link
+        counters = self.policy.snapshot()
         counters.update(incomplete_lists=link.assembler.incomplete,
                         expired_lists=link.assembler.expired,
                         over_budget_lists=link.assembler.over_budget,
-                        receive_errors=link.receive_errors + receive_errors,
-                        superseded_lists=superseded,
+                        receive_errors=link.receive_errors + self.receive_errors,
+                        superseded_lists=self.superseded,
                         sent_datagrams=link.sent_datagrams, sent_bytes=link.sent_bytes,
-                        send_errors=link.send_errors, send_failures=send_failures,
-                        segmented_lists=segmented)
-        # One column pass over all lists' records (per list, numpy's call overhead would
-        # cost more than the conversion), joined as bytes: np.concatenate would promote the
+                        send_errors=link.send_errors, send_failures=self.send_failures,
+                        segmented_lists=self.segmented)
+        # One column pass over all lists' records (per list, numpy's call overhead would cost
+        # more than the conversion), joined as bytes: np.concatenate would promote the
         # structured dtypes pair by pair (~3 ms here).
         records = np.frombuffer(b''.join(item[3].data for item in items if item[3] is not None),
-                                compact_codec.RECORD_DTYPE)
-        columns = compact_codec.record_columns(records)
-        outbox.put(_framed(([item[:3] for item in items], columns, counters,
-                            list(rejects.values()))))
-        rejects = {}
+                                self.codec.RECORD_DTYPE)
+        columns = self.codec.record_columns(records)
+        self.outbox.put(_framed(([item[:3] for item in items], columns, counters,
+                                 list(self.rejects.values()))))
+        self.rejects = {}
 
-    def failed(e: Exception, addr):
-        nonlocal send_failures
-        send_failures += 1
-        rejects['send_failure'] = ('send_failure', '%s: %s' % (type(e).__name__, e), addr)
+    def _failed(self, e: Exception, addr):
+        self.send_failures += 1
+        self.rejects['send_failure'] = ('send_failure', '%s: %s' % (type(e).__name__, e), addr)
 
-    def run(job):
-        nonlocal segmented
+    def _run(self, job):
         kind, msg_type = job[:2]
         if kind == 'lists':
             _, _, head, records, sources, max_payload, receivers, type_hash = job
             for addr, destination, (a, b) in receivers:
                 try:
-                    payloads = compact_codec.encode_segments(head, records, sources,
-                                                             max_payload, range(a, b))
-                    segmented += len(payloads) > 1
-                    link.send(msg_type, payloads, addr, destination, type_hash)
+                    payloads = self.codec.encode_segments(head, records, sources, max_payload, range(a, b))
+                    self.segmented += len(payloads) > 1
+                    self.link.send(msg_type, payloads, addr, destination, type_hash)
                 except Exception as e:  # one list that cannot go must not stop the others
-                    failed(e, addr)
+                    self._failed(e, addr)
             return
         try:
             if kind == 'send':
                 _, _, payloads, addr, destination, type_hash = job
-                link.send(msg_type, payloads, addr, destination, type_hash)
+                self.link.send(msg_type, payloads, addr, destination, type_hash)
             else:
                 _, _, payload, addrs, type_hash = job
-                link.broadcast(msg_type, payload, addrs, type_hash)
+                self.link.broadcast(msg_type, payload, addrs, type_hash)
         except Exception as e:  # a bad job (too large, no segments) must not end the link
-            failed(e, job[3] if kind == 'send' else ('*', 0))
+            self._failed(e, job[3] if kind == 'send' else ('*', 0))
 
-    def handle(buf: bytearray) -> int:
+    def _handle(self, buf: bytearray) -> int:
         """Run the complete commands at the start of ``buf``; returns the bytes used."""
-        nonlocal arrival_asked
         pos = 0
         while pos < len(buf):
             if buf[pos] == ord('?'):
-                if arrival_asked:
-                    arrival_asked = False
-                    answer()
-                answer()
+                if self.arrival_asked:
+                    self.arrival_asked = False
+                    self._answer()
+                self._answer()
                 pos += 1
             elif buf[pos] == ord('W'):
-                if held or others or arrival_asked:
-                    answer()
+                if self.held or self.others or self.arrival_asked:
+                    self._answer()
                 else:
-                    arrival_asked = True
+                    self.arrival_asked = True
                 pos += 1
             elif buf[pos] == ord('S'):
                 p = pos + 1 + _FRAME_HEAD.size
@@ -451,56 +447,67 @@ def serve(config: Dict, requests, answers):
                         buffers.append(bytearray(view[q:q + size]))
                         q += size
                     job = pickle.loads(view[p:p + n], buffers=buffers)
-                run(job)
+                self._run(job)
                 pos = q
             else:
                 raise ValueError('unknown command byte %r from the parent' % buf[pos])
         return pos
 
-    commands = bytearray()
-    polled = time.monotonic()
-    while True:
-        ready, _, _ = select.select([requests, endpoint.sock], [], [], 1.0)
-        # Commands first: the sends are part of the RSU's cycle, datagrams can wait in the
-        # socket's buffer (4 MB) until the parent has handed over all of a cycle's sends; but
-        # never for longer than MAX_COMMANDS_FIRST_S, whatever the parent sends.
-        if requests in ready:
-            chunk = os.read(requests, PIPE_BYTES)
-            if not chunk:
-                outbox.put(None)
-                return
-            commands += chunk
-            del commands[:handle(commands)]
-        if endpoint.sock in ready and (requests not in ready or
-                                       time.monotonic() - polled > MAX_COMMANDS_FIRST_S):
-            polled = time.monotonic()
-            # A few datagrams at a time (~0.3 ms each), so a request is answered within ~1 ms.
-            for envelopes, addr in link.poll(0.0, on_reject, max_datagrams=4):
-                try:  # nothing a sender puts in a list may end the child
-                    item = take(envelopes, addr)
-                    if item is None:
+    def _receive(self):
+        # A few datagrams at a time (~0.3 ms each), so a request is answered within ~1 ms.
+        for envelopes, addr in self.link.poll(0.0, self._on_reject, max_datagrams=4):
+            try:  # nothing a sender puts in a list may end the child
+                item = self._take(envelopes, addr)
+                if item is None:
+                    continue
+                # Of an object list only the newest per station matters to a cycle (the RSU
+                # keeps one list per station): an older one is superseded and not handed over.
+                key = (envelopes[0].station_id, int(envelopes[0].msg_type))
+                kept = self.held.get(key)
+                if item[2] is not None and kept is not None:
+                    self.superseded += 1
+                    if _list_stamp(kept[2]) > _list_stamp(item[2]):
                         continue
-                    # Of an object list only the newest per station matters to a cycle (the
-                    # RSU keeps one list per station): an older one is superseded and not
-                    # handed over.
-                    key = (envelopes[0].station_id, int(envelopes[0].msg_type))
-                    kept = held.get(key)
-                    if item[2] is not None and kept is not None:
-                        superseded += 1
-                        if stamp(kept[2]) > stamp(item[2]):
-                            continue
-                        held[key] = item
-                    elif item[2] is not None:
-                        held[key] = item
-                    else:  # other messages are handed over one by one
-                        others.append(item)
-                except Exception as e:
-                    receive_errors += 1
-                    rejects['receive_error'] = ('receive_error', '%s: %s' % (
-                        type(e).__name__, e), addr)
-            if arrival_asked and (held or others):
-                arrival_asked = False
-                answer()
+                    self.held[key] = item
+                elif item[2] is not None:
+                    self.held[key] = item
+                else:  # other messages are handed over one by one
+                    self.others.append(item)
+            except Exception as e:
+                self.receive_errors += 1
+                self.rejects['receive_error'] = ('receive_error', '%s: %s' % (type(e).__name__, e), addr)
+        if self.arrival_asked and (self.held or self.others):
+            self.arrival_asked = False
+            self._answer()
+
+    def serve(self):
+        commands = bytearray()
+        polled = time.monotonic()
+        while True:
+            ready, _, _ = select.select([self.requests, self.endpoint.sock], [], [], 1.0)
+            # Commands first: the sends are part of the RSU's cycle, datagrams can wait in the
+            # socket's buffer (4 MB) until the parent has handed over all of a cycle's sends; but
+            # never for longer than MAX_COMMANDS_FIRST_S, whatever the parent sends.
+            if self.requests in ready:
+                chunk = os.read(self.requests, PIPE_BYTES)
+                if not chunk:
+                    self.outbox.put(None)
+                    return
+                commands += chunk
+                del commands[:self._handle(commands)]
+            if self.endpoint.sock in ready and (self.requests not in ready or
+                                                time.monotonic() - polled > MAX_COMMANDS_FIRST_S):
+                polled = time.monotonic()
+                self._receive()
+
+
+def _list_stamp(parsed):
+    return parsed.head[0], parsed.head[1]  # (secs, nsecs) of the list
+
+
+def serve(config: Dict, requests, answers):
+    """The child's entry point: :class:`LinkServer` until ``requests`` closes."""
+    LinkServer(config, requests, answers).serve()
 
 
 def main(argv: Optional[List[str]] = None):
