@@ -71,6 +71,65 @@ def _param(name, default, kind):
                                                                  kind.__name__, value))
 
 
+class _InProcessBackend:
+    """Sends from this process; a receive thread delivers what arrives (the OBU's link)."""
+
+    def __init__(self, link: SecureLink, receive_loop):
+        self.link = link
+        self.thread = threading.Thread(target=receive_loop, name='v2x-link-rx', daemon=True)
+
+    def start(self):
+        self.thread.start()
+
+    def send(self, msg_type, payloads, addr, destination_id, type_hash) -> bool:
+        return self.link.send(msg_type, payloads, addr, destination_id, type_hash)
+
+    def send_lists(self, msg_type, head, records, sources, max_payload, receivers, type_hash,
+                   send_payloads, failed) -> int:
+        sent = 0
+        for addr, destination, (a, b) in receivers:
+            try:
+                payloads = compact_codec.encode_segments(head, records, sources, max_payload, range(a, b))
+            except ValueError as e:
+                failed(addr, e)
+                continue
+            sent += send_payloads(msg_type, payloads, addr, destination)  # counts and never raises
+        return sent
+
+    def broadcast(self, msg_type, payload, addrs, type_hash) -> int:
+        return self.link.broadcast(msg_type, payload, addrs, type_hash)
+
+
+class _ChildProcessBackend:
+    """The link process (:mod:`.link_process`) receives, verifies, signs and sends; the owner
+    collects with :meth:`LinkNode.drain` (the RSU's link)."""
+
+    def __init__(self, process: LinkProcess):
+        self.process = process
+
+    def start(self):
+        pass  # the child runs from its construction
+
+    def _handed(self, ok: bool):
+        if not ok:
+            raise OSError('link process down')
+
+    def send(self, msg_type, payloads, addr, destination_id, type_hash) -> bool:
+        self._handed(self.process.send(msg_type, payloads, addr, destination_id, type_hash))
+        return True
+
+    def send_lists(self, msg_type, head, records, sources, max_payload, receivers, type_hash,
+                   send_payloads, failed) -> int:
+        # The child encodes, signs and sends them, and counts its own failures.
+        self._handed(self.process.send_lists(msg_type, head, records, sources, max_payload, receivers,
+                                             type_hash))
+        return len(receivers)
+
+    def broadcast(self, msg_type, payload, addrs, type_hash) -> int:
+        self._handed(self.process.broadcast(msg_type, payload, addrs, type_hash))
+        return len(addrs)
+
+
 class LinkNode:
     """The secure UDP link of a bridge node: parameters, receive thread (or the link process),
     diagnostics.
@@ -134,14 +193,14 @@ class LinkNode:
         self.no_input_error_s = _param('~diagnostics_no_input_error_s', 0.0, float)
         self._last_accepted = (0, time.monotonic())
         self._diag_timer = rospy.Timer(rospy.Duration(period), self._publish_diagnostics)
-        self._thread = threading.Thread(target=self._receive_loop, name='v2x-link-rx',
-                                        daemon=True)
+        # One interface, two backends: in this process (a receive thread) or in the link process.
+        self.backend = (_ChildProcessBackend(self.process) if self.process is not None else
+                        _InProcessBackend(self.link, self._receive_loop))
         rospy.loginfo('%s: station %d listening on %s:%d (udp), %d trusted station(s)', name,
                       self.station_id, *self.endpoint.address, len(trust))
 
     def start(self):
-        if self.process is None:
-            self._thread.start()
+        self.backend.start()
 
     def drain(self):
         """With ``link_process``: deliver everything received up to now."""
@@ -217,12 +276,7 @@ class LinkNode:
         try:
             if len(payloads) > 1:
                 self.count('segmented_lists')
-            if self.process is not None:
-                if not self.process.send(msg_type, payloads, addr, destination_id,
-                                         self.hashes[msg_type]):
-                    raise OSError('link process down')
-                return True
-            return self.link.send(msg_type, payloads, addr, destination_id, self.hashes[msg_type])
+            return self.backend.send(msg_type, payloads, addr, destination_id, self.hashes[msg_type])
         except Exception as e:  # a socket error must not kill the node
             self.send_failed(msg_type, addr, e)
             return False
@@ -232,37 +286,19 @@ class LinkNode:
         destination_id, (a, b))`` gets ``records[a:b]`` (:func:`~.compact_codec.encode_segments`
         after ``head``). With ``link_process`` the child encodes, signs and sends them and
         counts its failures. Returns the number of lists sent or handed over; never raises."""
-        max_payload = self.link.max_payload_bytes
-        if self.process is not None:
-            try:
-                if self.process.send_lists(msg_type, head, records, sources, max_payload,
-                                           receivers, self.hashes[msg_type]):
-                    return len(receivers)
-                raise OSError('link process down')
-            except Exception as e:
-                self.send_failed(msg_type, [r[0] for r in receivers], e)
-                return 0
-        sent = 0
-        for addr, destination, (a, b) in receivers:
-            try:
-                payloads = compact_codec.encode_segments(head, records, sources, max_payload,
-                                                         range(a, b))
-            except ValueError as e:
-                self.send_failed(msg_type, addr, e)
-                continue
-            sent += self.send_payloads(msg_type, payloads, addr, destination)
-        return sent
+        try:
+            return self.backend.send_lists(msg_type, head, records, sources, self.link.max_payload_bytes,
+                                           receivers, self.hashes[msg_type], self.send_payloads,
+                                           lambda addr, e: self.send_failed(msg_type, addr, e))
+        except Exception as e:
+            self.send_failed(msg_type, [r[0] for r in receivers], e)
+            return 0
 
     def broadcast(self, msg_type: MsgType, msg, addrs) -> int:
         """Send one message to every address as one signed datagram (destination 0); never
         raises; returns the number of successful sends."""
         try:
-            if self.process is not None:
-                if not self.process.broadcast(msg_type, serialize(msg), addrs,
-                                              self.hashes[msg_type]):
-                    raise OSError('link process down')
-                return len(addrs)
-            return self.link.broadcast(msg_type, serialize(msg), addrs, self.hashes[msg_type])
+            return self.backend.broadcast(msg_type, serialize(msg), addrs, self.hashes[msg_type])
         except Exception as e:
             self.send_failed(msg_type, addrs, e)
             return 0
