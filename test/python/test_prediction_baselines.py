@@ -1,4 +1,4 @@
-"""Baselines and evaluation helpers of the prediction validation (v2x_perception.prediction)."""
+"""Baselines and evaluation helpers of the prediction validation (v2x_perception.prediction_eval)."""
 
 import math
 from types import SimpleNamespace
@@ -6,8 +6,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from v2x_perception.prediction import baselines as B
-from v2x_perception.prediction import evaluation as E
+from v2x_perception.prediction_eval import baselines as B
+from v2x_perception.prediction_eval import evaluation as E
 from v2x_perception.sim.raster import GridGeometry, rasterise_ellipses
 
 G = GridGeometry(0.05, width=200, height=160, origin_x_m=-2.0, origin_y_m=-4.0)

@@ -1,4 +1,4 @@
-"""prediction_report's bag evaluation (v2x_perception.prediction.evaluation) on a hand-made bag.
+"""prediction_report's bag evaluation (v2x_perception.prediction_eval.evaluation) on a hand-made bag.
 
 One pedestrian (circle, r = 0.21 m) walks at 0.25 m/s in +x, exactly one 0.05 m cell per 0.2 s
 update. The hand-made "tracked" prediction is the true future footprint at band 100 (read as
@@ -18,7 +18,7 @@ from nav_msgs.msg import MapMetaData, OccupancyGrid                        # noq
 
 from v2x_perception.msg import (GroundTruth, PedestrianState, PredictedOccupancy,  # noqa: E402
                                 TrackedObject, TrackedObjectArray)
-from v2x_perception.prediction import evaluation as E                      # noqa: E402
+from v2x_perception.prediction_eval import evaluation as E                      # noqa: E402
 from v2x_perception.sim.raster import GridGeometry, rasterise_circles      # noqa: E402
 
 RES, W, H = 0.05, 60, 40

@@ -1,11 +1,11 @@
-"""Scores of predicted occupancy (v2x_perception.prediction.metrics) on hand-made cases."""
+"""Scores of predicted occupancy (v2x_perception.prediction_eval.metrics) on hand-made cases."""
 
 import math
 
 import numpy as np
 import pytest
 
-from v2x_perception.prediction import metrics as M
+from v2x_perception.prediction_eval import metrics as M
 
 
 def _case():

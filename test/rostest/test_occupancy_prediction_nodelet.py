@@ -16,7 +16,7 @@ import rospy
 from nav_msgs.msg import OccupancyGrid
 
 from v2x_perception.msg import GroundTruth, PredictedOccupancy, TrackedObject, TrackedObjectArray
-from v2x_perception.prediction import evaluation as E
+from v2x_perception.prediction_eval import evaluation as E
 from v2x_perception.testing import rostest_runner
 from v2x_perception.testing.harness import MessageCollector, stamp_seconds
 
@@ -70,7 +70,7 @@ class _PredictionTest(unittest.TestCase):
     def test_one_track_per_pedestrian(self):
         """Issue 16: one object, one track. No update holds two confirmed tracks near one
         pedestrian's footprint that are nearer to it than to any other (the split count of
-        prediction_report, v2x_perception.prediction.evaluation)."""
+        prediction_report, v2x_perception.prediction_eval.evaluation)."""
         checked = 0
         for msg in self.track_msgs:
             gt = nearest(self.gt_msgs, stamp_seconds(msg))

@@ -4,7 +4,7 @@
 Checks the wiring that make demo's prediction_report relies on, with the real nodelets:
 both publish predicted_occupancy at the same stamps in their own mode; the layers hold the dynamic
 occupancy alone (the static kerbs and sign post of the window, in static_grid, never appear); and,
-scored against the ground truth with v2x_perception.prediction, the paper's model (which knows the
+scored against the ground truth with v2x_perception.prediction_eval, the paper's model (which knows the
 pedestrian's 0.1 m/s in +Y) overlaps the true footprint 5 s later while "nothing moves" does not,
 and the tracked model's positions beat "nothing moves" in ADE at 5 s; the pedestrian, completed
 from the lidar's arc (issue 16), is one track centred on the truth (ADE at 1 s < 0.08 m) whose
@@ -21,9 +21,9 @@ import rospy
 from nav_msgs.msg import OccupancyGrid
 
 from v2x_perception.msg import GroundTruth, PredictedOccupancy, TrackedObject, TrackedObjectArray
-from v2x_perception.prediction import baselines as B
-from v2x_perception.prediction import evaluation as E
-from v2x_perception.prediction import metrics as M
+from v2x_perception.prediction_eval import baselines as B
+from v2x_perception.prediction_eval import evaluation as E
+from v2x_perception.prediction_eval import metrics as M
 from v2x_perception.testing import rostest_runner
 from v2x_perception.testing.harness import MessageCollector, stamp_seconds
 

@@ -7,7 +7,7 @@
   horizon. The occupancy is the sample mean of the footprint moved along each sample's straight
   line (bilinear, sub-cell), objects combined by probabilistic OR.
 * "Nothing moves": the current dynamic occupancy held constant at every horizon (a grid,
-  :func:`v2x_perception.prediction.metrics.band_probability` of the current ``dynamic_grid``),
+  :func:`v2x_perception.prediction_eval.metrics.band_probability` of the current ``dynamic_grid``),
   and for positions the track's current position.
 
 Grids follow :class:`v2x_perception.sim.raster.GridGeometry` (row-major ``(height, width)``,
