@@ -1,7 +1,9 @@
 #include "v2x_perception/ros_interface/conversions.hpp"
 
 // STL
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 
@@ -130,6 +132,100 @@ void toPclCloud(const sensor_msgs::PointCloud2& msg, const geometry_msgs::Transf
   pcl::fromROSMsg(msg, raw);
   const Eigen::Affine3f t(tf2::transformToEigen(transform).matrix().cast<float>());
   pcl::transformPointCloud(raw, cloud, t);
+}
+
+TrackedObject toTrackedObject(const FusedObject& fo, const Track* lidar_track, bool moving, const GridGeometry& g,
+                              double now_s)
+{
+  const PredictionObject& po = fo.prediction;
+  TrackedObject o;
+  o.id = fo.id;
+  o.state = static_cast<uint8_t>(fo.state);
+  if (lidar_track)
+  {
+    o.age_s = lidar_track->ageS(now_s);
+    o.hits = static_cast<uint32_t>(lidar_track->hits);
+  }
+  o.position.x = fo.position_m.x();
+  o.position.y = fo.position_m.y();
+  o.velocity.x = po.velocity_mps.x();
+  o.velocity.y = po.velocity_mps.y();
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c)
+    {
+      o.position_covariance[2 * r + c] = po.position_covariance_m2(r, c);
+      o.velocity_covariance[2 * r + c] = po.velocity_covariance_m2ps2(r, c);
+    }
+  // Speed and heading with first-order standard deviations (as ConstantVelocityFilter's).
+  const Eigen::Vector2d& v = po.velocity_mps;
+  const double speed = v.norm();
+  o.speed = speed;
+  o.heading = speed > 0.0 ? std::atan2(v.y(), v.x()) : 0.0;
+  if (speed > 0.0)
+  {
+    const Eigen::Vector2d u = v / speed, w(-u.y(), u.x());
+    o.speed_std = std::sqrt(std::max(0.0, u.dot(po.velocity_covariance_m2ps2 * u)));
+    o.heading_std = std::sqrt(std::max(0.0, w.dot(po.velocity_covariance_m2ps2 * w))) / speed;
+  }
+  else
+  {
+    o.speed_std = std::sqrt(std::max(0.0, po.velocity_covariance_m2ps2.trace() / 2.0));
+    o.heading_std = std::numeric_limits<double>::infinity();
+  }
+  o.moving = moving;
+  o.source = fo.source;
+  o.v2x_source_ids = fo.v2x_source_ids;
+  o.classification = static_cast<uint8_t>(fo.classification);
+  o.dimensions.x = fo.length_m;
+  o.dimensions.y = fo.width_m;
+  o.yaw = fo.yaw_rad;
+  for (const FootprintCell& c : po.cells)
+  {
+    geometry_msgs::Point p;
+    p.x = g.centreX(c.x);
+    p.y = g.centreY(c.y);
+    o.footprint_cells.push_back(p);
+    o.footprint_probabilities.push_back(c.probability);
+  }
+  return o;
+}
+
+void appendTrackMarkers(const std_msgs::Header& header, const FusedObject& fo, const TrackedObject& o,
+                        visualization_msgs::MarkerArray& markers)
+{
+  visualization_msgs::Marker m;
+  m.header = header;
+  m.ns = "tracked_objects";
+  m.id = static_cast<int>(fo.id & 0x7FFFFFFF) * 2 + (fo.source == kSourceV2X ? 1 : 0);
+  m.type = visualization_msgs::Marker::ARROW;
+  m.action = visualization_msgs::Marker::ADD;
+  m.pose.orientation.w = 1.0;
+  geometry_msgs::Point a = o.position, b = o.position;
+  // Arrow: where the object is predicted to be in 1 s (at least 0.1 m long to stay visible).
+  const double len = std::max(o.speed, 0.1);
+  b.x += len * std::cos(o.heading);
+  b.y += len * std::sin(o.heading);
+  m.points = { a, b };
+  m.scale.x = 0.05;
+  m.scale.y = 0.1;
+  m.scale.z = 0.1;
+  m.color.a = 1.0f;
+  m.color.r = o.moving ? 1.0f : 0.2f;
+  m.color.g = o.moving ? 0.4f : 0.8f;
+  m.color.b = 0.1f;
+  markers.markers.push_back(m);
+  visualization_msgs::Marker text = m;
+  text.ns = "tracked_objects_ids";
+  text.type = visualization_msgs::Marker::TEXT_VIEW_FACING;
+  text.points.clear();
+  text.pose.position = a;
+  text.pose.position.z = 0.5;
+  text.scale.z = 0.2;
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%s%u: %.2f m/s", fo.source & kSourceV2X ? "V2X " : "", fo.id & 0x7FFFFFFF,
+                o.speed);
+  text.text = buf;
+  markers.markers.push_back(text);
 }
 
 }  // namespace v2x_perception

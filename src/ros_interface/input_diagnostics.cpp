@@ -2,11 +2,39 @@
 
 // STL
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
 namespace v2x_perception
 {
+namespace
+{
+// Histogram bin of a duration: log-spaced from 1 us, 2 % wide (so a percentile is within 2 %).
+constexpr double kBinBase_s = 1e-6, kBinGrowth = 1.02;
+
+int binOf(double seconds, int bins)
+{
+  if (!(seconds > kBinBase_s))
+    return 0;
+  return std::min(bins - 1, static_cast<int>(std::log(seconds / kBinBase_s) / std::log(kBinGrowth)) + 1);
+}
+
+double binUpper(int bin)
+{
+  return kBinBase_s * std::pow(kBinGrowth, bin);
+}
+
+double percentile(std::vector<double> v, double q)
+{
+  if (v.empty())
+    return 0.0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * v.size())) - (q > 0.0 ? 1 : 0));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+}  // namespace
+
 InputDiagnostics::InputDiagnostics(ros::NodeHandle& nh, ros::NodeHandle& pnh, const std::string& input,
                                    const Thresholds& d)
   : input_(input), updater_(nh, pnh, pnh.getNamespace())
@@ -56,6 +84,10 @@ void InputDiagnostics::processed(double wall_seconds)
   ++window_.processed;
   window_.processing_sum_s += wall_seconds;
   window_.processing_max_s = std::max(window_.processing_max_s, wall_seconds);
+  if (period_times_s_.size() < 100000)  // bounded, whatever the rate
+    period_times_s_.push_back(wall_seconds);
+  ++total_histogram_[binOf(wall_seconds, kBins)];
+  total_max_s_ = std::max(total_max_s_, wall_seconds);
 }
 
 void InputDiagnostics::published(size_t outputs)
@@ -72,6 +104,22 @@ void InputDiagnostics::report(diagnostic_updater::DiagnosticStatusWrapper& statu
     window_start_ = started_ = now;
   const double span_s = (now - window_start_).toSec();
   const Window w = window_;
+  const double p50_ms = 1e3 * percentile(period_times_s_, 0.5), p99_ms = 1e3 * percentile(period_times_s_, 0.99);
+  period_times_s_.clear();
+  // Percentiles of the run from the histogram: the upper edge of the bin that holds the rank.
+  auto total_percentile_ms = [this](double q) {
+    size_t n = 0;
+    for (size_t c : total_histogram_)
+      n += c;
+    if (n == 0)
+      return 0.0;
+    const size_t rank = static_cast<size_t>(std::ceil(q * n));
+    size_t seen = 0;
+    for (int b = 0; b < kBins; ++b)
+      if ((seen += total_histogram_[b]) >= rank)
+        return 1e3 * std::min(binUpper(b), total_max_s_);
+    return 1e3 * total_max_s_;
+  };
   total_.received += w.received;
   total_.processed += w.processed;
   total_.dropped_for_tf += w.dropped_for_tf;
@@ -124,12 +172,17 @@ void InputDiagnostics::report(diagnostic_updater::DiagnosticStatusWrapper& statu
   status.add("rejected", w.rejected);
   status.add("processing mean [ms]", mean_ms);
   status.add("processing max [ms]", max_ms);
+  status.add("processing p50 [ms]", p50_ms);
+  status.add("processing p99 [ms]", p99_ms);
   status.add("published", w.published);
   status.add("seconds since last input", silent_s);
   status.add("total received", total_.received);
   status.add("total dropped for tf", total_.dropped_for_tf);
   status.add("total rejected", total_.rejected);
   status.add("total published", total_.published);
+  status.add("total processing p50 [ms]", total_percentile_ms(0.5));
+  status.add("total processing p99 [ms]", total_percentile_ms(0.99));
+  status.add("total processing max [ms]", 1e3 * total_max_s_);
   for (const auto& r : rejected_reasons_)
     status.add("rejected: " + r.first, r.second);
 }

@@ -565,7 +565,6 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
 void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const std::vector<FusedObject>& objects,
                                            const std::vector<Track>& lidar_tracks, const std::vector<bool>& moving)
 {
-  const GridGeometry& g = predictor_->geometry();
   TrackedObjectArray arr;
   arr.header = header;
   visualization_msgs::MarkerArray markers;
@@ -573,98 +572,13 @@ void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const
   clear.header = header;
   clear.action = visualization_msgs::Marker::DELETEALL;
   markers.markers.push_back(clear);
-  const double now = header.stamp.toSec();
   for (size_t i = 0; i < objects.size(); ++i)
   {
     const FusedObject& fo = objects[i];
-    const PredictionObject& po = fo.prediction;
-    TrackedObject o;
-    o.id = fo.id;
-    o.state = static_cast<uint8_t>(fo.state);
-    if (fo.lidar_index >= 0)
-    {
-      const Track& t = lidar_tracks[fo.lidar_index];
-      o.age_s = t.ageS(now);
-      o.hits = static_cast<uint32_t>(t.hits);
-    }
-    o.position.x = fo.position_m.x();
-    o.position.y = fo.position_m.y();
-    o.velocity.x = po.velocity_mps.x();
-    o.velocity.y = po.velocity_mps.y();
-    for (int r = 0; r < 2; ++r)
-      for (int c = 0; c < 2; ++c)
-      {
-        o.position_covariance[2 * r + c] = po.position_covariance_m2(r, c);
-        o.velocity_covariance[2 * r + c] = po.velocity_covariance_m2ps2(r, c);
-      }
-    // Speed and heading with first-order standard deviations (as ConstantVelocityFilter's).
-    const Eigen::Vector2d& v = po.velocity_mps;
-    const double speed = v.norm();
-    o.speed = speed;
-    o.heading = speed > 0.0 ? std::atan2(v.y(), v.x()) : 0.0;
-    if (speed > 0.0)
-    {
-      const Eigen::Vector2d u = v / speed, w(-u.y(), u.x());
-      o.speed_std = std::sqrt(std::max(0.0, u.dot(po.velocity_covariance_m2ps2 * u)));
-      o.heading_std = std::sqrt(std::max(0.0, w.dot(po.velocity_covariance_m2ps2 * w))) / speed;
-    }
-    else
-    {
-      o.speed_std = std::sqrt(std::max(0.0, po.velocity_covariance_m2ps2.trace() / 2.0));
-      o.heading_std = std::numeric_limits<double>::infinity();
-    }
-    o.moving = moving[i];
-    o.source = fo.source;
-    o.v2x_source_ids = fo.v2x_source_ids;
-    o.classification = static_cast<uint8_t>(fo.classification);
-    o.dimensions.x = fo.length_m;
-    o.dimensions.y = fo.width_m;
-    o.yaw = fo.yaw_rad;
-    for (const FootprintCell& c : po.cells)
-    {
-      geometry_msgs::Point p;
-      p.x = g.centreX(c.x);
-      p.y = g.centreY(c.y);
-      o.footprint_cells.push_back(p);
-      o.footprint_probabilities.push_back(c.probability);
-    }
-    arr.objects.push_back(o);
-
-    if (fo.state == TrackState::kTentative)
-      continue;
-    visualization_msgs::Marker m;
-    m.header = header;
-    m.ns = "tracked_objects";
-    m.id = static_cast<int>(fo.id & 0x7FFFFFFF) * 2 + (fo.source == kSourceV2X ? 1 : 0);
-    m.type = visualization_msgs::Marker::ARROW;
-    m.action = visualization_msgs::Marker::ADD;
-    m.pose.orientation.w = 1.0;
-    geometry_msgs::Point a = o.position, b = o.position;
-    // Arrow: where the object is predicted to be in 1 s (at least 0.1 m long to stay visible).
-    const double len = std::max(o.speed, 0.1);
-    b.x += len * std::cos(o.heading);
-    b.y += len * std::sin(o.heading);
-    m.points = { a, b };
-    m.scale.x = 0.05;
-    m.scale.y = 0.1;
-    m.scale.z = 0.1;
-    m.color.a = 1.0f;
-    m.color.r = moving[i] ? 1.0f : 0.2f;
-    m.color.g = moving[i] ? 0.4f : 0.8f;
-    m.color.b = 0.1f;
-    markers.markers.push_back(m);
-    visualization_msgs::Marker text = m;
-    text.ns = "tracked_objects_ids";
-    text.type = visualization_msgs::Marker::TEXT_VIEW_FACING;
-    text.points.clear();
-    text.pose.position = a;
-    text.pose.position.z = 0.5;
-    text.scale.z = 0.2;
-    char buf[64];
-    std::snprintf(buf, sizeof(buf), "%s%u: %.2f m/s", fo.source & kSourceV2X ? "V2X " : "", fo.id & 0x7FFFFFFF,
-                  o.speed);
-    text.text = buf;
-    markers.markers.push_back(text);
+    arr.objects.push_back(toTrackedObject(fo, fo.lidar_index >= 0 ? &lidar_tracks[fo.lidar_index] : nullptr,
+                                          moving[i], predictor_->geometry(), header.stamp.toSec()));
+    if (fo.state != TrackState::kTentative)
+      appendTrackMarkers(header, fo, arr.objects.back(), markers);
   }
   tracks_pub_.publish(arr);
   markers_pub_.publish(markers);

@@ -77,6 +77,9 @@ def summarise(rows, warmup_s):
     for key in ("grid_dropped_for_tf", "grid_rejected"):
         out[key] = int(last[key])
         out[key + "_after_warmup"] = int(last[key] - after[0][key])
+    for q in ("p50", "p99", "max"):
+        if last.get("grid_processing_%s_ms" % q) is not None:
+            out["grid_processing_%s_ms" % q] = last["grid_processing_%s_ms" % q]
     return out
 
 
@@ -111,6 +114,9 @@ class SoakMonitor:
         rospy.Subscriber("scan", rospy.AnyMsg, self._on_scan, queue_size=200)
         rospy.Subscriber("/diagnostics", DiagnosticArray, self._on_diagnostics, queue_size=50)
         rospy.Subscriber("predicted_occupancy", rospy.AnyMsg, lambda _m: None, queue_size=1)
+        # A remote subscriber on two of the grid's layers, as an rviz: the grid serialises them.
+        for topic in ("prob_grid", "dynamic_grid"):
+            rospy.Subscriber(topic, rospy.AnyMsg, lambda _m: None, queue_size=1)
         self.file = open(self.output, "w", newline="")
         self.writer = None
         self.timer = threading.Thread(target=self._loop, daemon=True)
@@ -127,11 +133,11 @@ class SoakMonitor:
             for s in msg.status:
                 self.diag[s.name] = {kv.key: kv.value for kv in s.values}
 
-    def _total(self, status_suffix, key):
+    def _total(self, status_suffix, key, kind=int):
         for name, values in self.diag.items():
             if name.endswith(status_suffix) and key in values:
-                return int(float(values[key]))
-        return 0
+                return kind(float(values[key]))
+        return kind(0)
 
     def _loop(self):
         import time
@@ -159,6 +165,10 @@ class SoakMonitor:
             row["grid_published"] = self._total("dynamic_grid: scan input", "total published")
             row["prediction_received"] = self._total("occupancy_prediction: dynamic_grid input", "total received")
             row["prediction_updates"] = self._total("occupancy_prediction: dynamic_grid input", "total published")
+            # The grid's processing time per scan (callback to outputs published), the whole run.
+            for q in ("p50", "p99", "max"):
+                row["grid_processing_%s_ms" % q] = self._total("dynamic_grid: scan input",
+                                                               "total processing %s [ms]" % q, float)
         self.rows.append(row)
         if self.writer is None:
             self.writer = csv.DictWriter(self.file, fieldnames=list(row), extrasaction="ignore")

@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include <nav_msgs/OccupancyGrid.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -109,4 +112,74 @@ TEST(ToPclCloud, anEmptyCloudGivesAnEmptyCloudAndPointsAreTransformed)
   EXPECT_FLOAT_EQ(out[0].x, 1.5f);
   EXPECT_FLOAT_EQ(out[0].y, -1.f);
   EXPECT_FLOAT_EQ(out[0].z, 2.f);
+}
+
+namespace
+{
+FusedObject walker(double vx, double vy)
+{
+  FusedObject fo;
+  fo.id = 7;
+  fo.source = kSourceLidar | kSourceV2X;
+  fo.position_m = Eigen::Vector2d(2.0, 3.0);
+  fo.prediction.velocity_mps = Eigen::Vector2d(vx, vy);
+  fo.prediction.velocity_covariance_m2ps2 << 0.04, 0.0, 0.0, 0.01;
+  fo.prediction.position_covariance_m2 << 0.09, 0.01, 0.01, 0.04;
+  fo.prediction.cells = { { 10, 20, 0.9f }, { 11, 20, 0.5f } };
+  fo.v2x_source_ids = { "3:12" };
+  return fo;
+}
+}  // namespace
+
+TEST(Conversions, trackedObjectCarriesSpeedHeadingAndTheirStd)
+{
+  GridGeometry g;
+  g.resolution_m = 0.1;
+  g.width = g.height = 50;
+  g.origin_x_m = -1.0;
+  // id, state, filter, hits, misses, first and last hit stamps, last detection, history
+  const Track t{ 0,  TrackState::kConfirmed,
+                 ConstantVelocityFilter(Eigen::Vector2d::Zero(), Eigen::Matrix2d::Identity(), 1.0, 4.0),
+                 9,  0,
+                 4.0, 9.9,
+                 {}, {} };
+  const TrackedObject o = toTrackedObject(walker(1.0, 0.0), &t, true, g, 10.0);
+  EXPECT_EQ(o.id, 7u);
+  EXPECT_DOUBLE_EQ(o.age_s, 6.0);
+  EXPECT_EQ(o.hits, 9u);
+  EXPECT_DOUBLE_EQ(o.speed, 1.0);
+  EXPECT_DOUBLE_EQ(o.heading, 0.0);
+  EXPECT_DOUBLE_EQ(o.speed_std, 0.2);           // along the velocity: sqrt(0.04)
+  EXPECT_DOUBLE_EQ(o.heading_std, 0.1);         // across it, over the speed: sqrt(0.01) / 1
+  EXPECT_DOUBLE_EQ(o.position_covariance[1], 0.01);
+  ASSERT_EQ(o.footprint_cells.size(), 2u);
+  EXPECT_DOUBLE_EQ(o.footprint_cells[0].x, -1.0 + 10.5 * 0.1);  // cell centres in the grid frame
+  EXPECT_DOUBLE_EQ(o.footprint_cells[0].y, 20.5 * 0.1);
+  EXPECT_FLOAT_EQ(o.footprint_probabilities[1], 0.5f);
+  EXPECT_EQ(o.v2x_source_ids, std::vector<std::string>{ "3:12" });
+  // Standing: no heading, its std infinite; a V2X-only object has no lidar age.
+  const TrackedObject s = toTrackedObject(walker(0.0, 0.0), nullptr, false, g, 10.0);
+  EXPECT_DOUBLE_EQ(s.speed, 0.0);
+  EXPECT_TRUE(std::isinf(s.heading_std));
+  EXPECT_DOUBLE_EQ(s.age_s, 0.0);
+}
+
+TEST(Conversions, trackMarkersAreAnArrowForOneSecondAndTheIdText)
+{
+  GridGeometry g;
+  g.width = g.height = 10;
+  const FusedObject fo = walker(0.0, 2.0);
+  const TrackedObject o = toTrackedObject(fo, nullptr, true, g, 0.0);
+  std_msgs::Header h;
+  h.frame_id = "map";
+  visualization_msgs::MarkerArray markers;
+  appendTrackMarkers(h, fo, o, markers);
+  ASSERT_EQ(markers.markers.size(), 2u);
+  const visualization_msgs::Marker& arrow = markers.markers[0];
+  EXPECT_EQ(arrow.type, visualization_msgs::Marker::ARROW);
+  ASSERT_EQ(arrow.points.size(), 2u);
+  EXPECT_NEAR(arrow.points[1].x, 2.0, 1e-12);
+  EXPECT_NEAR(arrow.points[1].y, 5.0, 1e-12);  // 2 m/s for 1 s along +y
+  EXPECT_EQ(arrow.id, 7 * 2);                  // lidar and V2X: even (a V2X-only object: odd)
+  EXPECT_EQ(markers.markers[1].text, "V2X 7: 2.00 m/s");
 }

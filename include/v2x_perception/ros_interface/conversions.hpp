@@ -9,6 +9,8 @@
 #include <nav_msgs/OccupancyGrid.h>
 #include <sensor_msgs/LaserScan.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/Header.h>
+#include <visualization_msgs/MarkerArray.h>
 
 // PCL
 #include <pcl/point_cloud.h>
@@ -16,7 +18,10 @@
 
 // v2x_perception
 #include "v2x_perception/core/grid_geometry.hpp"
+#include "v2x_perception/core/object_tracker.hpp"
 #include "v2x_perception/core/scan_integrator.hpp"
+#include "v2x_perception/core/v2x_object_fusion.hpp"
+#include "v2x_perception/TrackedObject.h"
 
 namespace v2x_perception
 {
@@ -52,5 +57,22 @@ std::string validateXyzCloud(const sensor_msgs::PointCloud2& msg);
  */
 void toPclCloud(const sensor_msgs::PointCloud2& msg, const geometry_msgs::Transform& transform,
                 pcl::PointCloud<pcl::PointXYZ>& cloud);
+
+/*!
+ * A fused object as a TrackedObject message: state and covariances, speed and heading with their
+ * first-order standard deviations (heading std infinite at standstill), the source and V2X ids,
+ * and the footprint as cell centres in the grid `g`. `lidar_track` (or null for V2X-only objects)
+ * gives age and hits at `now_s`.
+ */
+TrackedObject toTrackedObject(const FusedObject& object, const Track* lidar_track, bool moving,
+                              const GridGeometry& g, double now_s);
+
+/*!
+ * rviz markers of a confirmed object: an arrow to where it is in 1 s (at least 0.1 m), orange
+ * when moving, green when standing, and its id and speed as text ("V2X " before V2X objects).
+ * Marker ids are unique per object and source (lidar even, V2X odd).
+ */
+void appendTrackMarkers(const std_msgs::Header& header, const FusedObject& object, const TrackedObject& msg,
+                        visualization_msgs::MarkerArray& markers);
 
 }  // namespace v2x_perception

@@ -1,9 +1,11 @@
 #pragma once
 
 // STL
+#include <array>
 #include <map>
 #include <mutex>
 #include <string>
+#include <vector>
 
 // ROS
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -16,6 +18,9 @@ namespace v2x_perception
  * "<nodelet>: <input> input", every `diagnostic_period` s of ROS time. Per period: input rate
  * against `diagnostic_expected_rate_hz`, inputs processed, dropped for tf, rejected and why,
  * processing time (mean, max, wall clock), outputs published; totals since start.
+ *
+ * Processing times also as percentiles (p50, p99) of the period and, from a histogram of every
+ * input since start (bins of 2 % width), of the whole run: what a 50 Hz benchmark reads.
  *
  * Levels (thresholds are private parameters, read at load):
  * - ERROR: no input for `diagnostic_no_input_error_s` (0 = never);
@@ -61,6 +66,10 @@ private:
     double processing_sum_s = 0.0, processing_max_s = 0.0;
   } window_, total_;
   std::map<std::string, size_t> rejected_reasons_;  //!< since start
+  std::vector<double> period_times_s_;              //!< processing times of this period
+  static constexpr int kBins = 1050;                //!< 1 us .. ~1000 s, 2 % per bin
+  std::array<size_t, kBins> total_histogram_{};     //!< processing times since start
+  double total_max_s_ = 0.0;
   ros::Time window_start_, last_input_, started_;
 };
 
