@@ -90,6 +90,9 @@ class TestDiagnostics(unittest.TestCase):
         self.assertAlmostEqual(float(v["input rate [Hz]"]), 25.0, delta=5.0)
         self.assertEqual(v["dropped for tf"], "0")
         self.assertGreater(int(v["published"]), 0)
+        p50, p99, top = (float(v["total processing %s [ms]" % q]) for q in ("p50", "p99", "max"))
+        self.assertTrue(0.0 < p50 <= p99 <= top, (p50, p99, top))  # the run's percentiles, in order
+        self.assertLessEqual(float(v["processing p99 [ms]"]), float(v["processing max [ms]"]))
 
         starved_from = self.t
         warn = self._step_until(DiagnosticStatus.WARN, since=starved_from, contains="dropped for tf",
