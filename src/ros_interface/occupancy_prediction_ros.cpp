@@ -16,6 +16,7 @@
 #include "v2x_perception/TrackedObjectArray.h"
 #include "v2x_perception/core/grid_resampling.hpp"
 #include "v2x_perception/core/probability_bands.hpp"
+#include "v2x_perception/core/track_prediction.hpp"
 #include "v2x_perception/ros_interface/conversions.hpp"
 #include "v2x_perception/ros_interface/grid_params.hpp"
 #include "v2x_perception/ros_interface/tf_lookup.hpp"
@@ -476,39 +477,7 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
   const GridGeometry& g = predictor_->geometry();
   const double stamp = header.stamp.toSec();
   last_output_s_ = stamp;
-  std::vector<PredictionObject> lidar_objects;
-  lidar_objects.reserve(lidar_tracks.size());
-  for (const Track& t : lidar_tracks)
-  {
-    PredictionObject o;
-    o.position_covariance_m2 = t.filter.positionCovariance();
-    const SteadyVelocity steady = tracker_.steadyVelocity(t);
-    if (tracker_.agrees(t, steady))  // (false if there is no steady window)
-    {
-      // Seconds of constant velocity: the line through them, not the filter's noisy estimate.
-      o.velocity_mps = steady.velocity_mps;
-      o.velocity_covariance_m2ps2 = steady.covariance_m2ps2;
-    }
-    else
-    {
-      o.velocity_mps = t.filter.velocity();
-      o.velocity_covariance_m2ps2 = t.filter.velocityCovariance();
-      o.position_velocity_covariance_m2ps = t.filter.covariance().topRightCorner<2, 2>();
-    }
-    const StopAndGoRates sg = tracker_.stopAndGoRates(t);
-    if (sg.valid)
-    {
-      // Seen to stop: it may stop (or start) again within the horizon.
-      o.stop_rate_hz = sg.stop_rate_hz;
-      o.start_rate_hz = sg.start_rate_hz;
-      // (Standing since its stop unless it moves now, slower than a restart counts.)
-      o.walking_now = !t.standing || predictor_->effectiveVelocity(o).squaredNorm() > 0.0;
-      o.walk_velocity_mps = o.walking_now ? o.velocity_mps : t.walk_velocity_mps;
-    }
-    o.cells = t.last_detection.footprint.empty() ? t.last_detection.cells : t.last_detection.footprint;
-    o.offset_m = t.filter.position() - t.last_detection.centroid_m;
-    lidar_objects.push_back(std::move(o));
-  }
+  const std::vector<PredictionObject> lidar_objects = predictionObjectsOf(lidar_tracks, tracker_, *predictor_);
   const std::vector<FusedObject> fused = fusion_.fuse(stamp, g, lidar_tracks, lidar_objects);
   std::vector<PredictionObject> objects, v2x_only;
   std::vector<bool> moving;
