@@ -296,7 +296,7 @@ def cpu_per_cycle(n_obus, n_objects, seed, cycles=5, wire=None):
     truth_pos, truth_vel, truth_cls, obus, yaws, radius = make_world(rng, n_obus, n_objects)
     sink = UdpEndpoint('127.0.0.1', 0)  # never read: the kernel drops what overflows
     rsu = SecureLink(UdpEndpoint('127.0.0.1', 0), RSU_ID, signers[RSU_ID],
-                     SecurityPolicy(trust, own_station_id=RSU_ID))
+                     SecurityPolicy(trust, own_station_id=RSU_ID, started_ns=0))  # no restart rule here
     wire = wire or CompactWire()
     type_hash = int(wire.md5sum[:8], 16)
     store, fuser = StationStore(1.0), Fuser()
