@@ -82,8 +82,6 @@ void InputDiagnostics::processed(double wall_seconds)
 {
   std::lock_guard<std::mutex> lock(mutex_);
   ++window_.processed;
-  window_.processing_sum_s += wall_seconds;
-  window_.processing_max_s = std::max(window_.processing_max_s, wall_seconds);
   if (period_times_s_.size() < 100000)  // bounded, whatever the rate
     period_times_s_.push_back(wall_seconds);
   ++total_histogram_[binOf(wall_seconds, kBins)];
@@ -105,6 +103,12 @@ void InputDiagnostics::report(diagnostic_updater::DiagnosticStatusWrapper& statu
   const double span_s = (now - window_start_).toSec();
   const Window w = window_;
   const double p50_ms = 1e3 * percentile(period_times_s_, 0.5), p99_ms = 1e3 * percentile(period_times_s_, 0.99);
+  double period_mean_ms = 0.0, period_max_ms = 0.0;
+  for (double t : period_times_s_)
+  {
+    period_mean_ms += 1e3 * t / period_times_s_.size();
+    period_max_ms = std::max(period_max_ms, 1e3 * t);
+  }
   period_times_s_.clear();
   // Percentiles of the run from the histogram: the upper edge of the bin that holds the rank.
   auto total_percentile_ms = [this](double q) {
@@ -130,8 +134,7 @@ void InputDiagnostics::report(diagnostic_updater::DiagnosticStatusWrapper& statu
 
   const double rate_hz = span_s > 0.0 ? w.received / span_s : 0.0;
   const double drop_fraction = w.received ? double(w.dropped_for_tf + w.rejected) / w.received : 0.0;
-  const double mean_ms = w.processed ? 1e3 * w.processing_sum_s / w.processed : 0.0;
-  const double max_ms = 1e3 * w.processing_max_s;
+  const double mean_ms = period_mean_ms, max_ms = period_max_ms;
   const double silent_s = (now - (last_input_.isZero() ? started_ : last_input_)).toSec();
 
   std::ostringstream problems;

@@ -54,7 +54,6 @@ void OccupancyGridPublisher::publish(const std_msgs::Header& header, const nav_m
     msg->info = info;
     msg->data = data;
     full_pub_.publish(msg);  // shared pointer: zero-copy to nodelets in the same manager
-    ++full_sent_;
     if (full_grid_period_s_ > 0.0)
     {
       sent_ = data;
@@ -85,7 +84,6 @@ void OccupancyGridPublisher::publish(const std_msgs::Header& header, const nav_m
     }
   }
   updates_pub_.publish(msg);
-  ++updates_sent_;
 }
 
 void OccupancyGridAssembler::setFull(const nav_msgs::OccupancyGrid::ConstPtr& msg)

@@ -63,10 +63,9 @@ private:
   struct Window
   {
     size_t received = 0, processed = 0, dropped_for_tf = 0, rejected = 0, published = 0;
-    double processing_sum_s = 0.0, processing_max_s = 0.0;
   } window_, total_;
   std::map<std::string, size_t> rejected_reasons_;  //!< since start
-  std::vector<double> period_times_s_;              //!< processing times of this period
+  std::vector<double> period_times_s_;              //!< processing times of this period (mean, max, p50, p99)
   static constexpr int kBins = 1050;                //!< 1 us .. ~1000 s, 2 % per bin
   std::array<size_t, kBins> total_histogram_{};     //!< processing times since start
   double total_max_s_ = 0.0;

@@ -30,9 +30,6 @@ public:
   bool wanted() const;
   void publish(const std_msgs::Header& header, const nav_msgs::MapMetaData& info, const std::vector<int8_t>& data);
 
-  size_t fullGridsSent() const { return full_sent_; }
-  size_t updatesSent() const { return updates_sent_; }
-
 private:
   bool needFull(const std_msgs::Header& header, const nav_msgs::MapMetaData& info) const;
 
@@ -43,7 +40,6 @@ private:
   nav_msgs::MapMetaData sent_info_;
   std::string sent_frame_;
   ros::Time last_full_stamp_;
-  size_t full_sent_ = 0, updates_sent_ = 0;
 };
 
 /*!
