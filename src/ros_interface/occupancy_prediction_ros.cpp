@@ -16,7 +16,6 @@
 #include "v2x_perception/TrackedObjectArray.h"
 #include "v2x_perception/core/grid_resampling.hpp"
 #include "v2x_perception/core/probability_bands.hpp"
-#include "v2x_perception/core/track_prediction.hpp"
 #include "v2x_perception/ros_interface/conversions.hpp"
 #include "v2x_perception/ros_interface/grid_params.hpp"
 #include "v2x_perception/ros_interface/tf_lookup.hpp"
@@ -130,6 +129,21 @@ bool planarCovariance(const boost::array<double, 36>& c, Eigen::Matrix2d& out)
   return c[0] >= 0.0 && out.allFinite() && out(0, 0) >= 0.0 && out(1, 1) >= 0.0;
 }
 
+/*! Every parameter of the chain; extractor and tracker values are validated by the pipeline. */
+OccupancyPredictionPipelineParams pipelineParams(const ros::NodeHandle& pnh)
+{
+  OccupancyPredictionPipelineParams p;
+  p.extractor = extractorParams(pnh);
+  p.tracker = trackerParams(pnh);
+  p.predictor = predictorParams(pnh);  // these two throw, naming the parameter
+  p.fusion = fusionParams(pnh);
+  p.update_period_s = declared(pnh, "update_period_s", p.update_period_s);
+  const std::string err = p.validate();
+  if (!err.empty())
+    throw std::invalid_argument("occupancy_prediction: " + err);
+  return p;
+}
+
 bool sameGeometry(const GridGeometry& a, const GridGeometry& b)
 {
   return a.width == b.width && a.height == b.height && a.resolution_m == b.resolution_m &&
@@ -156,20 +170,13 @@ InputDiagnostics::Thresholds gridDiagnosticDefaults()
 }  // namespace
 
 OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHandle pnh)
-  : extractor_(extractorParams(pnh))
-  , tracker_(trackerParams(pnh))
-  , predictor_params_(predictorParams(pnh))
-  , fusion_(fusionParams(pnh))
-  , diagnostics_(nh, pnh, "dynamic_grid", gridDiagnosticDefaults())
+  : pipeline_(pipelineParams(pnh)), diagnostics_(nh, pnh, "dynamic_grid", gridDiagnosticDefaults())
 {
-  update_period_s_ = declared(pnh, "update_period_s", update_period_s_);
   display_horizon_s_ = declared(pnh, "display_horizon_s", display_horizon_s_);
   tf_timeout_s_ = pnh.param("tf_timeout_s", tf_timeout_s_);
   update_on_v2x_ = declared(pnh, "update_on_v2x", update_on_v2x_);
   sensor_frame_ = pnh.param("sensor_frame", sensor_frame_);
-  if (!(update_period_s_ >= 0.0 && std::isfinite(update_period_s_)))
-    throw std::invalid_argument("occupancy_prediction: update_period_s must be >= 0");
-  const std::vector<double> h = predictor_params_.horizons();
+  const std::vector<double> h = pipeline_.horizons();
   display_index_ = nearestHorizon(h, display_horizon_s_);
 
   tracks_pub_ = nh.advertise<TrackedObjectArray>("tracked_objects", 5);
@@ -194,46 +201,19 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   dynamic_sub_ = nh.subscribe("dynamic_grid", 10, &OccupancyPredictionRos::dynamicCallback, this);
   // A dynamic_grid publishing with full_grid_period_s > 0 sends its changes in between.
   dynamic_updates_sub_ = nh.subscribe("dynamic_grid_updates", 10, &OccupancyPredictionRos::dynamicUpdateCallback, this);
+  const OccupancyPredictionPipelineParams& p = pipeline_.params();
   ROS_INFO("occupancy_prediction: %zu horizons up to %.1f s (%s), update every %.2f s, display %.1f s", h.size(),
-           predictor_params_.horizon_max_s,
-           predictor_params_.mode == PredictionMode::kPaperExact ? "paper_exact" : "tracked", update_period_s_,
-           h[display_index_]);
-}
-
-void OccupancyPredictionRos::buildPredictors(const GridGeometry& g)
-{
-  predictor_ = std::make_unique<OccupancyPredictor>(g, predictor_params_);
-  OccupancyPredictorParams now_only = predictor_params_;  // the V2X layer: horizon 0 only
-  now_only.horizon_max_s = 0.0;
-  now_only.mode = PredictionMode::kTracked;
-  v2x_layer_predictor_ = std::make_unique<OccupancyPredictor>(g, now_only);
+           p.predictor.horizon_max_s, p.predictor.mode == PredictionMode::kPaperExact ? "paper_exact" : "tracked",
+           p.update_period_s, h[display_index_]);
 }
 
 void OccupancyPredictionRos::reconfigure(const ros::NodeHandle& pnh, const OccupancyPredictionConfig& config)
 {
   // The load-time readers on the new values; nothing changes unless all of them are valid. The
   // tracks, the V2X objects and the static layer are kept; the next update uses the new values.
-  const ObjectExtractorParams ep = extractorParams(pnh);
-  const ObjectTrackerParams tp = trackerParams(pnh);
-  const OccupancyPredictorParams pp = predictorParams(pnh);  // these two throw when invalid
-  const V2XObjectFusionParams fp = fusionParams(pnh);
-  std::string invalid = ep.validate();
-  if (invalid.empty())
-    invalid = tp.validate();
-  if (!invalid.empty())
-    throw std::invalid_argument(invalid);
-  extractor_ = ObjectExtractor(ep);
-  tracker_.setParams(tp);
-  fusion_.setParams(fp);
-  predictor_params_ = pp;
-  if (predictor_)
-  {
-    const GridGeometry g = predictor_->geometry();  // a copy: buildPredictors replaces its owner
-    buildPredictors(g);
-  }
-  update_period_s_ = config.update_period_s;
+  pipeline_.setParams(pipelineParams(pnh));
   display_horizon_s_ = config.display_horizon_s;
-  display_index_ = nearestHorizon(predictor_params_.horizons(), display_horizon_s_);
+  display_index_ = nearestHorizon(pipeline_.horizons(), display_horizon_s_);
   update_on_v2x_ = config.update_on_v2x;
 }
 
@@ -377,20 +357,13 @@ void OccupancyPredictionRos::v2xCallback(const V2XObjectList::ConstPtr& msg)
   if (rejected)
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: %zu of %zu V2X objects with non-finite fields dropped", rejected,
                       msg->objects.size());
-  const size_t news = fusion_.addReports(reports);
-  if (!update_on_v2x_ || news == 0 || !predictor_ || last_update_s_ < -1e299)
+  // With news, the occupancy outputs at the list's stamp, so the V2X objects need not wait for
+  // the next grid.
+  if (!pipeline_.updateFromV2X(reports, msg->header.stamp.toSec(), update_on_v2x_))
     return;
-  // At the list's stamp, after every output already published (1 us later at least: one stamp,
-  // one output): the lidar tracks moved there as the tracker predicts them, so the V2X objects
-  // need not wait for the next grid.
-  const double stamp = std::max(msg->header.stamp.toSec(), last_output_s_ + 1e-6);
-  std::vector<Track> moved = tracker_.tracks();
-  const double psd = tracker_.params().white_acceleration_psd_m2ps3;
-  for (Track& t : moved)
-    t.filter.predict(stamp, psd);
   std_msgs::Header header = grid_header_;
-  header.stamp.fromSec(stamp);
-  publishUpdate(header, grid_info_, moved, false);
+  header.stamp.fromSec(pipeline_.last().stamp_s);
+  publishUpdate(header, grid_info_);
 }
 
 void OccupancyPredictionRos::dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& grid)
@@ -414,38 +387,25 @@ void OccupancyPredictionRos::processDynamic(const nav_msgs::OccupancyGrid& grid)
   GridGeometry g;
   fromMapMetaData(grid, g);  // validated on arrival
   const double stamp = grid.header.stamp.toSec();
-  if (stamp < last_update_s_)
+  if (pipeline_.timeWentBack(stamp))
   {
-    ROS_WARN_THROTTLE(5.0, "occupancy_prediction: time went backwards (%.3f -> %.3f s): tracks reset",
-                      last_update_s_, stamp);
-    tracker_.reset();
-    fusion_.reset();
-    last_update_s_ = last_output_s_ = -1e300;
+    ROS_WARN_THROTTLE(5.0, "occupancy_prediction: time went backwards (to %.3f s): tracks reset", stamp);
+    pipeline_.reset();
   }
   if (grid.header.frame_id != grid_frame_ && !grid_frame_.empty())
   {
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: dynamic_grid frame changed (%s -> %s): V2X objects reset",
                       grid_frame_.c_str(), grid.header.frame_id.c_str());
-    fusion_.reset();
+    pipeline_.resetV2X();
     static_cache_ = {};
   }
   grid_frame_ = grid.header.frame_id;
-  if (stamp - last_update_s_ < update_period_s_ - 1e-6)
+  if (!pipeline_.due(stamp))
     return;
-  last_update_s_ = stamp;
-
-  if (!predictor_ || !sameGeometry(predictor_->geometry(), g))
-  {
-    if (predictor_ && (predictor_->geometry().width != g.width || predictor_->geometry().height != g.height))
-      ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: dynamic_grid changed size (%dx%d -> %dx%d); predicting on the new one",
-                         predictor_->geometry().width, predictor_->geometry().height, g.width, g.height);
-    buildPredictors(g);
-    free_p_.assign(g.size(), 0.0f);
-  }
-  const size_t n = g.size();
-  dynamic_p_.resize(n);
-  for (size_t i = 0; i < n; ++i)
-    dynamic_p_[i] = ProbabilityBands::centre(grid.data[i]);
+  const OccupancyPredictor* previous = pipeline_.predictor();
+  if (previous && (previous->geometry().width != g.width || previous->geometry().height != g.height))
+    ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: dynamic_grid changed size (%dx%d -> %dx%d); predicting on the new one",
+                       previous->geometry().width, previous->geometry().height, g.width, g.height);
   updateStaticLayer(g, grid.header.frame_id, grid.header.stamp);
 
   // The lidar's position: the hidden half of a pedestrian lies away from it.
@@ -463,50 +423,33 @@ void OccupancyPredictionRos::processDynamic(const nav_msgs::OccupancyGrid& grid)
       ROS_WARN_THROTTLE(5.0, "occupancy_prediction: no transform %s -> %s (%s): objects completed without the "
                         "sensor's position", sensor_frame_.c_str(), grid.header.frame_id.c_str(), error.c_str());
   }
-  tracker_.update(stamp, extractor_.extract(g, dynamic_p_, have_sensor ? &sensor : nullptr));
+  pipeline_.updateFromGrid(stamp, g, grid.data, have_sensor ? &sensor : nullptr);
   grid_header_ = grid.header;
   grid_info_ = grid.info;
-  publishUpdate(grid.header, grid.info, tracker_.tracks(), true);
+  publishUpdate(grid.header, grid.info);
   diagnostics_.published();
   diagnostics_.processed((ros::WallTime::now() - started).toSec());
 }
 
-void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const nav_msgs::MapMetaData& info,
-                                           const std::vector<Track>& lidar_tracks, bool publish_tracks)
+void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const nav_msgs::MapMetaData& info)
 {
-  const GridGeometry& g = predictor_->geometry();
-  const double stamp = header.stamp.toSec();
-  last_output_s_ = stamp;
-  const std::vector<PredictionObject> lidar_objects = predictionObjectsOf(lidar_tracks, tracker_, *predictor_);
-  const std::vector<FusedObject> fused = fusion_.fuse(stamp, g, lidar_tracks, lidar_objects);
-  std::vector<PredictionObject> objects, v2x_only;
-  std::vector<bool> moving;
-  for (const FusedObject& f : fused)
-  {
-    moving.push_back(predictor_->effectiveVelocity(f.prediction).squaredNorm() > 0.0);
-    if (f.state == TrackState::kTentative)
-      continue;
-    objects.push_back(f.prediction);
-    if (f.source == kSourceV2X)
-      v2x_only.push_back(f.prediction);
-  }
+  const OccupancyPredictionPipeline::Update& update = pipeline_.last();
   // The tracks only at the tracker's updates: each one a measurement (the OBU forwards them as
   // such), not a state moved to a V2X list's stamp.
-  if (publish_tracks)
-    publishTracks(header, fused, lidar_tracks, moving);
+  if (update.from_grid)
+    publishTracks(header, update);
 
   if (v2x_grid_pub_.wanted())
   {
-    // Over free space (0), so the layer shows the V2X objects alone.
-    const std::string err = v2x_layer_predictor_->predict(free_p_, v2x_only, v2x_bands_);
+    const std::string err = pipeline_.predictV2XLayer(v2x_bands_);
     if (err.empty())
-      v2x_grid_pub_.publish(header, info, v2x_bands_[0]);
+      v2x_grid_pub_.publish(header, info, v2x_bands_);
   }
   const bool want_prediction = prediction_pub_.getNumSubscribers() > 0;
   const bool want_grid = grid_pub_.wanted();
   if (!want_prediction && !want_grid)
     return;
-  const std::string err = predictor_->predict(static_p_, objects, bands_);
+  const std::string err = pipeline_.predict(static_p_, bands_);
   if (!err.empty())
   {
     ROS_ERROR_THROTTLE(5.0, "occupancy_prediction: %s", err.c_str());
@@ -516,24 +459,26 @@ void OccupancyPredictionRos::publishUpdate(const std_msgs::Header& header, const
     grid_pub_.publish(header, info, bands_[display_index_]);
   if (want_prediction)
   {
+    const OccupancyPredictor& predictor = *pipeline_.predictor();
     PredictedOccupancy out;
     out.header = header;
     out.info = info;
-    out.mode = predictor_params_.mode == PredictionMode::kPaperExact ? PredictedOccupancy::MODE_PAPER_EXACT :
-                                                                       PredictedOccupancy::MODE_TRACKED;
-    out.data.reserve(g.size() * bands_.size());
+    out.mode = predictor.params().mode == PredictionMode::kPaperExact ? PredictedOccupancy::MODE_PAPER_EXACT :
+                                                                         PredictedOccupancy::MODE_TRACKED;
+    out.data.reserve(predictor.geometry().size() * bands_.size());
     for (size_t k = 0; k < bands_.size(); ++k)
     {
-      out.horizons_s.push_back(static_cast<float>(predictor_->horizons()[k]));
+      out.horizons_s.push_back(static_cast<float>(predictor.horizons()[k]));
       out.data.insert(out.data.end(), bands_[k].begin(), bands_[k].end());
     }
     prediction_pub_.publish(out);
   }
 }
 
-void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const std::vector<FusedObject>& objects,
-                                           const std::vector<Track>& lidar_tracks, const std::vector<bool>& moving)
+void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header,
+                                           const OccupancyPredictionPipeline::Update& update)
 {
+  const std::vector<FusedObject>& objects = update.fused;
   TrackedObjectArray arr;
   arr.header = header;
   visualization_msgs::MarkerArray markers;
@@ -544,8 +489,8 @@ void OccupancyPredictionRos::publishTracks(const std_msgs::Header& header, const
   for (size_t i = 0; i < objects.size(); ++i)
   {
     const FusedObject& fo = objects[i];
-    arr.objects.push_back(toTrackedObject(fo, fo.lidar_index >= 0 ? &lidar_tracks[fo.lidar_index] : nullptr,
-                                          moving[i], predictor_->geometry(), header.stamp.toSec()));
+    arr.objects.push_back(toTrackedObject(fo, fo.lidar_index >= 0 ? &update.lidar_tracks[fo.lidar_index] : nullptr,
+                                          update.moving[i], pipeline_.predictor()->geometry(), header.stamp.toSec()));
     if (fo.state != TrackState::kTentative)
       appendTrackMarkers(header, fo, arr.objects.back(), markers);
   }

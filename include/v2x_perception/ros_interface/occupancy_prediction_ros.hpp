@@ -15,10 +15,7 @@
 #include <tf2_ros/transform_listener.h>
 
 // v2x_perception
-#include "v2x_perception/core/object_extractor.hpp"
-#include "v2x_perception/core/object_tracker.hpp"
-#include "v2x_perception/core/occupancy_predictor.hpp"
-#include "v2x_perception/core/v2x_object_fusion.hpp"
+#include "v2x_perception/core/occupancy_prediction_pipeline.hpp"
 #include "v2x_perception/ros_interface/input_diagnostics.hpp"
 #include "v2x_perception/ros_interface/occupancy_grid_updates.hpp"
 #include "v2x_perception/ros_interface/reconfigurable.hpp"
@@ -28,7 +25,8 @@
 namespace v2x_perception
 {
 /*!
- * Occupancy prediction (issues 6, 15) on the DynamicGridNodelet's outputs and the RSU's objects.
+ * Occupancy prediction (issues 6, 15) on the DynamicGridNodelet's outputs and the RSU's objects:
+ * the ROS side of OccupancyPredictionPipeline (messages, parameters, tf, the static layer).
  *
  * Subscribes `dynamic_grid` and the static layer `~static_grid_topic` (nav_msgs/OccupancyGrid in
  * Table 1 bands; a static grid of another geometry or frame, e.g. the converted Gmapping map, is
@@ -52,29 +50,20 @@ public:
   /*! @throw std::invalid_argument on an invalid parameter (its name in the message). */
   OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHandle private_nh);
 
-  /*!
-   * Representative probability of a Table 1 value: the centre of its band (20 -> 0.15,
-   * 40 -> 0.3, 70 -> 0.575, 100 -> 0.875), 0 for free, NaN for unknown (-1) or any other value.
-   */
-
 private:
   void staticCallback(const nav_msgs::OccupancyGrid::ConstPtr& msg);
   void dynamicCallback(const nav_msgs::OccupancyGrid::ConstPtr& grid);
   void dynamicUpdateCallback(const map_msgs::OccupancyGridUpdate::ConstPtr& msg);
   void staticUpdateCallback(const map_msgs::OccupancyGridUpdate::ConstPtr& msg);
   void processDynamic(const nav_msgs::OccupancyGrid& grid);
-  void buildPredictors(const GridGeometry& g);
   void reconfigure(const ros::NodeHandle& pnh, const OccupancyPredictionConfig& config);
   void v2xCallback(const V2XObjectList::ConstPtr& msg);
   /*! The static layer on the dynamic grid `g` (frame `frame`) at `stamp`, into static_p_. */
   void updateStaticLayer(const GridGeometry& g, const std::string& frame, const ros::Time& stamp);
-  /*! Fusion with the V2X objects, prediction and the occupancy outputs at `header.stamp`, from
-   * `lidar_tracks` (the tracker's, or copies moved to the stamp) on the grid `info` of the last
-   * update; `tracked_objects` too if `publish_tracks`. */
-  void publishUpdate(const std_msgs::Header& header, const nav_msgs::MapMetaData& info,
-                     const std::vector<Track>& lidar_tracks, bool publish_tracks);
-  void publishTracks(const std_msgs::Header& header, const std::vector<FusedObject>& objects,
-                     const std::vector<Track>& lidar_tracks, const std::vector<bool>& moving);
+  /*! The outputs of the pipeline's last update at `header.stamp` on the grid `info`;
+   * `tracked_objects` only for a grid update. */
+  void publishUpdate(const std_msgs::Header& header, const nav_msgs::MapMetaData& info);
+  void publishTracks(const std_msgs::Header& header, const OccupancyPredictionPipeline::Update& update);
 
   ros::Subscriber dynamic_sub_, static_sub_, v2x_sub_, dynamic_updates_sub_, static_updates_sub_;
   ros::Publisher tracks_pub_, markers_pub_, prediction_pub_;
@@ -83,11 +72,7 @@ private:
   tf2_ros::Buffer tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 
-  ObjectExtractor extractor_;
-  ObjectTracker tracker_;
-  OccupancyPredictorParams predictor_params_;
-  std::unique_ptr<OccupancyPredictor> predictor_, v2x_layer_predictor_;
-  V2XObjectFusion fusion_;
+  OccupancyPredictionPipeline pipeline_;
   InputDiagnostics diagnostics_;
   std::unique_ptr<Reconfigurable<OccupancyPredictionConfig>> reconfigure_;
   nav_msgs::OccupancyGrid::ConstPtr static_grid_;
@@ -101,18 +86,16 @@ private:
   std::string grid_frame_;           //!< frame of the last dynamic_grid
   double tf_timeout_s_ = 0.05;
 
-  double update_period_s_ = 0.2;
   double display_horizon_s_ = 5.0;
-  double last_update_s_ = -1e300;    //!< stamp of the last grid update (the tracker's time)
-  double last_output_s_ = -1e300;    //!< stamp of the last output (grid or V2X update)
   bool update_on_v2x_ = true;
   std::string sensor_frame_ = "base_link";  //!< the lidar's frame ("" = unknown)
   std_msgs::Header grid_header_;     //!< header of the last grid update
   nav_msgs::MapMetaData grid_info_;  //!< its geometry
   size_t display_index_ = 0;
-  std::vector<float> dynamic_p_, static_p_, free_p_;
+  std::vector<float> static_p_;
   std::vector<int8_t> static_bands_;  //!< the static grid resampled onto the dynamic grid
-  std::vector<std::vector<int8_t>> bands_, v2x_bands_;
+  std::vector<std::vector<int8_t>> bands_;
+  std::vector<int8_t> v2x_bands_;
 };
 
 }  // namespace v2x_perception
