@@ -53,8 +53,11 @@ try:  # the workspace's package (with the generated messages) if it is on the pa
 except ImportError:
     sys.path.insert(0, os.path.join(HERE, '..', '..', 'src'))
 
-from v2x_perception.link import compact_codec, envelope, list_codec, security  # noqa: E402
+from v2x_perception.link import compact_codec, envelope, security  # noqa: E402
+from v2x_perception.testing import v2x_list_parser  # noqa: E402
+from v2x_perception.v2x import list_writer  # noqa: E402
 from v2x_perception.v2x.batch import ObjectBatch  # noqa: E402
+from v2x_perception.v2x.conversions import time_from_sec  # noqa: E402
 from v2x_perception.link.envelope import HEADER, HEADER_BYTES, MsgType  # noqa: E402
 
 RSU_ID = 1000
@@ -204,9 +207,9 @@ def process_cpu(rsu_pid, sender_pid):
 
 def v1_segments(head, records, tails, rows, limit):
     """Version 1 of the link: a list as V2XObjectList segments (equal runs of objects, as few
-    as fit ``limit``), from list_codec records and source-id tails."""
+    as fit ``limit``), from list_writer records and source-id tails."""
     n = len(rows)
-    size = np.full(n, list_codec.RECORD_BYTES, dtype=np.int64)
+    size = np.full(n, list_writer.RECORD_BYTES, dtype=np.int64)
     if tails is not None:
         size += tails.stop[rows.start:rows.stop] - tails.start[rows.start:rows.stop]
     cum = np.r_[0, np.cumsum(size)]
@@ -216,7 +219,7 @@ def v1_segments(head, records, tails, rows, limit):
         step = max(1, int(np.ceil(n / count)))
         cuts = list(range(0, n, step)) + [n]
         if all(fixed + cum[b] - cum[a] <= limit for a, b in zip(cuts[:-1], cuts[1:])):
-            return [list_codec.encode(head, records, tails, range(rows.start + a, rows.start + b))
+            return [list_writer.write(head, records, tails, range(rows.start + a, rows.start + b))
                     for a, b in zip(cuts[:-1], cuts[1:])]
         count += 1
 
@@ -245,28 +248,29 @@ class CompactWire:
 
 
 class V1Wire:
-    """The reference: version 1 of the link, V2XObjectList payloads (list_codec)."""
+    """The reference: version 1 of the link, V2XObjectList payloads (list_writer, read back with
+    testing/v2x_list_parser)."""
 
-    md5sum = list_codec.MD5SUM
+    md5sum = list_writer.MD5SUM
 
     def __init__(self):
-        self.ids = list_codec.SourceIdTails()
+        self.ids = list_writer.SourceIdTails()
 
     def up(self, batch, secs, nsecs, sid, ego, limit):
-        head = list_codec.encode_head(secs, nsecs, 'map', sid, 5, ego)
-        return v1_segments(head, list_codec.object_records(batch), None, range(len(batch)),
+        head = list_writer.write_head(secs, nsecs, 'map', sid, 5, ego)
+        return v1_segments(head, list_writer.fixed_records(batch), None, range(len(batch)),
                            limit)
 
     def decode(self, payloads, sid):
-        parts = [list_codec.decode_list(p, sid) for p in payloads]
+        parts = [v2x_list_parser.decode_list(p, sid) for p in payloads]
         parts[0].objects = ObjectBatch.concat([d.objects for d in parts])
         return parts[0]
 
     def down(self, fused, idx, offsets, local, secs, limit):
         tails = self.ids.tails(fused.station, fused.object_id, fused.order,
                                fused.starts).take(idx)
-        records = list_codec.object_records(local, tails.count)
-        head = list_codec.encode_head(secs, 0, 'base_link', RSU_ID, 15)
+        records = list_writer.fixed_records(local, tails.count)
+        head = list_writer.write_head(secs, 0, 'base_link', RSU_ID, 15)
         return [v1_segments(head, records, tails, range(offsets[k], offsets[k + 1]), limit)
                 for k in range(len(offsets) - 1)]
 
@@ -311,7 +315,7 @@ def cpu_per_cycle(n_obus, n_objects, seed, cycles=5, wire=None):
             b = obu_list(rng, s + 1, 1000.0, obus[s], (truth_pos, truth_vel, truth_cls),
                          n_objects)
             b.stamp[:] = t
-            secs, nsecs = list_codec.time_from_sec([t])
+            secs, nsecs = time_from_sec([t])
             obu = SecureLink(sink, s + 1, signers[s + 1], SecurityPolicy(trust))
             payloads = wire.up(b, int(secs[0]), int(nsecs[0]), s + 1,
                                EgoState(position=obus[s], yaw=float(yaws[s])),

@@ -1,6 +1,9 @@
-"""list_codec against genpy: the V2XObjectList payloads written from arrays are byte-identical to
-genpy's serialize of the message conversions.object_list_to_msg builds, and parsing gives
-exactly what genpy deserialize + object_list_from_msg give.
+"""list_writer against genpy: the V2XObjectList payloads written from arrays are byte-identical
+to genpy's serialize of the message conversions.object_list_to_msg builds;
+conversions.batch_from_msg reads a message's objects as exactly what object_list_from_msg gives
+(from_objects of it); and the version-1 parser
+(testing/v2x_list_parser, the bench's reference) gives exactly what genpy deserialize +
+object_list_from_msg give.
 Random lists (seeded) plus edge cases: empty lists, unicode and long strings, id and time
 limits, non-canonical nanoseconds; truncated and random payloads only ever raise ValueError.
 
@@ -12,8 +15,10 @@ import math
 import numpy as np
 import pytest
 
-from v2x_perception.link import list_codec
+from v2x_perception.testing import v2x_list_parser
+from v2x_perception.v2x import list_writer
 from v2x_perception.v2x.batch import EGO_OBJECT_ID, ObjectBatch
+from v2x_perception.v2x.conversions import time_from_sec
 from v2x_perception.testing.codec_cases import (assert_batches_equal, corruptions,
                                                 fill_random_head, fill_random_object_head,
                                                 list_head_case, serialize, shared_scene_part,
@@ -52,19 +57,19 @@ def reference_payload(batch, stamp_s, frame_id, station_id, stype, ego):
 
 def codec_inputs(batch):
     if batch.source_ids is None:
-        return list_codec.object_records(batch), None
-    tails = list_codec.Tails.from_strings(batch.source_ids)
-    return list_codec.object_records(batch, tails.count), tails
+        return list_writer.fixed_records(batch), None
+    tails = list_writer.Tails.from_strings(batch.source_ids)
+    return list_writer.fixed_records(batch, tails.count), tails
 
 
 def codec_head(stamp_s, frame_id, station_id, stype, ego):
-    secs, nsecs = list_codec.time_from_sec([stamp_s])
-    return list_codec.encode_head(int(secs[0]), int(nsecs[0]), frame_id, station_id, int(stype),
+    secs, nsecs = time_from_sec([stamp_s])
+    return list_writer.write_head(int(secs[0]), int(nsecs[0]), frame_id, station_id, int(stype),
                                   ego)
 
 
 def test_md5sum_is_the_built_message():
-    assert msg.V2XObjectList._md5sum == list_codec.MD5SUM
+    assert msg.V2XObjectList._md5sum == list_writer.MD5SUM
 
 
 @pytest.mark.parametrize('seed', range(12))
@@ -77,11 +82,11 @@ def test_encode_byte_identical_to_genpy(seed):
     ref = reference_payload(batch, stamp, frame, 4242, stype, ego)
     head = codec_head(stamp, frame, 4242, stype, ego)
     records, tails = codec_inputs(batch)
-    assert list_codec.encode(head, records, tails) == serialize(ref)
+    assert list_writer.write(head, records, tails) == serialize(ref)
     # A sub-range of rows (one vehicle's share of all sent objects).
     if n > 4:
         part = reference_payload(batch.take(np.arange(2, n - 1)), stamp, frame, 4242, stype, ego)
-        assert list_codec.encode(head, records, tails, range(2, n - 1)) == serialize(part)
+        assert list_writer.write(head, records, tails, range(2, n - 1)) == serialize(part)
 
 
 def test_encode_rejects_what_genpy_cannot_serialise():
@@ -91,7 +96,7 @@ def test_encode_rejects_what_genpy_cannot_serialise():
         batch = random_batch(rng, 3, False)
         getattr(batch, field)[1] = value
         with pytest.raises(ValueError):
-            list_codec.object_records(batch)
+            list_writer.fixed_records(batch)
 
 
 def test_source_id_tails_equal_fused_source_ids():
@@ -106,8 +111,8 @@ def test_source_id_tails_equal_fused_source_ids():
         parts.append(shared_scene_part(b, s, np.unique(ids), rng))
     fused = Fuser().fuse(ObjectBatch.concat(parts), 100.0)
     expected = fused.source_ids()
-    ref = list_codec.Tails.from_strings(expected)
-    cache = list_codec.SourceIdTails()
+    ref = list_writer.Tails.from_strings(expected)
+    cache = list_writer.SourceIdTails()
     for _ in range(2):  # the second time from the cache
         tails = cache.tails(fused.station, fused.object_id, fused.order, fused.starts)
         assert tails.count.tolist() == ref.count.tolist()
@@ -154,15 +159,23 @@ def test_decode_equals_genpy_and_object_list_from_msg(seed):
     n = [0, 1, 5, 80, 200][seed % 5]
     m = random_message(rng, n, with_ids=seed % 2 == 1)
     data = serialize(m)
-    ref = conversions.object_list_from_msg(msg.V2XObjectList().deserialize(data))
-    got = list_codec.decode_list(data, station=33)
-    assert_batches_equal(got.objects, ObjectBatch.from_objects(ref.objects, 33))
+    received = msg.V2XObjectList().deserialize(data)
+    ref = conversions.object_list_from_msg(received)
+    ref_objects = ObjectBatch.from_objects(ref.objects, 33)
+    got = v2x_list_parser.decode_list(data, station=33)
+    assert_batches_equal(got.objects, ref_objects)
     assert (got.station_id, got.stamp_s, got.frame_id, got.station_type) == (
         ref.station_id, ref.stamp_s, ref.frame_id, ref.station_type)
     for name in ('position', 'velocity', 'position_cov'):
         assert np.array_equal(getattr(got.ego, name), getattr(ref.ego, name)), name
     assert got.ego.yaw == ref.ego.yaw
-    assert list_codec.decode_list(memoryview(data)).objects.station.tolist() == [m.station_id] * n
+    stations = v2x_list_parser.decode_list(memoryview(data)).objects.station
+    assert stations.tolist() == [m.station_id] * n
+    # What the OBU link reads of a message (the one it was built as, float32 fields not yet
+    # rounded, and the one received): the same batch.
+    for source in (m, received):
+        assert_batches_equal(conversions.batch_from_msg(source, 33), ref_objects)
+    assert conversions.batch_from_msg(m).station.tolist() == [m.station_id] * n
 
 
 def test_bad_payloads_raise_value_error_only():
@@ -171,11 +184,11 @@ def test_bad_payloads_raise_value_error_only():
         data = serialize(random_message(rng, 4, with_ids))
         for bad in truncations(data):
             with pytest.raises(ValueError):
-                list_codec.decode_list(bad)
+                v2x_list_parser.decode_list(bad)
     # Random bytes and random corruptions of a valid list: parsed or ValueError, nothing else.
     for data in corruptions(serialize(random_message(rng, 3, True)), rng):
         try:
-            list_codec.decode_list(data)
+            v2x_list_parser.decode_list(data)
         except ValueError:
             pass
     # An unknown class is refused like object_list_from_msg refuses it.
@@ -184,7 +197,9 @@ def test_bad_payloads_raise_value_error_only():
     with pytest.raises(ValueError):
         conversions.object_list_from_msg(m)
     with pytest.raises(ValueError):
-        list_codec.decode_list(serialize(m))
+        v2x_list_parser.decode_list(serialize(m))
+    with pytest.raises(ValueError):
+        conversions.batch_from_msg(m)
 
 
 def test_invalid_utf8_replaced_as_genpy_does():
@@ -192,7 +207,8 @@ def test_invalid_utf8_replaced_as_genpy_does():
     m.objects[0].source_ids = ['ok']
     data = serialize(m).replace(b'\x02\x00\x00\x00ok', b'\x02\x00\x00\x00\xff\xfe')
     ref = msg.V2XObjectList().deserialize(data)
-    assert list_codec.decode_list(data).objects.source_ids == [list(ref.objects[0].source_ids)]
+    got = v2x_list_parser.decode_list(data).objects.source_ids
+    assert got == [list(ref.objects[0].source_ids)]
 
 
 def test_round_trip_through_codec():
@@ -201,9 +217,12 @@ def test_round_trip_through_codec():
     batch.stamp = np.abs(batch.stamp) % 4e9
     records, tails = codec_inputs(batch)
     head = codec_head(1.5e9, 'map', 9, StationType.PASSENGER_CAR, EgoState())
-    payload = list_codec.encode(head, records, tails)
-    back = list_codec.decode_list(payload, station=7)
+    payload = list_writer.write(head, records, tails)
+    back = v2x_list_parser.decode_list(payload, station=7)
     np.testing.assert_allclose(back.objects.pos, batch.pos)
     np.testing.assert_allclose(np.cos(back.objects.yaw - batch.yaw), 1.0)
     assert back.objects.source_ids == [list(i) for i in batch.source_ids]
     assert math.isclose(back.stamp_s, 1.5e9)
+    # genpy reads the written bytes as batch_from_msg reads them.
+    assert_batches_equal(conversions.batch_from_msg(msg.V2XObjectList().deserialize(payload), 7),
+                         back.objects)

@@ -1,8 +1,10 @@
 """compact_codec, the object lists of the OBU<->RSU link, against genpy's V2XCompactObjectList:
 payloads written from arrays are byte-identical to genpy's serialize of the same message,
 segments each hold a run of the objects and fit the limit, parsing gives genpy's values,
-the V2XObjectList <-> compact conversions of the OBU link keep every value the object model
-holds, and bad payloads only ever raise ValueError.
+the OBU link's V2XObjectList -> compact conversion (from_msg, field by field) writes genpy's
+bytes of the compact list holding what the object model reads of the message, the way back
+(list_writer.write_list) keeps every value the object model holds, and bad payloads only ever
+raise ValueError.
 
 Needs the built workspace (generated message classes); skipped with a message otherwise.
 """
@@ -12,14 +14,16 @@ import math
 import numpy as np
 import pytest
 
-from v2x_perception.link import compact_codec, list_codec
+from v2x_perception.link import compact_codec
+from v2x_perception.v2x import list_writer
 from v2x_perception.v2x.batch import EGO_OBJECT_ID, ObjectBatch
+from v2x_perception.v2x.conversions import time_from_sec
 from v2x_perception.link.compact_codec import Sources
 from v2x_perception.testing.codec_cases import (assert_batches_equal, corruptions,
                                                 fill_random_head, fill_random_object_head,
                                                 list_head_case, serialize, shared_scene_part,
                                                 truncations)
-from v2x_perception.v2x.objects import EgoState
+from v2x_perception.v2x.objects import EgoState, ObjectList
 
 msg = pytest.importorskip('v2x_perception.msg', reason='needs the built workspace (make build)')
 conversions = pytest.importorskip('v2x_perception.v2x.conversions')
@@ -57,7 +61,7 @@ def reference_message(batch, secs, nsecs, frame_id, station_id, stype, ego):
     for i in range(len(batch)):
         o = msg.V2XCompactObject()
         o.object_id = int(batch.object_id[i])
-        s, ns = list_codec.time_from_sec([batch.stamp[i]])
+        s, ns = time_from_sec([batch.stamp[i]])
         o.measurement_time.secs, o.measurement_time.nsecs = int(s[0]), int(ns[0])
         o.classification = int(batch.cls[i])
         o.classification_confidence = float(batch.cls_conf[i])
@@ -245,8 +249,6 @@ def v2x_message(rng, n):
     batch.stamp = rng.uniform(1.6e9, 1.8e9, n)
     batch.source_ids[0] = ['camera:3', '5:7', '8:x', '1:99999999999']  # three not station:object
     olist_objects = batch.to_objects()
-    from v2x_perception.v2x.objects import ObjectList
-
     ego = EgoState(position=(3.0, -4.0), yaw=2.0, velocity=(1.0, 0.5),
                    position_cov=[[0.2, 0.01], [0.01, 0.3]])
     m = conversions.object_list_to_msg(ObjectList(station_id=12, stamp_s=0.0, frame_id='map',
@@ -258,11 +260,11 @@ def v2x_message(rng, n):
 def test_v2x_list_round_trip_keeps_the_object_model():
     rng = np.random.default_rng(21)
     m, batch = v2x_message(rng, 200)
-    payloads, bad = compact_codec.from_v2x_list(serialize(m), 65000 - 105)
+    payloads, bad = compact_codec.from_msg(m, 65000 - 105)
     assert bad == 3 and len(payloads) == 1
     decoded = compact_codec.decode_lists(payloads)
     assert (decoded.stamp_secs, decoded.stamp_nsecs) == (1700000123, 987654321)
-    back = msg.V2XObjectList().deserialize(compact_codec.to_v2x_list(decoded))
+    back = msg.V2XObjectList().deserialize(list_writer.write_list(decoded))
     assert back.header.stamp == m.header.stamp and back.header.frame_id == 'map'
     assert (back.station_id, back.station_type) == (12, m.station_type)
     assert back.objects[0].source_ids == ['5:7']
@@ -285,6 +287,40 @@ def test_v2x_list_round_trip_keeps_the_object_model():
         assert a.existence_confidence == b.existence_confidence
     # The compact payload is about a fifth of the V2XObjectList's size.
     assert len(payloads[0]) < len(serialize(m)) / 4.5
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_from_msg_byte_identical_to_genpy(seed):
+    """The OBU's uplink: from_msg writes, straight from the V2XObjectList's fields, the bytes
+    genpy serializes for the compact list of what the object model reads of that message
+    (object_list_from_msg); segments hold the same objects."""
+    rng = np.random.default_rng(40 + seed)
+    n = [0, 1, 7, 200, 450, 3][seed]
+    batch = random_batch(rng, n, with_ids=seed % 2 == 1)
+    batch.stamp = rng.uniform(0, 4.2e9, n)
+    ego = EgoState(position=rng.normal(0, 100, 2), yaw=float(rng.uniform(-4, 4)),
+                   velocity=rng.normal(0, 5, 2), position_cov=rng.normal(0, 1, (2, 2)))
+    m = conversions.object_list_to_msg(ObjectList(
+        station_id=int(rng.integers(0, 2 ** 32)), stamp_s=0.0, frame_id=['map', 'ünï', ''][n % 3],
+        ego=ego, objects=batch.to_objects()))
+    m.header.stamp.secs = int(rng.integers(0, 2 ** 32))
+    m.header.stamp.nsecs = int(rng.integers(0, 2 ** 32))  # also non-canonical: kept as sent
+    m.station_type = [0, 5, 15, 99][seed % 4]
+    for o in m.objects[::3]:  # any quaternion, not only yaw rotations
+        q = o.pose.pose.orientation
+        q.x, q.y, q.z, q.w = rng.normal(0, 1, 4).tolist()
+    model = conversions.object_list_from_msg(msg.V2XObjectList().deserialize(serialize(m)))
+    whole = serialize(reference_message(
+        ObjectBatch.from_objects(model.objects, m.station_id), m.header.stamp.secs,
+        m.header.stamp.nsecs, m.header.frame_id, m.station_id, model.station_type, model.ego))
+    assert compact_codec.from_msg(m, None) == ([whole], 0)
+    assert compact_codec.from_msg(msg.V2XObjectList().deserialize(serialize(m)), None) == (
+        [whole], 0)
+    segments, bad = compact_codec.from_msg(m, 6000)
+    assert bad == 0 and all(len(p) <= 6000 for p in segments)
+    assert (len(segments) > 1) == (len(whole) > 6000)
+    assert_batches_equal(compact_codec.decode_lists(segments).objects,
+                         compact_codec.decode_lists([whole]).objects)
 
 
 def test_sources_from_fusion_groups_equal_fused_source_ids():

@@ -169,12 +169,13 @@ def test_three_obus_one_rsu_lossy_link(tmp_path):
 
 
 def test_rsu_node_publishes_codec_lists_that_genpy_reads(tmp_path):
-    """rsu_node's pre-serialised rsu/fused_objects (list_codec) and its compact downlink lists
+    """rsu_node's pre-serialised rsu/fused_objects (list_writer) and its compact downlink lists
     (compact_codec) are read by genpy subscribers and by genpy deserialize, with the expected
     content."""
     from v2x_perception.msg import V2XCompactObjectList
-    from v2x_perception.link import compact_codec, list_codec
+    from v2x_perception.link import compact_codec
     from v2x_perception.v2x.batch import ObjectBatch
+    from v2x_perception.v2x.conversions import time_from_sec
     from v2x_perception.link.envelope import MsgType, SecurityPolicy
     from v2x_perception.link.transport import SecureLink, UdpEndpoint
     from v2x_perception.v2x.objects import EgoState
@@ -207,7 +208,7 @@ def test_rsu_node_publishes_codec_lists_that_genpy_reads(tmp_path):
         while time.monotonic() < deadline and (rec is None or not down):
             now = time.time()
             objects.stamp[:] = now
-            secs, nsecs = list_codec.time_from_sec([now])
+            secs, nsecs = time_from_sec([now])
             head = compact_codec.encode_head(int(secs[0]), int(nsecs[0]), 'map', 7, 5, ego)
             link.send(MsgType.OBJECT_LIST_UP, compact_codec.encode_segments(
                 head, compact_codec.object_records(objects), None, 60000),

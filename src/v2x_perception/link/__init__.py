@@ -4,9 +4,9 @@ fusion, and back. ROS-free modules (importable and testable without a master):
 * :mod:`.security` -- ECDSA P-256 station keys and the trust store.
 * :mod:`.envelope` -- the versioned, signed wire format and the receive-side checks.
 * :mod:`.transport` -- UDP endpoint, secure link (sign/verify/segment), addresses.
-* :mod:`.list_codec` -- V2XObjectList payloads straight from/to batches (genpy's exact bytes).
 * :mod:`.compact_codec` -- V2XCompactObjectList, the link's object lists (one datagram per 200
-  objects), from/to batches and from/to V2XObjectList.
+  objects): written from batches and from a V2XObjectList message, read into batches (the
+  V2XObjectList the OBU republishes is written by :mod:`v2x_perception.v2x.list_writer`).
 * :mod:`.link_process` -- the RSU's link (verify, reassemble, parse; sign and send) in a child
   process.
 * :mod:`.keygen` -- station key pairs (``v2x_keygen``).

@@ -12,9 +12,11 @@ Layout (little-endian): Header, station_id, station_type, the ego state (8 float
 count, N records (:data:`RECORD_DTYPE`), then ``source_station_ids`` and ``source_object_ids``
 (uint32 count + values each). Covariances are planar and symmetric (xx, xy, yy).
 
-The OBU side converts from and to V2XObjectList with :func:`from_v2x_list` and
-:func:`to_v2x_list`; times keep their (secs, nsecs), everything else its float64 value. No
-rospy or genpy here.
+The OBU sends its V2XObjectList (a genpy message) with :func:`from_msg`, field by field, and
+republishes the lists it receives (:class:`DecodedList`) with
+:func:`v2x_perception.v2x.list_writer.write_list`; list stamps keep their (secs, nsecs),
+measurement times go through float seconds (as :class:`~.batch.ObjectBatch` holds them),
+everything else keeps its float64 value. No rospy or genpy here.
 """
 
 import dataclasses
@@ -24,9 +26,9 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from v2x_perception.link import list_codec
+from v2x_perception.v2x import conversions
 from v2x_perception.v2x.batch import EGO_OBJECT_ID, ObjectBatch, source_id_string
-from v2x_perception.link.list_codec import DecodedList, time_from_sec, time_to_sec
+from v2x_perception.v2x.conversions import checked_uint, time_from_sec, time_to_sec
 from v2x_perception.v2x.objects import EgoState, ObjectClass, StationType
 
 #: md5sum of v2x_perception/V2XCompactObjectList (with V2XCompactObject) this layout implements.
@@ -44,6 +46,41 @@ _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<3I')  # header seq, stamp secs, stamp nsecs
 _STATION_EGO = struct.Struct('<IB8d')  # station_id, station_type, x, y, yaw, cov(3), vx, vy
 _MAX_CLASS = max(int(c) for c in ObjectClass)
+
+
+@dataclasses.dataclass
+class DecodedList:
+    """A received object list: the fields the RSU uses, objects as one batch."""
+
+    station_id: int
+    stamp_s: float
+    frame_id: str
+    station_type: StationType
+    ego: EgoState
+    objects: ObjectBatch
+    stamp_secs: int = 0  # header.stamp as sent
+    stamp_nsecs: int = 0
+    dropped: int = 0  # objects left out (non-finite state)
+
+
+def decode_text(data) -> str:
+    """A serialised string's bytes as genpy decodes them (its 'rosmsg' handler replaces
+    undecodable bytes)."""
+    return bytes(data).decode('utf-8', 'replace')
+
+
+def parse_header(data) -> Tuple[int, int, str, int]:
+    """A serialised std_msgs/Header at the start of ``data``: (stamp secs, nsecs, frame_id,
+    offset after it).
+
+    :raises struct.error: if ``data`` is too short; ValueError if frame_id runs past it.
+    """
+    _, secs, nsecs = _STAMP.unpack_from(data, 0)
+    (flen,) = _U32.unpack_from(data, 12)
+    p = 16 + flen
+    if p > len(data):
+        raise ValueError('frame_id runs past the payload')
+    return secs, nsecs, decode_text(data[16:p]), p
 
 
 def _sym3(cov) -> np.ndarray:
@@ -76,8 +113,8 @@ class Sources:
         """Groups of input rows, as :class:`~.fusion.FusedObjects` holds them: group ``k`` is
         rows ``order[starts[k]:starts[k + 1]]``."""
         order = np.asarray(order, dtype=np.int64)
-        return cls(list_codec._checked(np.take(station, order), 32, 'station').astype('<u4'),
-                   list_codec._checked(np.take(object_id, order), 32, 'object_id').astype('<u4'),
+        return cls(checked_uint(np.take(station, order), 32, 'station').astype('<u4'),
+                   checked_uint(np.take(object_id, order), 32, 'object_id').astype('<u4'),
                    np.append(np.asarray(starts, dtype=np.int64), len(order)))
 
     @classmethod
@@ -144,9 +181,9 @@ def object_records(batch: ObjectBatch, source_count=None) -> np.ndarray:
     """
     n = len(batch)
     rec = np.zeros(n, dtype=RECORD_DTYPE)
-    rec['object_id'] = list_codec._checked(batch.object_id, 32, 'object_id')
+    rec['object_id'] = checked_uint(batch.object_id, 32, 'object_id')
     rec['secs'], rec['nsecs'] = time_from_sec(batch.stamp)
-    rec['cls'] = list_codec._checked(batch.cls, 8, 'classification')
+    rec['cls'] = checked_uint(batch.cls, 8, 'classification')
     rec['cls_conf'] = batch.cls_conf
     rec['x'], rec['y'] = batch.pos[:, 0], batch.pos[:, 1]
     rec['z'] = batch.z
@@ -155,7 +192,7 @@ def object_records(batch: ObjectBatch, source_count=None) -> np.ndarray:
     rec['vx'], rec['vy'] = batch.vel[:, 0], batch.vel[:, 1]
     rec['vel_cov'] = _sym3(batch.vel_cov)
     rec['dims'] = batch.dims
-    rec['sensors'] = list_codec._checked(batch.sensors, 8, 'source_sensors')
+    rec['sensors'] = checked_uint(batch.sensors, 8, 'source_sensors')
     rec['existence'] = batch.existence
     if source_count is not None:
         rec['source_count'] = source_count
@@ -215,7 +252,7 @@ def _parse(payload):
     data = payload if isinstance(payload, bytes) else bytes(payload)
     end = len(data)
     try:
-        secs, nsecs, frame_id, p = list_codec.parse_header(data)
+        secs, nsecs, frame_id, p = parse_header(data)
         station = _STATION_EGO.unpack_from(data, p)
         p += _STATION_EGO.size
         (n,) = _U32.unpack_from(data, p)
@@ -328,12 +365,10 @@ def decode_columns(lists: Sequence[ParsedList], columns: Dict[str, np.ndarray],
         x, y, yaw, cxx, cxy, cyy, vx, vy = fields[2:]
         ego = EgoState(position=(x, y), yaw=yaw, velocity=(vx, vy),
                        position_cov=[[cxx, cxy], [cxy, cyy]])
-        stype = fields[1]
         out.append(DecodedList(
             station_id=fields[0], stamp_s=float(time_to_sec(secs, nsecs)), frame_id=frame_id,
-            station_type=StationType(stype) if stype in StationType._value2member_map_
-            else StationType.UNKNOWN, ego=ego, objects=objects, stamp_secs=secs,
-            stamp_nsecs=nsecs, dropped=dropped))
+            station_type=conversions.station_type(fields[1]), ego=ego, objects=objects,
+            stamp_secs=secs, stamp_nsecs=nsecs, dropped=dropped))
         a = b
     return out
 
@@ -349,24 +384,20 @@ def decode_lists(payloads: Sequence, station: Optional[int] = None) -> DecodedLi
                           None if station is None else [station])[0]
 
 
-def from_v2x_list(data: bytes, max_payload_bytes: Optional[int]) -> Tuple[List[bytes], int]:
-    """A serialised V2XObjectList as compact payloads; returns them and the number of
-    ``source_ids`` strings that are not "station:object" / "station:ego" (left out)."""
-    d = list_codec.decode_list(data)
-    sources, bad = (None, 0) if d.objects.source_ids is None else \
-        Sources.from_strings(d.objects.source_ids)
-    head = encode_head(d.stamp_secs, d.stamp_nsecs, d.frame_id, d.station_id,
-                       int(d.station_type), d.ego)
-    records = object_records(d.objects, None if sources is None else sources.count)
+def from_msg(msg, max_payload_bytes: Optional[int]) -> Tuple[List[bytes], int]:
+    """A V2XObjectList (the genpy message, read field by field) as compact payloads, as few as
+    fit ``max_payload_bytes`` (:func:`encode_segments`); returns them and the number of
+    ``source_ids`` strings that are not "station:object" / "station:ego" (left out).
+
+    :raises ValueError: on values the compact list cannot hold (unknown classes, ids or times
+        out of range, ...).
+    """
+    objects = conversions.batch_from_msg(msg)
+    sources, bad = (None, 0) if objects.source_ids is None else \
+        Sources.from_strings(objects.source_ids)
+    stamp = msg.header.stamp
+    head = encode_head(stamp.secs, stamp.nsecs, msg.header.frame_id, msg.station_id,
+                       int(conversions.station_type(msg.station_type)),
+                       conversions.ego_from_msg(msg))
+    records = object_records(objects, None if sources is None else sources.count)
     return encode_segments(head, records, sources, max_payload_bytes), bad
-
-
-def to_v2x_list(d: DecodedList) -> bytes:
-    """A decoded compact list as a serialised V2XObjectList."""
-    tails = None
-    if d.objects.source_ids is not None:
-        tails = list_codec.Tails.from_strings(d.objects.source_ids)
-    head = list_codec.encode_head(d.stamp_secs, d.stamp_nsecs, d.frame_id, d.station_id,
-                                  int(d.station_type), d.ego)
-    records = list_codec.object_records(d.objects, None if tails is None else tails.count)
-    return list_codec.encode(head, records, tails)

@@ -4,11 +4,11 @@ the RSU sends back. See the README section "obu_link_node" for topics and parame
 
 import rospy
 
-from v2x_perception.link import compact_codec
 from v2x_perception.link.envelope import MsgType
 from v2x_perception.link.ros_link import LinkNode, preserialised
 from v2x_perception.link.transport import DEFAULT_PORT, parse_address
 from v2x_perception.node_runner import run_node
+from v2x_perception.v2x import list_writer
 
 
 #: The RSU accepted by default (config/obu_link.yaml, README); 0 would accept any trusted station.
@@ -56,7 +56,7 @@ class ObuLinkNode:
             self.link.count('unexpected_type')
             return
         if msg_type == MsgType.OBJECT_LIST_DOWN:
-            msg = preserialised(compact_codec.to_v2x_list(msg))
+            msg = preserialised(list_writer.write_list(msg))
         self.received += 1
         pub.publish(msg)
 

@@ -141,7 +141,7 @@ class LinkNode:
     :param name: diagnostics status name.
     :param handler: called as ``handler(msg_type, msg, envelopes, addr)`` for every complete,
         authenticated, decoded message: object lists (all segments) as one
-        :class:`~.list_codec.DecodedList`, the other types as genpy messages. Called from the
+        :class:`~.compact_codec.DecodedList`, the other types as genpy messages. Called from the
         receive thread, or with ``link_process`` from :meth:`drain`.
     :param link_process: receive, authenticate and sign and send in a child process
         (:mod:`.link_process`) instead of a thread; the owner calls :meth:`drain`.
@@ -257,8 +257,7 @@ class LinkNode:
         segmented where needed); never raises."""
         try:
             if msg_type in LIST_TYPES:
-                payloads, bad_ids = compact_codec.from_v2x_list(serialize(msg),
-                                                                self.link.max_payload_bytes)
+                payloads, bad_ids = compact_codec.from_msg(msg, self.link.max_payload_bytes)
                 if bad_ids:
                     self.count('source_ids_left_out', bad_ids)
                     rospy.logwarn_throttle(10.0, '%s: %d source_ids are not "station:object" '

@@ -14,7 +14,7 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import numpy as np  # noqa: E402
 import rospy
 
-from v2x_perception.link import compact_codec, list_codec
+from v2x_perception.link import compact_codec
 from v2x_perception.link.envelope import MsgType
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
 from v2x_perception.rsu.cycle import RsuCycle
@@ -24,6 +24,7 @@ from v2x_perception.rsu.recommender import (AdvisoryRepetition, Recommender,
 from v2x_perception.link.ros_link import LinkNode, preserialised
 from v2x_perception.link.transport import DEFAULT_PORT, parse_address
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
+from v2x_perception.v2x import list_writer
 from v2x_perception.v2x.objects import StationType
 from v2x_perception.node_runner import config_from_params, run_node
 
@@ -57,10 +58,10 @@ class RsuNode:
                               self.store.expiry_s)
         from v2x_perception.msg import Advisory, SignalState, V2XObjectList
 
-        if V2XObjectList._md5sum != list_codec.MD5SUM:
+        if V2XObjectList._md5sum != list_writer.MD5SUM:
             raise ValueError('msg/V2XObjectList.msg (md5sum %s) differs from the layout '
-                             'list_codec implements (%s): update list_codec' % (
-                                 V2XObjectList._md5sum, list_codec.MD5SUM))
+                             'list_writer implements (%s): update list_writer' % (
+                                 V2XObjectList._md5sum, list_writer.MD5SUM))
         self.Advisory, self.SignalState = Advisory, SignalState
         self.fused_pub = rospy.Publisher('rsu/fused_objects', V2XObjectList, queue_size=2)
         self.signal_pub = rospy.Publisher('rsu/signal_state', SignalState, queue_size=2,
@@ -78,7 +79,7 @@ class RsuNode:
         self.min_interval_s = float(rospy.get_param('~min_cycle_interval_s', 0.02))
         if not 0.0 <= self.min_interval_s <= self.period_s:
             raise ValueError('~min_cycle_interval_s must be in [0, 1 / ~cycle_hz]')
-        self.source_ids = list_codec.SourceIdTails()
+        self.source_ids = list_writer.SourceIdTails()
         # Receiving, verifying, signing and sending a hundred lists per cycle each way needs
         # a core of its own: the link runs in a child process.
         self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT, link_process=True)
@@ -157,14 +158,14 @@ class RsuNode:
         signal = self.optimizer.step(t, fused.batch)
         signal_msg = self._signal_msg(now, signal)
         self.signal_pub.publish(signal_msg)
-        # rsu/fused_objects is serialised straight from the arrays (list_codec).
+        # rsu/fused_objects is serialised straight from the arrays (list_writer).
         if self.fused_pub.get_num_connections():
             tails = self.source_ids.tails(fused.station, fused.object_id, fused.order,
                                           fused.starts)
-            head = list_codec.encode_head(now.secs, now.nsecs, self.frame_id,
+            head = list_writer.write_head(now.secs, now.nsecs, self.frame_id,
                                           self.link.station_id, int(StationType.ROADSIDE_UNIT))
-            self.fused_pub.publish(preserialised(list_codec.encode(
-                head, list_codec.object_records(fused.batch, tails.count), tails)))
+            self.fused_pub.publish(preserialised(list_writer.write(
+                head, list_writer.fixed_records(fused.batch, tails.count), tails)))
         plan = self.cycle.plan(t, entries, fused, signal)
         head = compact_codec.encode_head(now.secs, now.nsecs, self.vehicle_frame_id,
                                          self.link.station_id, int(StationType.ROADSIDE_UNIT))
