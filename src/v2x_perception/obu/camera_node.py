@@ -1,6 +1,7 @@
 """Camera section node: image + aligned depth + CameraInfo -> detections -> 3D -> global frame."""
 
 import collections
+import dataclasses
 import math
 import threading
 
@@ -13,10 +14,48 @@ from v2x_perception.msg import V2XObjectList
 from v2x_perception.obu import camera_model as cm
 from v2x_perception.obu.detectors import make_detector
 from v2x_perception.obu.geodesy import rotate_covariance
-from v2x_perception.obu.ros_conversions import lookup_rigid, mount_transform, transform_stamped
+from v2x_perception.obu.ros_conversions import MountParams, lookup_rigid, transform_stamped
 from v2x_perception.v2x.conversions import object_list_to_msg
 from v2x_perception.v2x.objects import ObjectList, Sensor, StationType, V2XObject
-from v2x_perception.node_runner import run_node
+from v2x_perception.node_runner import config_from_params, run_node
+
+
+@dataclasses.dataclass
+class CameraNodeConfig(MountParams):
+    """The camera_detector_node's private parameters (field = parameter name), checked at
+    start."""
+
+    target_frame: str = "map"
+    optical_frame: str = "camera_color_optical_frame"
+    depth_scale_m: float = 0.001
+    box_shrink: float = 0.5
+    max_depth_m: float = 40.0
+    sync_tolerance_s: float = 0.05
+    sync_wait_s: float = 0.2
+    tf_timeout_s: float = 0.3
+    depth_std_coeff_per_m: float = 0.01
+    pixel_std_px: float = 5.0
+    model_path: str = ""
+    input_size: int = 640
+    conf_threshold: float = 0.25
+    iou_threshold: float = 0.45
+    score_threshold: float = 0.5
+    hog_upscale: float = 1.0
+
+    def __post_init__(self):
+        super().__post_init__()
+        if not self.target_frame or not self.optical_frame:
+            raise ValueError("~target_frame and ~optical_frame must not be empty")
+        if not 0.0 < self.box_shrink <= 1.0:
+            raise ValueError("~box_shrink must be in (0, 1], got %r" % self.box_shrink)
+        for name in ("depth_scale_m", "max_depth_m", "input_size", "hog_upscale"):
+            if not getattr(self, name) > 0:
+                raise ValueError("~%s must be > 0, got %r" % (name, getattr(self, name)))
+        for name in ("sync_tolerance_s", "sync_wait_s", "tf_timeout_s", "depth_std_coeff_per_m",
+                     "pixel_std_px"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError("~%s must be >= 0, got %r" % (name, getattr(self, name)))
+
 
 class CameraDetectorNode:
     """Subscribes ``image_raw``, ``depth`` (aligned to the colour image, e.g. RealSense
@@ -25,39 +64,33 @@ class CameraDetectorNode:
     ones are dropped, so a slow detector adds latency, not a queue."""
 
     def __init__(self):
-        self.target_frame = rospy.get_param("~target_frame", "map")
-        self.depth_scale = float(rospy.get_param("~depth_scale_m", 0.001))
-        self.box_shrink = float(rospy.get_param("~box_shrink", 0.5))
-        self.max_depth = float(rospy.get_param("~max_depth_m", 40.0))
-        self.sync_tol = float(rospy.get_param("~sync_tolerance_s", 0.05))
-        self.sync_wait = float(rospy.get_param("~sync_wait_s", 0.2))
-        self.tf_timeout = float(rospy.get_param("~tf_timeout_s", 0.3))
-        self.depth_std_coeff = float(rospy.get_param("~depth_std_coeff_per_m", 0.01))
-        self.pixel_std = float(rospy.get_param("~pixel_std_px", 5.0))
-        model = rospy.get_param("~model_path", "")
+        cfg = config_from_params(CameraNodeConfig)
+        self.target_frame = cfg.target_frame
+        self.depth_scale = cfg.depth_scale_m
+        self.box_shrink = cfg.box_shrink
+        self.max_depth = cfg.max_depth_m
+        self.sync_tol = cfg.sync_tolerance_s
+        self.sync_wait = cfg.sync_wait_s
+        self.tf_timeout = cfg.tf_timeout_s
+        self.depth_std_coeff = cfg.depth_std_coeff_per_m
+        self.pixel_std = cfg.pixel_std_px
         try:
             self.detector = make_detector(
-                model, input_size=int(rospy.get_param("~input_size", 640)),
-                conf_threshold=float(rospy.get_param("~conf_threshold", 0.25)),
-                iou_threshold=float(rospy.get_param("~iou_threshold", 0.45)),
-                score_threshold=float(rospy.get_param("~score_threshold", 0.5)),
-                upscale=float(rospy.get_param("~hog_upscale", 1.0)))
+                cfg.model_path, input_size=cfg.input_size, conf_threshold=cfg.conf_threshold,
+                iou_threshold=cfg.iou_threshold, score_threshold=cfg.score_threshold,
+                upscale=cfg.hog_upscale)
         except (FileNotFoundError, RuntimeError) as exc:
             rospy.logfatal("camera_detector: %s", exc)
             raise SystemExit(1)
         rospy.loginfo("camera_detector: detector %s", self.detector.name)
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
-        if bool(rospy.get_param("~publish_mount_tf", False)):
+        if cfg.publish_mount_tf:
             # base_frame -> optical frame of the images (a RealSense driver publishes its own
             # camera_link -> *_optical_frame chain: leave this off then).
-            rigid = mount_transform(rospy.get_param("~mount_xyz_m", [0.0, 0.0, 0.0]),
-                                    rospy.get_param("~mount_rpy_deg", [0.0, 0.0, 0.0]),
-                                    optical=True)
             self._static_tf = tf2_ros.StaticTransformBroadcaster()
             self._static_tf.sendTransform(transform_stamped(
-                rigid, rospy.get_param("~base_frame", "base_link"),
-                rospy.get_param("~optical_frame", "camera_color_optical_frame"), rospy.Time(0)))
+                cfg.mount(optical=True), cfg.base_frame, cfg.optical_frame, rospy.Time(0)))
         self.pub = rospy.Publisher("camera/objects", V2XObjectList, queue_size=5)
         self._info = None
         self._depths = collections.deque(maxlen=10)

@@ -12,8 +12,10 @@ tf tree they build (REP-105 style)::
 All world frames are ENU (x east, y north, z up), bodies x forward, y left, z up (REP-103).
 """
 
+import dataclasses
 import math
 import threading
+from typing import List, Union
 
 import numpy as np
 import rospy
@@ -24,15 +26,76 @@ from sensor_msgs.msg import NavSatFix, NavSatStatus
 from v2x_perception.obu.geodesy import (LocalCartesian, RigidTransform, enu_to_enu,
                                         is_valid_fix, rotate_covariance)
 from v2x_perception.obu.ros_conversions import lookup_rigid, rigid_from_pose, set_pose, transform_stamped
-from v2x_perception.node_runner import run_node
+from v2x_perception.node_runner import config_from_params, run_node
 
 
-def _float_param(name, default=float("nan")):
-    try:
-        return float(rospy.get_param(name, default))
-    except (TypeError, ValueError):
-        rospy.logfatal("parameter %s must be a number, got %r", name, rospy.get_param(name))
-        raise
+#: A datum coordinate: a number, or its text (roslaunch passes ``value="nan"`` as a string).
+Number = Union[float, str]
+
+
+def _numbers(config, names):
+    """``config``'s fields ``names`` as floats, or a ValueError naming the parameter."""
+    for name in names:
+        value = getattr(config, name)
+        try:
+            setattr(config, name, float(value))
+        except (TypeError, ValueError):
+            raise ValueError("~%s must be a number, got %r" % (name, value))
+
+
+@dataclasses.dataclass
+class GeoNavTransformConfig:
+    """The geo_nav_transform_node's private parameters (field = parameter name); a NaN datum
+    latitude or longitude: the first valid fix becomes the datum."""
+
+    local_frame: str = "enu"
+    base_frame: str = "base_link"
+    antenna_offset_m: List[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    zero_altitude: bool = False
+    min_course_speed_mps: float = 1.0
+    nav_odom_timeout_s: float = 0.5
+    unknown_position_std_m: float = 5.0
+    course_heading_std_rad: float = 0.1
+    datum_lat_deg: Number = float("nan")
+    datum_lon_deg: Number = float("nan")
+    datum_alt_m: Number = 0.0
+
+    def __post_init__(self):
+        _numbers(self, ("datum_lat_deg", "datum_lon_deg", "datum_alt_m"))
+        if not self.local_frame or not self.base_frame:
+            raise ValueError("~local_frame and ~base_frame must not be empty")
+        if len(self.antenna_offset_m) != 3:
+            raise ValueError("~antenna_offset_m must be 3 numbers [m], got %r"
+                             % (self.antenna_offset_m,))
+        for name in ("min_course_speed_mps", "nav_odom_timeout_s", "unknown_position_std_m",
+                     "course_heading_std_rad"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError("~%s must be >= 0, got %r" % (name, getattr(self, name)))
+
+
+@dataclasses.dataclass
+class GlobalFrameConfig:
+    """The global_frame_node's private parameters (field = parameter name); the global datum is
+    required."""
+
+    global_frame: str = "map"
+    publish_tf: bool = True
+    base_parent_frame: str = ""
+    tf_timeout_s: float = 0.1
+    global_datum_lat_deg: Number = float("nan")
+    global_datum_lon_deg: Number = float("nan")
+    global_datum_alt_m: Number = 0.0
+
+    def __post_init__(self):
+        _numbers(self, ("global_datum_lat_deg", "global_datum_lon_deg", "global_datum_alt_m"))
+        if not (math.isfinite(self.global_datum_lat_deg) and
+                math.isfinite(self.global_datum_lon_deg)):
+            raise ValueError("global_frame_node needs ~global_datum_lat_deg and "
+                             "~global_datum_lon_deg (the datum shared with the RSU)")
+        if not self.global_frame:
+            raise ValueError("~global_frame must not be empty")
+        if not self.tf_timeout_s >= 0.0:
+            raise ValueError("~tf_timeout_s must be >= 0, got %r" % self.tf_timeout_s)
 
 
 class GeoNavTransformNode:
@@ -46,17 +109,16 @@ class GeoNavTransformNode:
     """
 
     def __init__(self):
-        self.local_frame = rospy.get_param("~local_frame", "enu")
-        self.base_frame = rospy.get_param("~base_frame", "base_link")
-        self.antenna_offset = np.asarray(rospy.get_param("~antenna_offset_m", [0.0, 0.0, 0.0]),
-                                         dtype=float).reshape(3)
-        self.zero_altitude = bool(rospy.get_param("~zero_altitude", False))
-        self.min_course_speed = float(rospy.get_param("~min_course_speed_mps", 1.0))
-        self.nav_odom_timeout = float(rospy.get_param("~nav_odom_timeout_s", 0.5))
-        self.unknown_std = float(rospy.get_param("~unknown_position_std_m", 5.0))
-        self.heading_std = float(rospy.get_param("~course_heading_std_rad", 0.1))
-        lat, lon = _float_param("~datum_lat_deg"), _float_param("~datum_lon_deg")
-        alt = _float_param("~datum_alt_m", 0.0)
+        cfg = config_from_params(GeoNavTransformConfig)
+        self.local_frame = cfg.local_frame
+        self.base_frame = cfg.base_frame
+        self.antenna_offset = np.asarray(cfg.antenna_offset_m, dtype=float)
+        self.zero_altitude = cfg.zero_altitude
+        self.min_course_speed = cfg.min_course_speed_mps
+        self.nav_odom_timeout = cfg.nav_odom_timeout_s
+        self.unknown_std = cfg.unknown_position_std_m
+        self.heading_std = cfg.course_heading_std_rad
+        lat, lon, alt = cfg.datum_lat_deg, cfg.datum_lon_deg, cfg.datum_alt_m
         self.lc = None
         self._lock = threading.Lock()
         self._last = None           # (stamp_s, enu antenna position)
@@ -166,19 +228,17 @@ class GlobalFrameNode:
     robot_localization closes ``map -> odom``: every frame keeps one parent."""
 
     def __init__(self):
-        self.global_frame = rospy.get_param("~global_frame", "map")
-        self.publish_tf = bool(rospy.get_param("~publish_tf", True))
-        self.base_parent_frame = str(rospy.get_param("~base_parent_frame", ""))
-        self.tf_timeout_s = float(rospy.get_param("~tf_timeout_s", 0.1))
+        cfg = config_from_params(GlobalFrameConfig)
+        self.global_frame = cfg.global_frame
+        self.publish_tf = cfg.publish_tf
+        self.base_parent_frame = cfg.base_parent_frame
+        self.tf_timeout_s = cfg.tf_timeout_s
         if self.base_parent_frame:
             self.tf_buffer = tf2_ros.Buffer(rospy.Duration(30.0))
             self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
-        lat, lon = _float_param("~global_datum_lat_deg"), _float_param("~global_datum_lon_deg")
-        alt = _float_param("~global_datum_alt_m", 0.0)
-        if not (math.isfinite(lat) and math.isfinite(lon)):
-            raise ValueError("global_frame_node needs ~global_datum_lat_deg and "
-                             "~global_datum_lon_deg (the datum shared with the RSU)")
-        self.global_lc = LocalCartesian(lat, lon, alt if math.isfinite(alt) else 0.0)
+        alt = cfg.global_datum_alt_m
+        self.global_lc = LocalCartesian(cfg.global_datum_lat_deg, cfg.global_datum_lon_deg,
+                                        alt if math.isfinite(alt) else 0.0)
         self.t_global_local = None
         self.local_frame = None
         self.static_tf = tf2_ros.StaticTransformBroadcaster()

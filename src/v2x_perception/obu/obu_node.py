@@ -1,6 +1,7 @@
 """The OBU node: merges the radar, camera and lidar sections into one global V2X object list and
 sends it at the ETSI CAM/CPM rate (:mod:`~v2x_perception.obu.rate_policy`)."""
 
+import dataclasses
 import threading
 
 import numpy as np
@@ -17,7 +18,7 @@ from v2x_perception.obu.ros_conversions import (lookup_rigid, radar_msg_to_detec
                                                 rigid_from_pose)
 from v2x_perception.v2x.conversions import object_list_from_msg, object_list_to_msg
 from v2x_perception.v2x.objects import EgoState, StationType
-from v2x_perception.node_runner import config_from_dict, run_node
+from v2x_perception.node_runner import config_from_params, run_node
 
 
 def lidar_tracks_from_msg(msg, include_coasting: bool = False):
@@ -46,32 +47,63 @@ def lidar_tracks_from_msg(msg, include_coasting: bool = False):
     return out
 
 
+@dataclasses.dataclass
+class ObuNodeConfig(RatePolicyConfig):
+    """The obu_node's private parameters (field = parameter name): the send rules' thresholds
+    (:class:`RatePolicyConfig`) and the node's own, checked at start."""
+
+    global_frame: str = "map"
+    station_id: int = 1
+    tf_timeout_s: float = 0.3
+    ego_timeout_s: float = 1.0
+    extrapolate_ego: bool = True
+    min_existence: float = 0.0
+    lidar_include_coasting: bool = False
+    vru_max_size_m: float = 2.0
+    lidar_centroid_bias_std_m: float = 0.15
+    check_period_s: float = 0.02
+    check_on_new_data: bool = True
+    max_object_age_s: float = 0.5
+    fusion_gate_m: float = 1.5
+
+    def __post_init__(self):
+        self.validate()
+        if not self.global_frame:
+            raise ValueError("~global_frame must not be empty")
+        if self.station_id < 0:
+            raise ValueError("~station_id must be >= 0, got %r" % self.station_id)
+        for name in ("check_period_s", "ego_timeout_s", "max_object_age_s"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError("~%s must be > 0, got %r" % (name, getattr(self, name)))
+        for name in ("tf_timeout_s", "vru_max_size_m", "lidar_centroid_bias_std_m",
+                     "fusion_gate_m"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError("~%s must be >= 0, got %r" % (name, getattr(self, name)))
+
+
 class ObuNode:
     """Subscribes ``global_odom``, ``radar/objects``, ``camera/objects``, ``tracked_objects``;
     publishes ``obu/object_list`` (V2XObjectList in ``~global_frame``)."""
 
     def __init__(self):
-        self.global_frame = rospy.get_param("~global_frame", "map")
-        self.station_id = int(rospy.get_param("~station_id", 1))
-        self.tf_timeout = float(rospy.get_param("~tf_timeout_s", 0.3))
-        self.ego_timeout = float(rospy.get_param("~ego_timeout_s", 1.0))
-        self.extrapolate = bool(rospy.get_param("~extrapolate_ego", True))
-        self.min_existence = float(rospy.get_param("~min_existence", 0.0))
-        self.lidar_include_coasting = bool(rospy.get_param("~lidar_include_coasting", False))
-        self.vru_max_size_m = float(rospy.get_param("~vru_max_size_m", 2.0))
-        self.lidar_bias_std = float(rospy.get_param("~lidar_centroid_bias_std_m", 0.15))
-        check = float(rospy.get_param("~check_period_s", 0.02))
-        # The send rules' parameters are the config's field names, checked at start.
-        cfg = config_from_dict(RatePolicyConfig, rospy.get_param("~", {}), rospy.get_name())[0].validate()
+        cfg = config_from_params(ObuNodeConfig)
+        self.global_frame = cfg.global_frame
+        self.station_id = cfg.station_id
+        self.tf_timeout = cfg.tf_timeout_s
+        self.ego_timeout = cfg.ego_timeout_s
+        self.extrapolate = cfg.extrapolate_ego
+        self.min_existence = cfg.min_existence
+        self.lidar_include_coasting = cfg.lidar_include_coasting
+        self.vru_max_size_m = cfg.vru_max_size_m
+        self.lidar_bias_std = cfg.lidar_centroid_bias_std_m
         # The rules also run the moment a section delivers, not only at the next check.
-        self.check_on_new_data = bool(rospy.get_param("~check_on_new_data", True))
+        self.check_on_new_data = cfg.check_on_new_data
         self.policy = SendRatePolicy(cfg)
-        if check > cfg.min_interval_s:
+        if cfg.check_period_s > cfg.min_interval_s:
             rospy.logwarn("obu: ~check_period_s %.3f > ~min_interval_s: ETSI wants T_CheckCamGen"
-                          " <= T_GenCamMin", check)
+                          " <= T_GenCamMin", cfg.check_period_s)
         self.builder = ObjectListBuilder(self.station_id, self.global_frame,
-                                         float(rospy.get_param("~max_object_age_s", 0.5)),
-                                         float(rospy.get_param("~fusion_gate_m", 1.5)))
+                                         cfg.max_object_age_s, cfg.fusion_gate_m)
         self._lock = threading.Lock()
         self._send_lock = threading.Lock()  # one rule check at a time (timer and callbacks)
         self._ego = None       # (stamp_s, position (2,), yaw, velocity global (2,), cov 2x2)
@@ -82,7 +114,7 @@ class ObuNode:
         rospy.Subscriber("radar/objects", RadarObjectArray, self._on_radar, queue_size=5)
         rospy.Subscriber("camera/objects", V2XObjectList, self._on_camera, queue_size=5)
         rospy.Subscriber("tracked_objects", TrackedObjectArray, self._on_tracks, queue_size=5)
-        self.timer = rospy.Timer(rospy.Duration(check), self._on_timer)
+        self.timer = rospy.Timer(rospy.Duration(cfg.check_period_s), self._on_timer)
 
     def _on_odom(self, msg):
         if msg.header.frame_id != self.global_frame:

@@ -1,5 +1,6 @@
 """Radar section node: ARS408-21 object list from a python-can bus or a recorded log."""
 
+import dataclasses
 import threading
 import time
 import traceback
@@ -12,9 +13,40 @@ from v2x_perception.msg import RadarObjectArray
 from v2x_perception.obu import can_io
 from v2x_perception.obu.ars408 import (RESET_JUMP_CYCLES, CycleAssembler, EgoMotion,
                                        MountPose)
-from v2x_perception.node_runner import run_node
-from v2x_perception.obu.ros_conversions import (mount_transform, radar_cycle_to_msg,
+from v2x_perception.node_runner import config_from_params, run_node
+from v2x_perception.obu.ros_conversions import (MountParams, radar_cycle_to_msg,
                                                 rigid_from_transform, transform_stamped)
+
+
+@dataclasses.dataclass
+class RadarNodeConfig(MountParams):
+    """The ars408_radar_node's private parameters (field = parameter name), checked at start."""
+
+    frame_id: str = "radar"
+    interface: str = "socketcan"
+    channel: str = "can0"
+    bitrate: int = 500000
+    log_file: str = ""
+    replay_rate: float = 1.0
+    replay_start_time_s: float = 0.0
+    cycle_timeout_s: float = 0.2
+    ego_timeout_s: float = 0.5
+    restart_backoff_s: float = 1.0
+    expect_quality: bool = True
+    expect_extended: bool = True
+    sensor_id: int = 0
+    meas_counter_reset_jump: int = RESET_JUMP_CYCLES
+
+    def __post_init__(self):
+        super().__post_init__()
+        if not self.frame_id:
+            raise ValueError("~frame_id must not be empty")
+        for name in ("bitrate", "replay_rate", "ego_timeout_s"):
+            if not getattr(self, name) >= 0:
+                raise ValueError("~%s must be >= 0, got %r" % (name, getattr(self, name)))
+        if not self.cycle_timeout_s > 0.0:
+            raise ValueError("~cycle_timeout_s must be > 0, got %r" % self.cycle_timeout_s)
+        # ~sensor_id and ~meas_counter_reset_jump: CycleAssembler checks them.
 
 
 class RadarNode:
@@ -27,33 +59,31 @@ class RadarNode:
     """
 
     def __init__(self):
-        self.frame_id = rospy.get_param("~frame_id", "radar")
-        self.base_frame = rospy.get_param("~base_frame", "base_link")
-        self.interface = rospy.get_param("~interface", "socketcan")
-        self.channel = rospy.get_param("~channel", "can0")
-        self.bitrate = int(rospy.get_param("~bitrate", 500000))
-        self.log_file = rospy.get_param("~log_file", "")
-        self.replay_rate = float(rospy.get_param("~replay_rate", 1.0))
-        self.replay_start = float(rospy.get_param("~replay_start_time_s", 0.0))
-        self.cycle_timeout = float(rospy.get_param("~cycle_timeout_s", 0.2))
-        self.ego_timeout = float(rospy.get_param("~ego_timeout_s", 0.5))
-        self.restart_backoff = max(float(rospy.get_param("~restart_backoff_s", 1.0)), 0.05)
+        cfg = config_from_params(RadarNodeConfig)
+        self.frame_id = cfg.frame_id
+        self.base_frame = cfg.base_frame
+        self.interface = cfg.interface
+        self.channel = cfg.channel
+        self.bitrate = cfg.bitrate
+        self.log_file = cfg.log_file
+        self.replay_rate = cfg.replay_rate
+        self.replay_start = cfg.replay_start_time_s
+        self.cycle_timeout = cfg.cycle_timeout_s
+        self.ego_timeout = cfg.ego_timeout_s
+        self.restart_backoff = max(cfg.restart_backoff_s, 0.05)
         self.reader_restarts = 0
         self.assembler = CycleAssembler(
-            expect_quality=bool(rospy.get_param("~expect_quality", True)),
-            expect_extended=bool(rospy.get_param("~expect_extended", True)),
-            sensor_id=int(rospy.get_param("~sensor_id", 0)), on_problem=self._on_problem,
-            reset_jump_cycles=int(rospy.get_param("~meas_counter_reset_jump",
-                                                  RESET_JUMP_CYCLES)))
+            expect_quality=cfg.expect_quality, expect_extended=cfg.expect_extended,
+            sensor_id=cfg.sensor_id, on_problem=self._on_problem,
+            reset_jump_cycles=cfg.meas_counter_reset_jump)
         self.reader = can_io.RadarCanReader(self.assembler, self._on_cycle, self._on_problem)
         self.pub = rospy.Publisher("radar/objects", RadarObjectArray, queue_size=10)
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         self._mount = None
-        if bool(rospy.get_param("~publish_mount_tf", False)):
+        if cfg.publish_mount_tf:
             # No static_transform_publisher in Debian's ROS: the node publishes its own mount.
-            rigid = mount_transform(rospy.get_param("~mount_xyz_m", [0.0, 0.0, 0.0]),
-                                    rospy.get_param("~mount_rpy_deg", [0.0, 0.0, 0.0]))
+            rigid = cfg.mount()
             self._static_tf = tf2_ros.StaticTransformBroadcaster()
             self._static_tf.sendTransform(transform_stamped(rigid, self.base_frame, self.frame_id,
                                                             rospy.Time(0)))

@@ -1,6 +1,8 @@
 """ROS message <-> OBU core conversions (needs the generated messages; no node state)."""
 
+import dataclasses
 import math
+from typing import List
 
 import numpy as np
 import rospy
@@ -63,6 +65,29 @@ def mount_transform(xyz_m, rpy_deg, optical: bool = False) -> RigidTransform:
     if optical:
         rot = rot @ BODY_TO_OPTICAL
     return RigidTransform(rot, xyz)
+
+
+@dataclasses.dataclass
+class MountParams:
+    """A sensor node's mount parameters: with ``publish_mount_tf`` it publishes the static
+    ``base_frame -> sensor`` transform of ``mount_xyz_m`` [m] and ``mount_rpy_deg`` [deg]."""
+
+    publish_mount_tf: bool = False
+    base_frame: str = "base_link"
+    mount_xyz_m: List[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    mount_rpy_deg: List[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def __post_init__(self):
+        for name in ("mount_xyz_m", "mount_rpy_deg"):
+            values = getattr(self, name)
+            if len(values) != 3 or not all(math.isfinite(v) for v in values):
+                raise ValueError("~%s must be 3 finite numbers, got %r" % (name, values))
+        if not self.base_frame:
+            raise ValueError("~base_frame must not be empty")
+
+    def mount(self, optical: bool = False) -> RigidTransform:
+        """The mount (:func:`mount_transform`)."""
+        return mount_transform(self.mount_xyz_m, self.mount_rpy_deg, optical)
 
 
 def transform_stamped(rigid: RigidTransform, parent: str, child: str, stamp) -> TransformStamped:
