@@ -9,12 +9,15 @@ updates. At shutdown, ``<output>.json``: per process the RSS at the first sample
 ``~warmup_s`` and at the end, its growth, the mean CPU; the scans lost between the simulator
 and the grid. It subscribes ``predicted_occupancy`` so that the prediction works as for a user."""
 import csv
+import dataclasses
 import json
 import os
 import threading
 
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray
+
+from v2x_perception.node_runner import config_from_params, run_node
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 PAGE_KB = os.sysconf("SC_PAGE_SIZE") // 1024
@@ -96,15 +99,27 @@ def launch_processes(parent):
     return out
 
 
-class SoakMonitor:
-    def __init__(self):
-        self.output = rospy.get_param("~output", "")
+@dataclasses.dataclass
+class SoakMonitorConfig:
+    """The node's private parameters (field = parameter name), checked at start."""
+
+    output: str = ""
+    sample_period_s: float = 10.0
+    warmup_s: float = 300.0
+
+    def __post_init__(self):
         if not self.output:
             raise ValueError("~output (a CSV file name) is required")
-        self.period_s = float(rospy.get_param("~sample_period_s", 10.0))
-        self.warmup_s = float(rospy.get_param("~warmup_s", 300.0))
-        if not self.period_s > 0.0:
+        if not self.sample_period_s > 0.0:
             raise ValueError("~sample_period_s must be > 0")
+
+
+class SoakMonitor:
+    def __init__(self):
+        cfg = config_from_params(SoakMonitorConfig)
+        self.output = cfg.output
+        self.period_s = cfg.sample_period_s
+        self.warmup_s = cfg.warmup_s
         self.lock = threading.Lock()
         self.scans = 0
         self.diag = {}
@@ -187,5 +202,4 @@ class SoakMonitor:
 
 
 def main():
-    from v2x_perception.node_runner import run_node
     run_node("soak_monitor", SoakMonitor)

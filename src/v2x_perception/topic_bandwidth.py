@@ -5,27 +5,45 @@ Parameters (private): ``~topics`` (list of names), ``~output`` (JSON file, rewri
 ``~write_period_s`` s of ROS time and at shutdown). The JSON holds per topic the messages, bytes,
 and bytes per second over the time from the first to the last message of any topic.
 """
+import dataclasses
 import json
 import threading
+from typing import List
 
 import rospy
+
+from v2x_perception.node_runner import config_from_params, run_node
+
+
+@dataclasses.dataclass
+class TopicBandwidthConfig:
+    """The node's private parameters (field = parameter name), checked at start."""
+
+    topics: List[str] = dataclasses.field(default_factory=list)
+    output: str = ""
+    write_period_s: float = 1.0
+
+    def __post_init__(self):
+        if not self.topics:
+            raise ValueError("~topics must be a non-empty list of topic names")
+        if not self.output:
+            raise ValueError("~output (a JSON file name) is required")
+        if not self.write_period_s > 0.0:
+            raise ValueError("~write_period_s must be > 0, got %r" % self.write_period_s)
 
 
 class TopicBandwidth:
     def __init__(self):
-        topics = rospy.get_param("~topics", None)
-        if not isinstance(topics, list) or not topics:
-            raise ValueError("~topics must be a non-empty list of topic names")
-        self.output = rospy.get_param("~output", "")
-        if not self.output:
-            raise ValueError("~output (a JSON file name) is required")
+        cfg = config_from_params(TopicBandwidthConfig)
+        topics = cfg.topics
+        self.output = cfg.output
         self.lock = threading.Lock()
         self.counts = {t: [0, 0] for t in topics}  # messages, bytes
         self.first = self.last = None
         # AnyMsg: the serialised bytes as received, nothing is deserialised.
         self.subs = [rospy.Subscriber(t, rospy.AnyMsg, self._on_message, callback_args=t, queue_size=100)
                      for t in topics]
-        rospy.Timer(rospy.Duration(rospy.get_param("~write_period_s", 1.0)), lambda _e: self.write())
+        rospy.Timer(rospy.Duration(cfg.write_period_s), lambda _e: self.write())
         rospy.on_shutdown(self.write)
 
     def _on_message(self, msg, topic):
@@ -52,5 +70,4 @@ class TopicBandwidth:
 
 
 def main():
-    from v2x_perception.node_runner import run_node
     run_node("topic_bandwidth", TopicBandwidth)

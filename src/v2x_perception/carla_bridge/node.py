@@ -11,9 +11,27 @@ Without the ``carla`` module, or without a server at ``~host``:``~port`` within 
 it prints one line saying so and exits with status 1.
 """
 
+import dataclasses
 import sys
 
 from v2x_perception.carla_bridge.scene import CarlaUnavailable, SceneOptions, import_carla
+
+
+@dataclasses.dataclass
+class CarlaBridgeConfig(SceneOptions):
+    """The node's private parameters (field = parameter name): the scene's options and the
+    node's own, checked at start."""
+
+    duration_s: float = 0.0             #: 0 = until shutdown [s]
+    world_frame: str = "map"
+    ego_frame: str = "ego"
+    lidar_frame: str = "ego_lidar"
+    dvs_frame: str = "ego_dvs"
+
+    def __post_init__(self):
+        self.validated()
+        if not all((self.world_frame, self.ego_frame, self.lidar_frame, self.dvs_frame)):
+            raise ValueError("the frame names must not be empty")
 
 
 def main():
@@ -46,33 +64,14 @@ class CarlaBridgeNode:
         from sensor_msgs.msg import Image, PointCloud2
 
         from v2x_perception.carla_bridge.scene import CarlaScene
+        from v2x_perception.node_runner import config_from_params
 
-        g = lambda name, default: rospy.get_param("~" + name, default)  # noqa: E731
-        d = SceneOptions()
-        opts = SceneOptions(
-            host=str(g("host", d.host)), port=int(g("port", d.port)),
-            timeout_s=float(g("timeout_s", d.timeout_s)), map_name=str(g("map", d.map_name)),
-            fixed_delta_s=float(g("fixed_delta_s", d.fixed_delta_s)), seed=int(g("seed", d.seed)),
-            crosswalk_index=int(g("crosswalk_index", d.crosswalk_index)),
-            ego_blueprint=str(g("ego_blueprint", d.ego_blueprint)),
-            ego_distance_m=float(g("ego_distance_m", d.ego_distance_m)),
-            standing_pedestrians=int(g("standing_pedestrians", d.standing_pedestrians)),
-            walking_pedestrians=int(g("walking_pedestrians", d.walking_pedestrians)),
-            walker_speed_mps=float(g("walker_speed_mps", d.walker_speed_mps)),
-            lidar_channels=int(g("lidar_channels", d.lidar_channels)),
-            lidar_range_m=float(g("lidar_range_m", d.lidar_range_m)),
-            lidar_points_per_second=int(g("lidar_points_per_second", d.lidar_points_per_second)),
-            lidar_mount_xyz_m=tuple(g("lidar_mount_xyz_m", list(d.lidar_mount_xyz_m))),
-            dvs_width_px=int(g("dvs_width_px", d.dvs_width_px)),
-            dvs_height_px=int(g("dvs_height_px", d.dvs_height_px)),
-            dvs_positive_threshold=float(g("dvs_positive_threshold", d.dvs_positive_threshold)),
-            dvs_negative_threshold=float(g("dvs_negative_threshold", d.dvs_negative_threshold)),
-            dvs_mount_xyz_m=tuple(g("dvs_mount_xyz_m", list(d.dvs_mount_xyz_m)))).validated()
-        self.duration_s = float(g("duration_s", 0.0))
-        self.world_frame = g("world_frame", "map")
-        self.ego_frame = g("ego_frame", "ego")
-        self.lidar_frame = g("lidar_frame", "ego_lidar")
-        self.dvs_frame = g("dvs_frame", "ego_dvs")
+        opts = config_from_params(CarlaBridgeConfig)
+        self.duration_s = opts.duration_s
+        self.world_frame = opts.world_frame
+        self.ego_frame = opts.ego_frame
+        self.lidar_frame = opts.lidar_frame
+        self.dvs_frame = opts.dvs_frame
         self.opts = opts
         self.scene = CarlaScene(opts)          # connects: CarlaUnavailable without a server
         rospy.loginfo("carla_bridge: connected to %s:%d, map %s", opts.host, opts.port,

@@ -36,7 +36,7 @@ class SceneOptions:
     host: str = "127.0.0.1"
     port: int = 2000
     timeout_s: float = 10.0             #: client RPC timeout [s]
-    map_name: str = ""                  #: "" keeps the loaded map (e.g. "Town10HD_Opt")
+    map: str = ""                       #: "" keeps the loaded map (e.g. "Town10HD_Opt")
     fixed_delta_s: float = 0.05         #: simulation step [s]
     seed: int = 1
     crosswalk_index: int = 0            #: which polygon of Map.get_crosswalks()
@@ -97,7 +97,7 @@ class CarlaScene:
         self.client = self.carla.Client(self.opt.host, int(self.opt.port))
         self.client.set_timeout(float(self.opt.timeout_s))
         try:
-            self.world = (self.client.load_world(self.opt.map_name) if self.opt.map_name
+            self.world = (self.client.load_world(self.opt.map) if self.opt.map
                           else self.client.get_world())
         except RuntimeError as exc:
             raise CarlaUnavailable("no Carla server at %s:%d (%s)"

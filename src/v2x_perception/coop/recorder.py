@@ -19,6 +19,7 @@ per update would take the CPU the measured nodes need.
 """
 
 import bisect
+import dataclasses
 import json
 import os
 import struct
@@ -27,6 +28,8 @@ import time
 
 import numpy as np
 import rospy
+
+from v2x_perception.node_runner import config_from_params, run_node
 
 
 
@@ -52,17 +55,39 @@ def _info_dict(info):
             "origin": [info.origin.position.x, info.origin.position.y]}
 
 
+@dataclasses.dataclass
+class SceneRecorderConfig:
+    """The recorder's private parameters (field = parameter name): ``output_prefix`` and
+    ``end_time_s`` [s ROS time] are required; ``snapshot_t_s`` < 0: no snapshot."""
+
+    output_prefix: str
+    end_time_s: float
+    epoch_s: float = 0.0
+    snapshot_t_s: float = -1.0
+    radius_m: float = 0.5
+    track_radius_m: float = 1.0
+    record_perception: bool = True
+
+    def __post_init__(self):
+        if not self.output_prefix:
+            raise ValueError("~output_prefix must not be empty")
+        for name in ("radius_m", "track_radius_m"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError("~%s must be > 0, got %r" % (name, getattr(self, name)))
+
+
 class SceneRecorder:
     def __init__(self):
         from nav_msgs.msg import OccupancyGrid
         from v2x_perception.msg import (GroundTruth, PredictedOccupancy, TrackedObjectArray,
                                         V2XObjectList)
-        self.output_prefix = rospy.get_param("~output_prefix")
-        self.end_time_s = float(rospy.get_param("~end_time_s"))
-        self.epoch_s = float(rospy.get_param("~epoch_s", 0.0))
-        self.snapshot_t_s = float(rospy.get_param("~snapshot_t_s", -1.0))
-        self.radius_m = float(rospy.get_param("~radius_m", 0.5))
-        self.track_radius_m = float(rospy.get_param("~track_radius_m", 1.0))
+        cfg = config_from_params(SceneRecorderConfig)
+        self.output_prefix = cfg.output_prefix
+        self.end_time_s = cfg.end_time_s
+        self.epoch_s = cfg.epoch_s
+        self.snapshot_t_s = cfg.snapshot_t_s
+        self.radius_m = cfg.radius_m
+        self.track_radius_m = cfg.track_radius_m
         self._types = {"prediction": PredictedOccupancy, "grid": OccupancyGrid}
         self.lock = threading.Lock()
         self.truth = {}          # stamp ns -> [(id, x, y)]
@@ -75,7 +100,7 @@ class SceneRecorder:
         self.occupancy_arrival = {}   # stamp ns -> wall time predicted_occupancy arrived
         rospy.Subscriber("obu/object_list", V2XObjectList, self._on_list("obu_lists"),
                          queue_size=50)
-        if not rospy.get_param("~record_perception", True):
+        if not cfg.record_perception:
             return  # only what this vehicle sends (vehicle B): its prediction costs nothing then
         rospy.Subscriber("predicted_grid", rospy.AnyMsg, self._on_prediction, queue_size=20,
                          buff_size=2 ** 24)
@@ -218,6 +243,4 @@ class SceneRecorder:
 
 
 def main():
-    rospy.init_node("scene_recorder")
-    SceneRecorder()
-    rospy.spin()
+    run_node("scene_recorder", SceneRecorder)

@@ -10,6 +10,9 @@ last ``~window_s``), ``dvs/event_counts`` (std_msgs/Int32MultiArray [on, off] in
 images are converted from their raw bytes.
 """
 
+import dataclasses
+from typing import Optional
+
 import rospy
 from sensor_msgs.msg import Image, PointCloud2, PointField
 from std_msgs.msg import Int32MultiArray, MultiArrayDimension
@@ -17,7 +20,7 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 from v2x_perception.dvs.accumulator import EventAccumulator, render_event_image
 from v2x_perception.dvs.carla_events import carla_point_array, events_from_pointcloud2
 from v2x_perception.dvs.event_model import EventCamera, EventCameraOptions
-from v2x_perception.node_runner import run_node
+from v2x_perception.node_runner import config_from_params, run_node
 from v2x_perception.obu import camera_model as cm
 from v2x_perception.pointcloud_fields import PointCloudFormatError, pointcloud2_fields
 
@@ -32,33 +35,59 @@ def pointcloud2_msg(header, array):
                        data=array.tobytes(), is_dense=True)
 
 
+@dataclasses.dataclass
+class DvsEventNodeConfig:
+    """The node's private parameters (field = parameter name; README table), checked at start;
+    ``negative_threshold`` None = ``contrast_threshold``."""
+
+    contrast_threshold: float = 0.3
+    negative_threshold: Optional[float] = None
+    log_eps: float = 0.001
+    refractory_period_s: float = 0.0
+    max_events_per_pixel: int = 16
+    window_s: float = 0.1
+    decay_time_s: float = 0.0
+    saturation_events: float = 2.0
+    carla_time_scale_s: float = 1e-9
+    event_width_px: int = 0
+    event_height_px: int = 0
+    publish_events: bool = False
+    subscribe_carla_events: bool = False
+
+    def __post_init__(self):
+        self.options()
+        # Checks window_s / decay_time_s as the node's accumulators will.
+        EventAccumulator(1, 1, self.window_s, self.decay_time_s)
+        if self.saturation_events <= 0.0 or self.carla_time_scale_s <= 0.0:
+            raise ValueError("saturation_events and carla_time_scale_s must be > 0")
+
+    def options(self) -> EventCameraOptions:
+        """The event model's options (checked)."""
+        negative = self.contrast_threshold if self.negative_threshold is None \
+            else self.negative_threshold
+        return EventCameraOptions(
+            positive_threshold=self.contrast_threshold, negative_threshold=negative,
+            log_eps=self.log_eps, refractory_period_s=self.refractory_period_s,
+            max_events_per_pixel=self.max_events_per_pixel).validated()
+
+
 class DvsEventNode:
     def __init__(self):
-        threshold = float(rospy.get_param("~contrast_threshold", 0.3))
-        opts = EventCameraOptions(
-            positive_threshold=threshold,
-            negative_threshold=float(rospy.get_param("~negative_threshold", threshold)),
-            log_eps=float(rospy.get_param("~log_eps", 0.001)),
-            refractory_period_s=float(rospy.get_param("~refractory_period_s", 0.0)),
-            max_events_per_pixel=int(rospy.get_param("~max_events_per_pixel", 16))).validated()
-        self.window_s = float(rospy.get_param("~window_s", 0.1))
-        self.decay_time_s = float(rospy.get_param("~decay_time_s", 0.0))
-        self.saturation = float(rospy.get_param("~saturation_events", 2.0))
-        self.t_scale_s = float(rospy.get_param("~carla_time_scale_s", 1e-9))
-        self.sensor_size = (int(rospy.get_param("~event_width_px", 0)),
-                            int(rospy.get_param("~event_height_px", 0)))
-        # Validates window_s / decay_time_s at start-up (ValueError ends the node in one line).
-        EventAccumulator(1, 1, self.window_s, self.decay_time_s)
-        if self.saturation <= 0.0 or self.t_scale_s <= 0.0:
-            raise ValueError("saturation_events and carla_time_scale_s must be > 0")
+        cfg = config_from_params(DvsEventNodeConfig)
+        opts = cfg.options()
+        self.window_s = cfg.window_s
+        self.decay_time_s = cfg.decay_time_s
+        self.saturation = cfg.saturation_events
+        self.t_scale_s = cfg.carla_time_scale_s
+        self.sensor_size = (cfg.event_width_px, cfg.event_height_px)
         self.camera = EventCamera(opts)
         self.acc = None
         self.pub_image = rospy.Publisher("dvs/event_image", Image, queue_size=2)
         self.pub_counts = rospy.Publisher("dvs/event_counts", Int32MultiArray, queue_size=5)
         self.pub_events = (rospy.Publisher("dvs/events", PointCloud2, queue_size=2)
-                           if rospy.get_param("~publish_events", False) else None)
+                           if cfg.publish_events else None)
         rospy.Subscriber("image", Image, self._on_image, queue_size=2, buff_size=1 << 24)
-        if rospy.get_param("~subscribe_carla_events", False):
+        if cfg.subscribe_carla_events:
             rospy.Subscriber("dvs/events_in", PointCloud2, self._on_events, queue_size=5,
                              buff_size=1 << 24)
 

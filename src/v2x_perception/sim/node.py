@@ -57,8 +57,10 @@ Name                      Type     Default            Meaning
 ========================= ======== ================== ========================================
 """
 
+import dataclasses
 import math
 import time
+from typing import List, Optional
 
 from .geometry import Pose2D
 from ..v2x.objects import yaw_to_quaternion
@@ -153,6 +155,58 @@ def odometry_message(pose, velocity_map, stamp, frame_id, child_frame_id):
     return msg
 
 
+@dataclasses.dataclass
+class ScenarioNodeConfig:
+    """The node's private parameters (the table above; field = parameter name); ``None`` = the
+    scenario's own value. Checked at start."""
+
+    scenario: str = "mixed"
+    ego_pose: Optional[List[float]] = None
+    duration_s: Optional[float] = None
+    seed: Optional[int] = None
+    real_time_factor: float = 1.0
+    wait_for_subscribers: int = 0
+    wait_for_topics: List[str] = dataclasses.field(default_factory=lambda: ["scan"])
+    wait_timeout_s: float = 30.0
+    start_time_s: float = 1.0
+    wall_epoch_s: float = 0.0
+    publish_global_odom: bool = False
+    clock_ticks_per_scan: int = 4
+    progress_period_s: float = 5.0
+    linger_s: float = 1.0
+    map_frame: str = "map"
+    odom_frame: str = "odom"
+    base_frame: str = "base_link"
+    laser_mount_frame: str = "laser_mount_link"
+    laser_frame: str = "laser"
+    laser_mount_x_m: float = LaserMount.x_m
+    laser_mount_y_m: float = LaserMount.y_m
+    laser_mount_z_m: float = LaserMount.z_m
+    laser_mount_yaw_deg: float = 0.0
+    laser_z_m: float = LaserMount.laser_z_m
+
+    def __post_init__(self):
+        if self.real_time_factor < 0.0:
+            raise ValueError("~real_time_factor must be >= 0, got %r" % self.real_time_factor)
+        self.topic_waits()
+
+    def topic_waits(self):
+        """``{topic: subscribers to wait for}`` from ``wait_for_topics``: entries are topic names
+        (``wait_for_subscribers`` each) or ``topic:count``."""
+        waits = {}
+        for entry in self.wait_for_topics:
+            name, _, count = entry.partition(":")
+            try:
+                waits[name] = int(count) if count else self.wait_for_subscribers
+            except ValueError:
+                raise ValueError("~wait_for_topics: %r is not topic:count" % entry)
+        unknown = [t for t in waits if t not in WAITABLE_TOPICS]
+        if unknown:
+            raise ValueError("~wait_for_topics: unknown %s (allowed: %s)"
+                             % (unknown, ", ".join(WAITABLE_TOPICS)))
+        return waits
+
+
 class ScenarioNode:
     """Reads the parameters, publishes the scenario against simulated time, then returns."""
 
@@ -163,49 +217,36 @@ class ScenarioNode:
         from tf2_msgs.msg import TFMessage
         from v2x_perception.msg import GroundTruth
 
+        from v2x_perception.node_runner import config_from_params
+
         self.rospy = rospy
-        name = rospy.get_param("~scenario", "mixed")
-        scenario = load_scenario(name)
-        ego_pose = rospy.get_param("~ego_pose", None)
-        if ego_pose is not None:
-            scenario = with_ego_pose(scenario, ego_pose)
-        duration_s = rospy.get_param("~duration_s", None)
-        seed = rospy.get_param("~seed", None)
-        self.scenario = with_overrides(scenario, duration_s, seed)
-        self.real_time_factor = float(rospy.get_param("~real_time_factor", 1.0))
-        if self.real_time_factor < 0.0:
-            raise ValueError("~real_time_factor must be >= 0, got %r" % self.real_time_factor)
-        self.wait_for_subscribers = int(rospy.get_param("~wait_for_subscribers", 0))
-        # Entries are topic names (wait for ~wait_for_subscribers) or "topic:count".
-        self.wait_for_topics = {}
-        for entry in rospy.get_param("~wait_for_topics", ["scan"]):
-            name, _, count = str(entry).partition(":")
-            self.wait_for_topics[name] = int(count) if count else self.wait_for_subscribers
-        unknown = [t for t in self.wait_for_topics if t not in WAITABLE_TOPICS]
-        if unknown:
-            raise ValueError("~wait_for_topics: unknown %s (allowed: %s)"
-                             % (unknown, ", ".join(WAITABLE_TOPICS)))
-        self.wait_timeout_s = float(rospy.get_param("~wait_timeout_s", 30.0))
-        self.start_time_s = float(rospy.get_param("~start_time_s", 1.0))
-        self.wall_epoch_s = float(rospy.get_param("~wall_epoch_s", 0.0))
+        cfg = config_from_params(ScenarioNodeConfig)
+        scenario = load_scenario(cfg.scenario)
+        if cfg.ego_pose is not None:
+            scenario = with_ego_pose(scenario, cfg.ego_pose)
+        self.scenario = with_overrides(scenario, cfg.duration_s, cfg.seed)
+        self.real_time_factor = cfg.real_time_factor
+        self.wait_for_subscribers = cfg.wait_for_subscribers
+        self.wait_for_topics = cfg.topic_waits()
+        self.wait_timeout_s = cfg.wait_timeout_s
+        self.start_time_s = cfg.start_time_s
+        self.wall_epoch_s = cfg.wall_epoch_s
         if self.wall_epoch_s > 0.0:
             self.start_time_s = self.wall_epoch_s
             self.wait_for_subscribers = 0
-        self.publish_global_odom = bool(rospy.get_param("~publish_global_odom", False))
-        self.clock_ticks_per_scan = max(0, int(rospy.get_param("~clock_ticks_per_scan", 4)))
-        self.progress_period_s = float(rospy.get_param("~progress_period_s", 5.0))
-        self.linger_s = float(rospy.get_param("~linger_s", 1.0))
-        self.map_frame = rospy.get_param("~map_frame", "map")
-        self.odom_frame = rospy.get_param("~odom_frame", "odom")
-        self.base_frame = rospy.get_param("~base_frame", "base_link")
-        self.laser_mount_frame = rospy.get_param("~laser_mount_frame", "laser_mount_link")
-        self.laser_frame = rospy.get_param("~laser_frame", "laser")
-        self.mount = LaserMount(
-            x_m=float(rospy.get_param("~laser_mount_x_m", LaserMount.x_m)),
-            y_m=float(rospy.get_param("~laser_mount_y_m", LaserMount.y_m)),
-            z_m=float(rospy.get_param("~laser_mount_z_m", LaserMount.z_m)),
-            yaw_rad=math.radians(float(rospy.get_param("~laser_mount_yaw_deg", 0.0))),
-            laser_z_m=float(rospy.get_param("~laser_z_m", LaserMount.laser_z_m)))
+        self.publish_global_odom = cfg.publish_global_odom
+        self.clock_ticks_per_scan = max(0, cfg.clock_ticks_per_scan)
+        self.progress_period_s = cfg.progress_period_s
+        self.linger_s = cfg.linger_s
+        self.map_frame = cfg.map_frame
+        self.odom_frame = cfg.odom_frame
+        self.base_frame = cfg.base_frame
+        self.laser_mount_frame = cfg.laser_mount_frame
+        self.laser_frame = cfg.laser_frame
+        self.mount = LaserMount(x_m=cfg.laser_mount_x_m, y_m=cfg.laser_mount_y_m,
+                                z_m=cfg.laser_mount_z_m,
+                                yaw_rad=math.radians(cfg.laser_mount_yaw_deg),
+                                laser_z_m=cfg.laser_z_m)
         if not rospy.get_param("/use_sim_time", False):
             rospy.logwarn("/use_sim_time is not true: other nodes will not follow this node's "
                           "/clock (set it in the launch file)")
