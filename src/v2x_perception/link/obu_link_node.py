@@ -2,12 +2,14 @@
 the RSU sends back. See the README section "obu_link_node" for topics and parameters.
 """
 
+import dataclasses
+
 import rospy
 
 from v2x_perception.link.envelope import MsgType
 from v2x_perception.link.ros_link import LinkNode, preserialised
 from v2x_perception.link.transport import DEFAULT_PORT, parse_address
-from v2x_perception.node_runner import run_node
+from v2x_perception.node_runner import config_from_params, run_node
 from v2x_perception.v2x import list_writer
 
 
@@ -15,13 +17,33 @@ from v2x_perception.v2x import list_writer
 DEFAULT_RSU_STATION_ID = 1000
 
 
+@dataclasses.dataclass
+class ObuLinkConfig:
+    """The obu_link_node's own private parameters (field = parameter name; the link's are
+    LinkNode's), checked at start: ``rsu_address`` "host" or "host:port" (then that port)."""
+
+    rsu_address: str = '127.0.0.1'
+    rsu_port: int = DEFAULT_PORT
+    rsu_station_id: int = DEFAULT_RSU_STATION_ID
+
+    def __post_init__(self):
+        if not self.rsu_address:
+            raise ValueError('~rsu_address must not be empty')
+        if not 0 < self.rsu_port < 65536:
+            raise ValueError('~rsu_port must be in 1..65535, got %r' % self.rsu_port)
+        if self.rsu_station_id < 0:
+            raise ValueError('~rsu_station_id must be >= 0 (0: any trusted station), got %r'
+                             % self.rsu_station_id)
+
+
 class ObuLinkNode:
     def __init__(self):
         from v2x_perception.msg import Advisory, SignalState, V2XObjectList
 
-        self.rsu_address = parse_address(rospy.get_param('~rsu_address', '127.0.0.1'),
-                                         int(rospy.get_param('~rsu_port', DEFAULT_PORT)))
-        self.rsu_station_id = int(rospy.get_param('~rsu_station_id', DEFAULT_RSU_STATION_ID))
+        # LinkNode reads its own ~ parameters: no warning about names this config lacks.
+        cfg = config_from_params(ObuLinkConfig, warn_unknown=False)
+        self.rsu_address = parse_address(cfg.rsu_address, cfg.rsu_port)
+        self.rsu_station_id = cfg.rsu_station_id
         self.objects_pub = rospy.Publisher('rsu/objects', V2XObjectList, queue_size=5)
         self.advisory_pub = rospy.Publisher('rsu/advisory', Advisory, queue_size=5)
         self.signal_pub = rospy.Publisher('rsu/signal_state', SignalState, queue_size=5,

@@ -3,11 +3,13 @@ sends each vehicle the objects in its range in its local frame plus an advisory,
 the crossing's signal. See the README section "rsu_node" for topics and parameters.
 """
 
+import dataclasses
 import gc
 import math
 import os
 import threading
 import time
+from typing import Dict, List, Optional, Tuple
 
 # Before numpy loads: idle BLAS threads spinning on the second core slow the fusion down.
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
@@ -28,29 +30,60 @@ from v2x_perception.v2x import list_writer
 from v2x_perception.v2x.objects import StationType
 from v2x_perception.node_runner import config_from_params, run_node
 
+
+@dataclasses.dataclass
+class RsuNodeConfig:
+    """The rsu_node's own private parameters (field = parameter name; the fusion/, signal/ and
+    recommender/ sections have their configs, the link's parameters are LinkNode's), checked at
+    start. ``range``: ``{default: {radius_m, fov_deg}, vehicles: {id: {...}}}``."""
+
+    frame_id: str = 'map'
+    vehicle_frame_id: str = 'base_link'
+    include_ego_objects: bool = True
+    exclude_self: bool = True
+    send_signal_state: bool = True
+    advisory_refresh_s: float = 1.0
+    expiry_s: float = 1.0
+    range: Dict[str, Optional[dict]] = dataclasses.field(default_factory=dict)
+    obu_addresses: Dict[str, str] = dataclasses.field(default_factory=dict)
+    crossing_polygon: List[Tuple[float, float]] = dataclasses.field(
+        default_factory=lambda: list(SignalConfig.crossing_polygon))
+    cycle_hz: float = 10.0
+    cycle_on_arrival: bool = True
+    min_cycle_interval_s: float = 0.02
+
+    def __post_init__(self):
+        if not self.cycle_hz > 0.0:
+            raise ValueError('~cycle_hz must be > 0, got %r' % self.cycle_hz)
+        if not 0.0 <= self.min_cycle_interval_s <= 1.0 / self.cycle_hz:
+            raise ValueError('~min_cycle_interval_s must be in [0, 1 / ~cycle_hz]')
+        if not self.frame_id or not self.vehicle_frame_id:
+            raise ValueError('~frame_id and ~vehicle_frame_id must not be empty')
+
+
 class RsuNode:
     def __init__(self):
-        self.frame_id = rospy.get_param('~frame_id', 'map')
-        self.vehicle_frame_id = rospy.get_param('~vehicle_frame_id', 'base_link')
-        self.include_ego = bool(rospy.get_param('~include_ego_objects', True))
-        exclude_self = bool(rospy.get_param('~exclude_self', True))
-        self.send_signal = bool(rospy.get_param('~send_signal_state', True))
-        self.advisories_due = AdvisoryRepetition(float(rospy.get_param('~advisory_refresh_s',
-                                                                         1.0)))
-        self.store = StationStore(float(rospy.get_param('~expiry_s', 1.0)))
+        # LinkNode reads its own ~ parameters: no warning about names this config lacks.
+        cfg = config_from_params(RsuNodeConfig, warn_unknown=False)
+        self.frame_id = cfg.frame_id
+        self.vehicle_frame_id = cfg.vehicle_frame_id
+        self.include_ego = cfg.include_ego_objects
+        exclude_self = cfg.exclude_self
+        self.send_signal = cfg.send_signal_state
+        self.advisories_due = AdvisoryRepetition(cfg.advisory_refresh_s)
+        self.store = StationStore(cfg.expiry_s)
         fuser = Fuser(config_from_params(FusionConfig, '~fusion'))
-        default = rospy.get_param('~range/default', {}) or {}
+        default = cfg.range.get('default') or {}
         self.default_range = RangeModel.from_degrees(default.get('radius_m', 50.0),
                                                      default.get('fov_deg', 360.0))
         self.ranges = {}
-        for sid, r in (rospy.get_param('~range/vehicles', {}) or {}).items():
+        for sid, r in (cfg.range.get('vehicles') or {}).items():
             self.ranges[int(sid)] = RangeModel.from_degrees(
                 r.get('radius_m', self.default_range.radius_m),
                 r.get('fov_deg', math.degrees(self.default_range.fov_rad)))
         self.static_addresses = {int(k): parse_address(v) for k, v in
-                                 (rospy.get_param('~obu_addresses', {}) or {}).items()}
-        polygon = [tuple(p) for p in rospy.get_param('~crossing_polygon',
-                                                     list(SignalConfig.crossing_polygon))]
+                                 cfg.obu_addresses.items()}
+        polygon = [tuple(p) for p in cfg.crossing_polygon]
         self.optimizer = TrafficOptimizer(config_from_params(
             SignalConfig, '~signal', crossing_polygon=polygon), start_s=rospy.Time.now().to_sec())
         recommender = Recommender(polygon, config_from_params(RecommenderConfig, '~recommender'))
@@ -72,13 +105,11 @@ class RsuNode:
         self.sent_lists = 0
         self.last_cycle_ms = 0.0
         self.missed_cycles = 0
-        self.period_s = 1.0 / float(rospy.get_param('~cycle_hz', 10.0))
+        self.period_s = 1.0 / cfg.cycle_hz
         # A cycle as soon as a list arrives (not sooner than min_cycle_interval_s, nor than
         # twice the last cycle's duration, after the last one), and at least every period.
-        self.on_arrival = bool(rospy.get_param('~cycle_on_arrival', True))
-        self.min_interval_s = float(rospy.get_param('~min_cycle_interval_s', 0.02))
-        if not 0.0 <= self.min_interval_s <= self.period_s:
-            raise ValueError('~min_cycle_interval_s must be in [0, 1 / ~cycle_hz]')
+        self.on_arrival = cfg.cycle_on_arrival
+        self.min_interval_s = cfg.min_cycle_interval_s
         self.source_ids = list_writer.SourceIdTails()
         # Receiving, verifying, signing and sending a hundred lists per cycle each way needs
         # a core of its own: the link runs in a child process.
