@@ -28,7 +28,7 @@ import numpy as np
 
 from v2x_perception.v2x import conversions
 from v2x_perception.v2x.batch import EGO_OBJECT_ID, ObjectBatch, source_id_string
-from v2x_perception.v2x.conversions import checked_uint, time_from_sec, time_to_sec
+from v2x_perception.v2x.conversions import checked_uint, new_object_records, time_to_sec
 from v2x_perception.v2x.objects import EgoState, ObjectClass, StationType
 
 #: md5sum of v2x_perception/V2XCompactObjectList (with V2XCompactObject) this layout implements.
@@ -69,9 +69,10 @@ def decode_text(data) -> str:
     return bytes(data).decode('utf-8', 'replace')
 
 
-def parse_header(data) -> Tuple[int, int, str, int]:
-    """A serialised std_msgs/Header at the start of ``data``: (stamp secs, nsecs, frame_id,
-    offset after it).
+def parse_head(data, fields: struct.Struct) -> Tuple[int, int, str, tuple, int, int]:
+    """The head of a serialised object list at the start of ``data``: its std_msgs/Header,
+    the ``fields`` after it (station, ego state) and the object count. Returns (stamp secs,
+    nsecs, frame_id, the fields' values, object count, offset after the count).
 
     :raises struct.error: if ``data`` is too short; ValueError if frame_id runs past it.
     """
@@ -80,7 +81,9 @@ def parse_header(data) -> Tuple[int, int, str, int]:
     p = 16 + flen
     if p > len(data):
         raise ValueError('frame_id runs past the payload')
-    return secs, nsecs, decode_text(data[16:p]), p
+    values = fields.unpack_from(data, p)
+    (n,) = _U32.unpack_from(data, p + fields.size)
+    return secs, nsecs, decode_text(data[16:p]), values, n, p + fields.size + 4
 
 
 def _sym3(cov) -> np.ndarray:
@@ -179,12 +182,7 @@ def object_records(batch: ObjectBatch, source_count=None) -> np.ndarray:
 
     :raises ValueError: on values the message cannot hold (ids out of range, ...).
     """
-    n = len(batch)
-    rec = np.zeros(n, dtype=RECORD_DTYPE)
-    rec['object_id'] = checked_uint(batch.object_id, 32, 'object_id')
-    rec['secs'], rec['nsecs'] = time_from_sec(batch.stamp)
-    rec['cls'] = checked_uint(batch.cls, 8, 'classification')
-    rec['cls_conf'] = batch.cls_conf
+    rec = new_object_records(RECORD_DTYPE, batch, 'source_count', source_count)
     rec['x'], rec['y'] = batch.pos[:, 0], batch.pos[:, 1]
     rec['z'] = batch.z
     rec['yaw'] = batch.yaw
@@ -192,10 +190,6 @@ def object_records(batch: ObjectBatch, source_count=None) -> np.ndarray:
     rec['vx'], rec['vy'] = batch.vel[:, 0], batch.vel[:, 1]
     rec['vel_cov'] = _sym3(batch.vel_cov)
     rec['dims'] = batch.dims
-    rec['sensors'] = checked_uint(batch.sensors, 8, 'source_sensors')
-    rec['existence'] = batch.existence
-    if source_count is not None:
-        rec['source_count'] = source_count
     return rec
 
 
@@ -252,11 +246,7 @@ def _parse(payload):
     data = payload if isinstance(payload, bytes) else bytes(payload)
     end = len(data)
     try:
-        secs, nsecs, frame_id, p = parse_header(data)
-        station = _STATION_EGO.unpack_from(data, p)
-        p += _STATION_EGO.size
-        (n,) = _U32.unpack_from(data, p)
-        p += 4
+        secs, nsecs, frame_id, station, n, p = parse_head(data, _STATION_EGO)
         if n * RECORD_BYTES > end - p:
             raise ValueError('%d objects need %d bytes, %d present' % (
                 n, n * RECORD_BYTES, end - p))

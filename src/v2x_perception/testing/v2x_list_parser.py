@@ -16,7 +16,7 @@ from typing import Optional
 
 import numpy as np
 
-from v2x_perception.link.compact_codec import DecodedList, decode_text, parse_header
+from v2x_perception.link.compact_codec import DecodedList, decode_text, parse_head
 from v2x_perception.v2x.batch import ObjectBatch
 from v2x_perception.v2x.conversions import station_type, time_to_sec
 from v2x_perception.v2x.list_writer import COV2_INDEX, OBJECT_DTYPE, RECORD_BYTES, STATION_EGO
@@ -38,11 +38,7 @@ def _parse(payload):
     data = memoryview(payload).cast('B') if not isinstance(payload, bytes) else payload
     end = len(data)
     try:
-        secs, nsecs, frame_id, p = parse_header(data)
-        ego_fields = STATION_EGO.unpack_from(data, p)
-        p += STATION_EGO.size
-        (n,) = _U32.unpack_from(data, p)
-        p += 4
+        secs, nsecs, frame_id, ego_fields, n, p = parse_head(data, STATION_EGO)
     except struct.error as e:
         raise ValueError('truncated list head: %s' % e)
     if n * RECORD_BYTES > end - p:

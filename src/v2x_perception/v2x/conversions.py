@@ -48,6 +48,27 @@ def checked_uint(values, bits: int, name: str) -> np.ndarray:
     return values
 
 
+def new_object_records(dtype: np.dtype, batch: ObjectBatch, count_field: str,
+                       counts=None) -> np.ndarray:
+    """N zeroed records of ``dtype`` (the fixed part of a V2XObject or V2XCompactObject) with
+    the fields both hold alike filled from ``batch``: ``object_id``, ``secs`` / ``nsecs``
+    (measurement time), ``cls``, ``cls_conf``, ``sensors``, ``existence``, and ``count_field``
+    (the number of source ids) from ``counts`` if given.
+
+    :raises ValueError: on values the messages cannot hold (ids out of range, ...).
+    """
+    rec = np.zeros(len(batch), dtype=dtype)
+    rec['object_id'] = checked_uint(batch.object_id, 32, 'object_id')
+    rec['secs'], rec['nsecs'] = time_from_sec(batch.stamp)
+    rec['cls'] = checked_uint(batch.cls, 8, 'classification')
+    rec['cls_conf'] = batch.cls_conf
+    rec['sensors'] = checked_uint(batch.sensors, 8, 'source_sensors')
+    rec['existence'] = batch.existence
+    if counts is not None:
+        rec[count_field] = counts
+    return rec
+
+
 def station_type(value: int) -> StationType:
     """A list's ``station_type``; types this model does not know are UNKNOWN."""
     return StationType(value) if value in StationType._value2member_map_ else StationType.UNKNOWN

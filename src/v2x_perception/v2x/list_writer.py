@@ -26,7 +26,7 @@ from typing import Dict, Optional, Sequence
 import numpy as np
 
 from v2x_perception.v2x.batch import EGO_OBJECT_ID, ObjectBatch
-from v2x_perception.v2x.conversions import checked_uint, time_from_sec
+from v2x_perception.v2x.conversions import checked_uint, new_object_records
 from v2x_perception.v2x.objects import EgoState
 
 #: md5sum of v2x_perception/V2XObjectList (with V2XObject) that this layout implements.
@@ -78,11 +78,7 @@ def fixed_records(batch: ObjectBatch, n_ids=None) -> np.ndarray:
     :raises ValueError: on values genpy could not serialise either (ids out of range, ...).
     """
     n = len(batch)
-    rec = np.zeros(n, dtype=OBJECT_DTYPE)
-    rec['object_id'] = checked_uint(batch.object_id, 32, 'object_id')
-    rec['secs'], rec['nsecs'] = time_from_sec(batch.stamp)
-    rec['cls'] = checked_uint(batch.cls, 8, 'classification')
-    rec['cls_conf'] = batch.cls_conf
+    rec = new_object_records(OBJECT_DTYPE, batch, 'n_ids', n_ids)
     rec['position'][:, :2] = batch.pos
     rec['position'][:, 2] = batch.z
     # math.sin/cos, not numpy's: SIMD builds of numpy may differ in the last bit.
@@ -93,10 +89,6 @@ def fixed_records(batch: ObjectBatch, n_ids=None) -> np.ndarray:
     rec['linear'][:, :2] = batch.vel
     rec['twist_cov'][:, COV2_INDEX] = batch.vel_cov.reshape(n, 4)
     rec['dims'] = batch.dims
-    rec['sensors'] = checked_uint(batch.sensors, 8, 'source_sensors')
-    rec['existence'] = batch.existence
-    if n_ids is not None:
-        rec['n_ids'] = n_ids
     return rec
 
 
