@@ -1,32 +1,49 @@
 // Part of occupancy_predictor.cpp (inside its anonymous namespace, after prediction_simd.inc):
 // Gaussian windows: the exponential row recurrence, prefix sums, the 1D windows cut at
 // kernel_radius_sigmas, and the sheared 2D Gaussian evaluated row by row into a dense layer.
+//! The constants of gaussianRow() for one beta: exp(-32 beta), exp(-64 beta), exp(-128 beta).
+struct RowDecay
+{
+  float beta = 0.0f, q32 = 0.0f, q64 = 0.0f, q128 = 0.0f;
+
+  explicit RowDecay(double b = 0.0)
+    : beta(static_cast<float>(b))
+    , q32(static_cast<float>(std::exp(-32.0 * b)))
+    , q64(static_cast<float>(std::exp(-64.0 * b)))
+    , q128(static_cast<float>(std::exp(-128.0 * b)))
+  {
+  }
+};
+
 /*!
  * vals[k] = exp(a0 + k (a1 - beta k)) for k in [0, n) (written up to n rounded up to 8): the ratio
  * of cells k + 8 and k is itself geometric, so two interleaved chains of two multiplications give
- * eight cells; re-seeded from exact values every 64 cells so rounding cannot accumulate.
- * q128 = exp(-128 beta).
+ * eight cells; re-seeded from exact values every 64 cells so rounding cannot accumulate. Two
+ * exponentials per seed: cells 0-3 and the ratio r of cells k + 4 and k; the ratio of k + 8 and
+ * k is r^2 exp(-32 beta) (rows are short: the seeds are most of the cost).
  */
-void gaussianRow(float a0, float a1, float beta, float q128, int n, float* vals)
+void gaussianRow(float a0, float a1, const RowDecay& decay, int n, float* vals)
 {
   const V4f lane = { 0.0f, 1.0f, 2.0f, 3.0f };
+  const float beta = decay.beta;
   for (int i = 0; i < n; i += 64)
   {
-    const V4f k0 = lane + static_cast<float>(i), k1 = k0 + 4.0f;
+    const V4f k0 = lane + static_cast<float>(i);
     V4f p0 = exp4(a0 + k0 * (a1 - beta * k0));
     if (n - i <= 4)  // short rows (narrow kernels): seeds only
     {
       store4(vals + i, p0);
       return;
     }
-    V4f p1 = exp4(a0 + k1 * (a1 - beta * k1));
+    const V4f r4 = exp4(4.0f * a1 - beta * (8.0f * k0 + 16.0f));
+    V4f p1 = p0 * r4;
     if (n - i <= 8)
     {
       store4(vals + i, p0);
       store4(vals + i + 4, p1);
       return;
     }
-    V4f d0 = exp4(8.0f * a1 - beta * (16.0f * k0 + 64.0f)), d1 = exp4(8.0f * a1 - beta * (16.0f * k1 + 64.0f));
+    V4f d0 = r4 * r4 * decay.q32, d1 = d0 * decay.q64;
     const int end = std::min(n, i + 64);
     for (int j = i; j < end; j += 8)
     {
@@ -34,8 +51,8 @@ void gaussianRow(float a0, float a1, float beta, float q128, int n, float* vals)
       store4(vals + j + 4, p1);
       p0 *= d0;
       p1 *= d1;
-      d0 *= q128;
-      d1 *= q128;
+      d0 *= decay.q128;
+      d1 *= decay.q128;
     }
   }
 }
@@ -154,8 +171,8 @@ void windowValues(const Window1D& w, float* out)
   double lambda, log_norm;
   w.tilt(0.0, lambda, log_norm);
   const double u = w.radius, b = w.beta;
-  gaussianRow(static_cast<float>(-b * u * u - log_norm), static_cast<float>(2.0 * b * u), static_cast<float>(b),
-              static_cast<float>(std::exp(-128.0 * b)), 2 * w.radius + 1, out);
+  gaussianRow(static_cast<float>(-b * u * u - log_norm), static_cast<float>(2.0 * b * u), RowDecay(b),
+              2 * w.radius + 1, out);
 }
 
 //! One row of a Gaussian, clipped: cells [x0, x0 + n) of row y, log p(x0 + k) = a0 + k (a1 - beta k).
@@ -177,7 +194,7 @@ struct ShearedGaussian
   int row0 = 0;  //!< cell nearest cy
   Window1D rows, cols;
   double row_lambda = 0.0, row_log_norm = 0.0;
-  float beta = 0.0f, q128 = 0.0f;  //!< of cols, for gaussianRow
+  RowDecay decay;                 //!< of cols, for gaussianRow
   double half_inv_beta = 0.0;     //!< 1 / (2 beta) of cols
   double log_peak_bound = 0.0;    //!< >= max over a row of log p - log(row weight)
 
@@ -192,9 +209,8 @@ struct ShearedGaussian
     rows.tilt(cy - row0, row_lambda, row_log_norm);
     shear = sxy / syy;
     cols.init(std::sqrt(std::max(sxx - sxy * shear, 1e-9)), radius_sigmas);
-    beta = static_cast<float>(cols.beta);
+    decay = RowDecay(cols.beta);
     half_inv_beta = 0.5 / cols.beta;
-    q128 = static_cast<float>(std::exp(-128.0 * cols.beta));
     // Peak of a row relative to its weight: lambda^2 / (4 beta) - log_norm, even in phi; the
     // largest of phi = 0 and 1/2 plus slack (only used to skip rows that cannot reach the cut).
     log_peak_bound = -std::numeric_limits<double>::infinity();
@@ -296,7 +312,7 @@ void denseLayer(const ShearedGaussian& g, ObjectLayer& out, std::vector<RowSpan>
   // + 8: gaussianRow writes whole lanes past a row's end (into the next rows, cleared below)
   out.probabilities.assign(static_cast<size_t>(out.width) * out.height + 8 + pad, 0.0f);
   for (const RowSpan& r : spans)
-    gaussianRow(r.a0, r.a1, g.beta, g.q128, r.n,
+    gaussianRow(r.a0, r.a1, g.decay, r.n,
                 out.probabilities.data() + static_cast<size_t>(r.y - out.y0) * out.width + (r.x0 - x0));
   // Clear what lies outside the spans (lanes past a row's end landed there).
   size_t next = 0;

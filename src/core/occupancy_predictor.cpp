@@ -718,7 +718,7 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
           const BlockedRun b = blockedColumns(w.blocked_row, w.blocked_x, r.y, r.x0, r.n);
           if (b.empty())
             continue;  // (most rows: no row generated twice)
-          gaussianRow(r.a0, r.a1, it.g.beta, it.g.q128, r.n, w.row.data());
+          gaussianRow(r.a0, r.a1, it.g.decay, r.n, w.row.data());
           add(b, r.x0, w.row.data());
         }
         total = it.weight * footprints[it.object].mass;
@@ -794,7 +794,7 @@ std::string OccupancyPredictor::predict(const std::vector<float>& static_probabi
       else
         for (const RowSpan& s : it.spans)
         {
-          gaussianRow(s.a0, s.a1, it.g.beta, it.g.q128, s.n, w.row.data());
+          gaussianRow(s.a0, s.a1, it.g.decay, s.n, w.row.data());
           apply(s.y, s.x0, s.n, w.row.data());
         }
     }
