@@ -9,6 +9,7 @@ import pytest
 
 from v2x_perception.obu import ars408, can_io
 from v2x_perception.obu.ars408 import CycleAssembler, ObjClass, SimObject, cycle_frames
+from v2x_perception.testing.can_log import write_log
 
 OBJECTS = [SimObject(9, 30.0, -2.0, -5.0, 0.5, ObjClass.PEDESTRIAN),
            SimObject(4, 12.0, 3.2, -1.0, 0.0, ObjClass.CAR)]
@@ -114,7 +115,7 @@ def _timed_frames(n_cycles, period_s=0.072, t0=1000.0):
 def test_replay_log_written_by_python_can(tmp_path, suffix):
     path = str(tmp_path / ("radar" + suffix))
     frames = _timed_frames(5)
-    assert can_io.write_log(path, frames) == len(frames)
+    assert write_log(path, frames) == len(frames)
     cycles = []
     reader = can_io.RadarCanReader(CycleAssembler(), cycles.append)
     clock = {"t": 50.0}
@@ -137,13 +138,14 @@ def test_replay_log_written_by_python_can(tmp_path, suffix):
 
 def test_replay_as_fast_as_possible_and_message_sync(tmp_path):
     path = str(tmp_path / "radar.log")
-    can_io.write_log(path, _timed_frames(3, period_s=0.02))
+    write_log(path, _timed_frames(3, period_s=0.02))
     cycles = []
     reader = can_io.RadarCanReader(CycleAssembler(), cycles.append)
     reader.run_replay(can_io.paced(can_io.read_log(path), 0.0, time.monotonic, time.sleep))
     assert len(cycles) == 3
     start = time.monotonic()
-    msgs = list(can_io.message_sync(can_io.read_log(path)))
+    # python-can's own MessageSync: the recorded speed on the wall clock.
+    msgs = list(can.MessageSync(can_io.read_log(path), timestamps=True))
     assert len(msgs) == len(_timed_frames(3)) and time.monotonic() - start >= 0.035
 
 
@@ -157,7 +159,7 @@ def test_replay_stops_on_request():
 def test_log_ending_mid_cycle_publishes_it(tmp_path):
     path = str(tmp_path / "cut.log")
     frames = _timed_frames(1)[:-2]            # the last two 0x60D frames missing
-    can_io.write_log(path, frames)
+    write_log(path, frames)
     cycles = []
     can_io.RadarCanReader(CycleAssembler(), cycles.append).run_replay(
         can_io.paced(can_io.read_log(path), 0.0, time.monotonic, time.sleep))
@@ -166,7 +168,7 @@ def test_log_ending_mid_cycle_publishes_it(tmp_path):
 
 def test_dlcs_survive_the_log_round_trip(tmp_path):
     path = str(tmp_path / "dlc.asc")
-    can_io.write_log(path, _timed_frames(1))
+    write_log(path, _timed_frames(1))
     dlcs = {m.arbitration_id: m.dlc for m in can_io.read_log(path)}
     assert dlcs == {0x60A: 4, 0x60B: 8, 0x60C: 7, 0x60D: 8} == ars408.MIN_DLC
 
@@ -250,7 +252,7 @@ def test_supervisor_backs_off_and_stops_and_reraises_fatal():
 
 def test_replay_resumes_after_an_exception(tmp_path):
     path = str(tmp_path / "resume.log")
-    can_io.write_log(path, _timed_frames(5))
+    write_log(path, _timed_frames(5))
     seen = []
 
     def on_cycle(cycle):

@@ -18,6 +18,7 @@ from v2x_perception.obu.object_list_builder import (INVALID_EXISTENCE, UNKNOWN_P
                                                     UNKNOWN_VELOCITY_VAR, fuse,
                                                     radar_position_unknown, radar_to_v2x)
 from v2x_perception.v2x.objects import ObjectClass, Sensor, V2XObject
+from v2x_perception.testing.can_log import write_log
 
 ros_conversions = pytest.importorskip("v2x_perception.obu.ros_conversions",
                                       reason="needs the generated messages (devel/setup.bash)")
@@ -50,7 +51,7 @@ def _replay(tmp_path, frames_per_cycle):
     path = str(tmp_path / "edge.log")
     timed = [(100.0 + k * 0.072 + i * 1e-4, arb, data)
              for k, frames in enumerate(frames_per_cycle) for i, (arb, data) in enumerate(frames)]
-    can_io.write_log(path, timed)
+    write_log(path, timed)
     cycles = []
     reader = can_io.RadarCanReader(CycleAssembler(), cycles.append)
     reader.run_replay(can_io.paced(can_io.read_log(path), 0.0, lambda: 5.0, lambda dt: None))

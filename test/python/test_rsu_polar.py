@@ -1,14 +1,27 @@
 """Polar range filter vs a brute-force Cartesian check, and global <-> local round trips."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from v2x_perception.v2x.batch import ObjectBatch
-from v2x_perception.rsu.polar_filter import (RangeModel, global_to_local, in_range,
-                                             local_to_global, select_for_vehicles, wrap_angle)
+from v2x_perception.rsu.polar_filter import (RangeModel, global_to_local, in_range, rotation,
+                                             select_for_vehicles, wrap_angle)
 from v2x_perception.v2x.objects import ObjectClass, V2XObject
+
+
+def local_to_global(batch, ego_pos, ego_yaw):
+    """Inverse of :func:`global_to_local` (the round trip's other half)."""
+    rot = rotation(ego_yaw)
+    out = dataclasses.replace(batch)
+    out.pos = batch.pos @ rot.T + np.asarray(ego_pos, dtype=float)
+    out.vel = batch.vel @ rot.T
+    out.pos_cov = rot @ batch.pos_cov @ rot.T
+    out.vel_cov = rot @ batch.vel_cov @ rot.T
+    out.yaw = wrap_angle(batch.yaw + ego_yaw)
+    return out
 
 
 def brute_force(points, ego, yaw, model):

@@ -38,7 +38,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, NavSatFix, NavSatStatus
 
 from v2x_perception.msg import TrackedObject, TrackedObjectArray, V2XObjectList
-from v2x_perception.obu import ars408, can_io
+from v2x_perception.obu import ars408
 from v2x_perception.obu import camera_model as cm
 from v2x_perception.obu.geodesy import LocalCartesian, RigidTransform
 from v2x_perception.obu.object_list_builder import LIDAR_ID_BASE
@@ -46,6 +46,7 @@ from v2x_perception.obu.ros_conversions import transform_stamped
 from v2x_perception.v2x.conversions import object_list_from_msg
 from v2x_perception.v2x.objects import ObjectClass, Sensor
 from v2x_perception.testing import rostest_runner
+from v2x_perception.testing.can_log import write_log
 
 PKG = "v2x_perception"
 VTEST = "/usr/share/doc/opencv-doc/examples/data/vtest.avi"
@@ -196,7 +197,7 @@ def write_radar_log(path, t0, duration):
             frames.append((t + i * 2e-4, arb_id, data))
         counter += 1
         k += 1
-    can_io.write_log(path, frames)
+    write_log(path, frames)
 
 
 def camera_truth(tau):

@@ -21,6 +21,7 @@ from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 from v2x_perception.sim import lidar3d
 from v2x_perception.sim.scenario import load_scenario
 from v2x_perception.testing import rostest_runner
+from v2x_perception.testing.harness import point_cloud2_message
 from v2x_perception.testing.wait import wait_for
 
 MIN_OBSTACLE_HEIGHT_M = 0.2   # the nodelet's default obstacle band starts here
@@ -103,7 +104,7 @@ class TestPointCloudGridNodelet(unittest.TestCase):
     def test_street_cloud_to_grid_scan_and_dynamic_grid(self):
         points, labels, ids = self._cloud(0.0)
         self.assertGreater(len(points), 80000)
-        out = self._publish(lidar3d.point_cloud2_message(points, rospy.Time(0), "ego_lidar"))
+        out = self._publish(point_cloud2_message(points, rospy.Time(0), "ego_lidar"))
         info = out["cloud_binary_grid"].info
         grid = self._grid(out["cloud_binary_grid"])
         self.assertEqual(out["cloud_binary_grid"].header.frame_id, "map")
@@ -170,7 +171,7 @@ class TestPointCloudGridNodelet(unittest.TestCase):
         # the facades are occupied in the dynamic grid fed by cloud_scan, the road is free.
         for k in range(1, 26):
             pts, _, _ = self._cloud(k * PERIOD_S)
-            out = self._publish(lidar3d.point_cloud2_message(pts, rospy.Time(0), "ego_lidar"))
+            out = self._publish(point_cloud2_message(pts, rospy.Time(0), "ego_lidar"))
         prob = self._grid(out["prob_grid"])
         pinfo = out["prob_grid"].info
         # At 9 m the 0.5 deg beams are 8 cm apart: not every facade cell gets an echo.
@@ -185,24 +186,24 @@ class TestPointCloudGridNodelet(unittest.TestCase):
 
     def test_bad_clouds_are_rejected_and_the_nodelet_keeps_working(self):
         good_points, _, _ = self._cloud(0.0)
-        no_z = lidar3d.point_cloud2_message(good_points, rospy.Time(0), "ego_lidar")
+        no_z = point_cloud2_message(good_points, rospy.Time(0), "ego_lidar")
         no_z.fields = no_z.fields[:2]
         self._publish(no_z, wait=())
-        short = lidar3d.point_cloud2_message(good_points, rospy.Time(0), "ego_lidar")
+        short = point_cloud2_message(good_points, rospy.Time(0), "ego_lidar")
         short.data = short.data[:-5]
         self._publish(short, wait=())
-        unknown_frame = lidar3d.point_cloud2_message(good_points, rospy.Time(0), "no_such_frame")
+        unknown_frame = point_cloud2_message(good_points, rospy.Time(0), "no_such_frame")
         self._publish(unknown_frame, wait=())
         nan_points = good_points.copy()
         nan_points[::3] = np.nan
         nan_points[1::3, 0] = np.inf
-        out = self._publish(lidar3d.point_cloud2_message(nan_points, rospy.Time(0), "ego_lidar"),
+        out = self._publish(point_cloud2_message(nan_points, rospy.Time(0), "ego_lidar"),
                             wait=("cloud_binary_grid",))
         self.assertGreater(np.count_nonzero(self._grid(out["cloud_binary_grid"]) == 100), 100)
-        empty = lidar3d.point_cloud2_message(np.zeros((0, 3), np.float32), rospy.Time(0), "ego_lidar")
+        empty = point_cloud2_message(np.zeros((0, 3), np.float32), rospy.Time(0), "ego_lidar")
         out = self._publish(empty, wait=("cloud_binary_grid",))
         self.assertTrue(np.all(self._grid(out["cloud_binary_grid"]) == -1), "an empty cloud knows nothing")
-        out = self._publish(lidar3d.point_cloud2_message(good_points, rospy.Time(0), "ego_lidar"),
+        out = self._publish(point_cloud2_message(good_points, rospy.Time(0), "ego_lidar"),
                             wait=("cloud_binary_grid",))
         self.assertGreater(np.count_nonzero(self._grid(out["cloud_binary_grid"]) == 100), 100)
         with self.lock:

@@ -25,6 +25,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from v2x_perception.sim import lidar3d
 from v2x_perception.srv import MapFile
 from v2x_perception.testing import rostest_runner
+from v2x_perception.testing.harness import point_cloud2_message
 from v2x_perception.testing.wait import wait_for
 
 ROOM = np.array([[-0.1, -0.1, 0.0, 6.1, 0.0, 2.5], [-0.1, 4.0, 0.0, 6.1, 4.1, 2.5],
@@ -105,7 +106,7 @@ class TestStaticMappingNodelet(unittest.TestCase):
         assert np.allclose(lidar3d_rotation(q), rotation)
         tf.transform.rotation.x, tf.transform.rotation.y, tf.transform.rotation.z, tf.transform.rotation.w = q
         self.tf.sendTransform(tf)
-        msg = lidar3d.point_cloud2_message(self.camera.cast(ROOM, origin, rotation), stamp, frame)
+        msg = point_cloud2_message(self.camera.cast(ROOM, origin, rotation), stamp, frame)
         if fields is not None:
             msg.fields = msg.fields[:fields]
         self.cloud_pub.publish(msg)

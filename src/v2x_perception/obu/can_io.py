@@ -27,11 +27,6 @@ def read_log(path: str) -> Iterator[can.Message]:
     return iter(can.LogReader(path))
 
 
-def message_sync(messages: Iterable[can.Message]) -> Iterator[can.Message]:
-    """Recorded-speed wall-clock replay with python-can's own :class:`can.MessageSync`."""
-    return iter(can.MessageSync(messages, timestamps=True))
-
-
 def paced(messages: Iterable[can.Message], rate: float, now: Callable[[], float],
           sleep: Callable[[float], None], start_s: Optional[float] = None,
           stop: Optional[threading.Event] = None) -> Iterator[Tuple[can.Message, float]]:
@@ -158,17 +153,3 @@ def run_supervised(target: Callable[[], None], stop: threading.Event,
             on_crash(exc, restarts)
             stop.wait(backoff_s)
     return restarts
-
-
-def write_log(path: str, timed_frames: Iterable[Tuple[float, int, bytes]],
-              channel: str = "can0") -> int:
-    """Write ``(timestamp_s, arbitration_id, data)`` frames with python-can's own writer (format
-    by suffix: ``.log`` candump, ``.asc``, ``.blf``...). Returns the number written."""
-    n = 0
-    with can.Logger(path) as logger:
-        for stamp, arb_id, data in timed_frames:
-            logger.on_message_received(can.Message(timestamp=stamp, arbitration_id=arb_id,
-                                                   data=data, is_extended_id=False,
-                                                   channel=channel))
-            n += 1
-    return n

@@ -89,18 +89,6 @@ def global_to_local(batch: ObjectBatch, ego_pos: Sequence[float], ego_yaw: float
     return out
 
 
-def local_to_global(batch: ObjectBatch, ego_pos: Sequence[float], ego_yaw: float) -> ObjectBatch:
-    """Inverse of :func:`global_to_local`."""
-    rot = rotation(ego_yaw)
-    out = dataclasses.replace(batch)
-    out.pos = batch.pos @ rot.T + np.asarray(ego_pos, dtype=float)
-    out.vel = batch.vel @ rot.T
-    out.pos_cov = rot @ batch.pos_cov @ rot.T
-    out.vel_cov = rot @ batch.vel_cov @ rot.T
-    out.yaw = wrap_angle(batch.yaw + ego_yaw)
-    return out
-
-
 def _in_range_rows(d, radius, yaw, fov):
     """:func:`in_range` with per-row parameters: ``d`` (N, 2) offsets point - vehicle, and the
     radius, heading and opening angle of each row's vehicle (same arithmetic, vectorised)."""

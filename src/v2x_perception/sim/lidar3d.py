@@ -111,24 +111,6 @@ class Lidar3DModel:
         return points, label[keep], ident[keep]
 
 
-def point_cloud2_message(points, stamp, frame_id):
-    """A ``sensor_msgs/PointCloud2`` with float32 x, y, z (dense, little-endian)."""
-    from sensor_msgs.msg import PointCloud2, PointField
-    msg = PointCloud2()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.height = 1
-    msg.width = int(points.shape[0])
-    msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
-                  for i, n in enumerate("xyz")]
-    msg.is_bigendian = False
-    msg.point_step = 12
-    msg.row_step = 12 * msg.width
-    msg.is_dense = True
-    msg.data = np.ascontiguousarray(points, dtype="<f4").tobytes()
-    return msg
-
-
 def ray_box_distances(origin, directions, boxes):
     """Distance from ``origin`` along each unit 3D direction to each axis-aligned box (slabs).
 

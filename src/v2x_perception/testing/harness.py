@@ -7,6 +7,8 @@
   ``GroundTruth`` message on the grid under test (``nav_msgs/MapMetaData``-like geometry).
 * :func:`occupancy_to_bool`, :func:`compare_grids` -- per-cell hit/miss/false-alarm counts and IoU.
 * :func:`laser_pose_in_map`, :func:`scan_points_in_map` -- lidar hits in the map frame via tf.
+* :func:`point_cloud2_message` -- a ``sensor_msgs/PointCloud2`` of float32 x, y, z points (the
+  3D lidar's or the depth camera's, :mod:`v2x_perception.sim.lidar3d`) for the cloud nodelets.
 
 rospy is imported lazily (only by the functions that need a node), so the pure helpers can be
 used from plain unit tests.
@@ -25,7 +27,8 @@ from v2x_perception.sim.raster import (GridComparison, GridGeometry, compare_gri
 
 __all__ = ["MessageCollector", "stamp_seconds", "grid_geometry_from_map_metadata",
            "rasterise_ground_truth", "occupancy_to_bool", "compare_grids", "GridComparison",
-           "laser_pose_in_map", "scan_points_in_map", "ground_truth_primitives"]
+           "laser_pose_in_map", "scan_points_in_map", "ground_truth_primitives",
+           "point_cloud2_message"]
 
 #: Default wall-clock timeout of the waits [s]; generous because CI machines are slow.
 DEFAULT_TIMEOUT_S = 60.0
@@ -193,3 +196,21 @@ def scan_points_in_map(scan_msg, laser_pose):
     pts, index = scan_to_points(scan_msg.ranges, scan_msg.angle_min, scan_msg.angle_increment,
                                 scan_msg.range_min, scan_msg.range_max)
     return laser_pose.apply(pts), index
+
+
+def point_cloud2_message(points, stamp, frame_id):
+    """A ``sensor_msgs/PointCloud2`` with float32 x, y, z (dense, little-endian)."""
+    from sensor_msgs.msg import PointCloud2, PointField
+    msg = PointCloud2()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.height = 1
+    msg.width = int(points.shape[0])
+    msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                  for i, n in enumerate("xyz")]
+    msg.is_bigendian = False
+    msg.point_step = 12
+    msg.row_step = 12 * msg.width
+    msg.is_dense = True
+    msg.data = np.ascontiguousarray(points, dtype="<f4").tobytes()
+    return msg
