@@ -1,4 +1,6 @@
-"""How every long-running rospy node of the package starts: init, construct, spin.
+"""How every long-running rospy node of the package starts: init, construct, spin; and how it
+reads its parameters: once, in its constructor, into a config dataclass whose field names are
+the parameter names and whose defaults are the parameters' (:func:`config_from_params`).
 
 A node that cannot start from its configuration (a bad parameter, a missing key file, a port in
 use) ends with one fatal log line naming the node and exit code 1, not a traceback.
