@@ -67,11 +67,6 @@ class CarlaBridgeNode:
         from v2x_perception.node_runner import config_from_params
 
         opts = config_from_params(CarlaBridgeConfig)
-        self.duration_s = opts.duration_s
-        self.world_frame = opts.world_frame
-        self.ego_frame = opts.ego_frame
-        self.lidar_frame = opts.lidar_frame
-        self.dvs_frame = opts.dvs_frame
         self.opts = opts
         self.scene = CarlaScene(opts)          # connects: CarlaUnavailable without a server
         rospy.loginfo("carla_bridge: connected to %s:%d, map %s", opts.host, opts.port,
@@ -88,9 +83,9 @@ class CarlaBridgeNode:
             self.scene.close()             # nothing spawned stays behind
             raise
         self.static_tf.sendTransform([
-            self._transform(self.ego_frame, self.lidar_frame, opts.lidar_mount_xyz_m, (0, 0, 0),
+            self._transform(opts.ego_frame, opts.lidar_frame, opts.lidar_mount_xyz_m, (0, 0, 0),
                             rospy.Time(0)),
-            self._transform(self.ego_frame, self.dvs_frame, opts.dvs_mount_xyz_m, (0, 0, 0),
+            self._transform(opts.ego_frame, opts.dvs_frame, opts.dvs_mount_xyz_m, (0, 0, 0),
                             rospy.Time(0))])
 
     def _transform(self, parent, child, carla_xyz, carla_rpy_deg, stamp):
@@ -125,7 +120,7 @@ class CarlaBridgeNode:
             stamp = rospy.Time.from_sec(data.sim_time_s)
             start = data.sim_time_s if start is None else start
             self.pub_clock.publish(Clock(clock=stamp))
-            self.tf.sendTransform(self._transform(self.world_frame, self.ego_frame,
+            self.tf.sendTransform(self._transform(self.opts.world_frame, self.opts.ego_frame,
                                                   data.ego_location_m, data.ego_rotation_deg,
                                                   stamp))
             if data.lidar_raw is None or data.dvs_raw is None:
@@ -139,17 +134,17 @@ class CarlaBridgeNode:
                 continue
             if pts is not None:
                 self.pub_lidar.publish(pointcloud2_msg(
-                    Header(stamp=stamp, frame_id=self.lidar_frame), pts))
+                    Header(stamp=stamp, frame_id=self.opts.lidar_frame), pts))
             if events is not None:
-                header = Header(stamp=stamp, frame_id=self.dvs_frame)
+                header = Header(stamp=stamp, frame_id=self.opts.dvs_frame)
                 self.pub_events.publish(pointcloud2_msg(header, carla_point_array(events)))
                 if self.pub_event_image.get_num_connections():
                     acc.add(events, now_s=data.sim_time_s)
                     img = render_event_image(*acc.counts(data.sim_time_s))
                     self.pub_event_image.publish(
                         Image(header=header, **numpy_to_image_fields(img, "bgr8")))
-            if self.duration_s > 0 and data.sim_time_s - start >= self.duration_s:
-                rospy.loginfo("carla_bridge: %.1f s simulated, stopping", self.duration_s)
+            if self.opts.duration_s > 0 and data.sim_time_s - start >= self.opts.duration_s:
+                rospy.loginfo("carla_bridge: %.1f s simulated, stopping", self.opts.duration_s)
                 break
 
     def close(self):
