@@ -7,6 +7,8 @@
   <arg name="output" default="$(optenv ROS_HOME /tmp)/soak.csv"/>  <!-- soak_monitor's CSV (and .json) -->
   <arg name="sample_period_s" default="10.0"/>
   <arg name="warmup_s" default="300.0"/>                <!-- RSS growth is counted after this -->
+  <arg name="full_grid_period_s" default="0.0"/>        <!-- the grid's: 0 = full grids on every scan -->
+  <arg name="grid_only" default="false"/>               <!-- the dynamic grid alone (no conversion, no prediction) -->
 
   <include file="$(find v2x_perception)/launch/scenario.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -14,6 +16,7 @@
     <arg name="wait_for_subscribers" value="1"/>
   </include>
   <include file="$(find v2x_perception)/launch/dynamic_grid.launch"/>
+  <group unless="$(arg grid_only)">
   <include file="$(find v2x_perception)/launch/binary_grid_conversion.launch">
     <arg name="map" value="binary_grid"/>
     <arg name="start_manager" value="false"/>
@@ -22,6 +25,8 @@
         args="load v2x_perception/OccupancyPredictionNodelet v2x_manager" output="screen">
     <rosparam command="load" file="$(find v2x_perception)/config/occupancy_prediction.yaml"/>
   </node>
+  </group>
+  <param name="dynamic_grid/full_grid_period_s" value="$(arg full_grid_period_s)"/>
   <param name="dynamic_grid/width_m" value="32.0"/>
   <param name="dynamic_grid/height_m" value="16.0"/>
   <param name="dynamic_grid/origin_x_m" value="-6.0"/>

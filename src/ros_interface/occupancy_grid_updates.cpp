@@ -14,14 +14,16 @@ bool sameGeometry(const nav_msgs::MapMetaData& a, const nav_msgs::MapMetaData& b
 }  // namespace
 
 OccupancyGridPublisher::OccupancyGridPublisher(ros::NodeHandle& nh, const std::string& topic,
-                                               double full_grid_period_s, uint32_t queue_size)
-  : full_grid_period_s_(std::max(0.0, full_grid_period_s))
+                                               double full_grid_period_s, uint32_t queue_size, int block_rows)
+  : full_grid_period_s_(std::max(0.0, full_grid_period_s)), block_rows_(std::max(0, block_rows))
 {
   // Latched when updates follow, so that a late rviz gets the grid the updates apply to.
   full_pub_ = nh.advertise<nav_msgs::OccupancyGrid>(topic, queue_size, full_grid_period_s_ > 0.0);
-  // A lost update leaves a receiver wrong until the next full grid: a deeper queue for the small ones.
+  // A lost update leaves a receiver wrong until the next full grid: a deeper queue for the small
+  // ones, deep enough for the bands of a few publications of a 4096-row grid.
   if (full_grid_period_s_ > 0.0)
-    updates_pub_ = nh.advertise<map_msgs::OccupancyGridUpdate>(topic + "_updates", std::max<uint32_t>(queue_size, 10));
+    updates_pub_ = nh.advertise<map_msgs::OccupancyGridUpdate>(
+        topic + "_updates", block_rows_ > 0 ? std::max<uint32_t>(queue_size, 1024) : std::max<uint32_t>(queue_size, 10));
 }
 
 bool OccupancyGridPublisher::wanted() const
@@ -64,8 +66,30 @@ void OccupancyGridPublisher::publish(const std_msgs::Header& header, const nav_m
     }
     return;
   }
-  const CellWindow w = changedWindow(sent_.data(), data.data(), static_cast<int>(info.width),
-                                     static_cast<int>(info.height));
+  const int height = static_cast<int>(info.height);
+  if (block_rows_ == 0)
+  {
+    updates_pub_.publish(update(header, info, data, 0, height));
+    return;
+  }
+  bool sent_any = false;
+  for (int y0 = 0; y0 < height; y0 += block_rows_)
+  {
+    map_msgs::OccupancyGridUpdatePtr msg = update(header, info, data, y0, std::min(block_rows_, height - y0));
+    if (msg->width == 0 && (sent_any || y0 + block_rows_ < height))
+      continue;  // (the last band goes out empty if no band changed: it carries the stamp)
+    updates_pub_.publish(msg);
+    sent_any = true;
+  }
+}
+
+map_msgs::OccupancyGridUpdatePtr OccupancyGridPublisher::update(const std_msgs::Header& header,
+                                                                const nav_msgs::MapMetaData& info,
+                                                                const std::vector<int8_t>& data, int y0, int rows)
+{
+  const size_t offset = static_cast<size_t>(y0) * info.width;
+  CellWindow w = changedWindow(sent_.data() + offset, data.data() + offset, static_cast<int>(info.width), rows);
+  w.y += y0;
   map_msgs::OccupancyGridUpdatePtr msg(new map_msgs::OccupancyGridUpdate);
   msg->header = header;
   // An empty window still goes out: it carries the stamp (the grid is current at this time).
@@ -83,7 +107,7 @@ void OccupancyGridPublisher::publish(const std_msgs::Header& header, const nav_m
       std::copy(data.begin() + from, data.begin() + from + w.width, sent_.begin() + from);
     }
   }
-  updates_pub_.publish(msg);
+  return msg;
 }
 
 void OccupancyGridAssembler::setFull(const nav_msgs::OccupancyGrid::ConstPtr& msg)

@@ -129,8 +129,9 @@ class SoakMonitor:
         rospy.Subscriber("scan", rospy.AnyMsg, self._on_scan, queue_size=200)
         rospy.Subscriber("/diagnostics", DiagnosticArray, self._on_diagnostics, queue_size=50)
         rospy.Subscriber("predicted_occupancy", rospy.AnyMsg, lambda _m: None, queue_size=1)
-        # A remote subscriber on two of the grid's layers, as an rviz: the grid serialises them.
-        for topic in ("prob_grid", "dynamic_grid"):
+        # A remote subscriber on two of the grid's layers, as an rviz: the grid serialises them
+        # (full grids, and their updates where the grid sends them: full_grid_period_s > 0).
+        for topic in ("prob_grid", "dynamic_grid", "prob_grid_updates", "dynamic_grid_updates"):
             rospy.Subscriber(topic, rospy.AnyMsg, lambda _m: None, queue_size=1)
         self.file = open(self.output, "w", newline="")
         self.writer = None

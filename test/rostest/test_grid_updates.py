@@ -4,7 +4,8 @@
 The test node is the clock: one synthetic SICK scan at a time (a wall, a standing and a walking
 pedestrian, as in test_dynamic_grid_nodelet), then it waits for what both chains publish at that
 stamp. A receiver that applies every update to the last full grid, as rviz does, must hold the
-grid the "full" nodelet sent, and the prediction fed by updates must equal the one fed by grids
+grid the "full" nodelet sent (prob_grid and static_grid send one update per band of 16 rows with
+changes, dynamic_grid one per scan), and the prediction fed by updates must equal the one fed by grids
 (without the static layer: which of static_grid and dynamic_grid a prediction sees first is up to
 the manager's threads, in either chain).
 """
@@ -45,7 +46,7 @@ class TestGridUpdates(unittest.TestCase):
         self.lock = threading.Lock()
         self.full = {name: {} for name in LAYERS + ("predicted_grid",)}
         self.patched_full = {name: {} for name in LAYERS}   # stamp -> full grid sent by "patched"
-        self.updates = {name: {} for name in LAYERS}        # stamp -> update
+        self.updates = {name: {} for name in LAYERS}        # stamp -> the updates of that scan
         self.patched_prediction = {}
         self.subs = []
         for name in LAYERS:
@@ -53,7 +54,7 @@ class TestGridUpdates(unittest.TestCase):
                                               callback_args=self.full[name], queue_size=100))
             self.subs.append(rospy.Subscriber("/patched/" + name, OccupancyGrid, self._store,
                                               callback_args=self.patched_full[name], queue_size=100))
-            self.subs.append(rospy.Subscriber("/patched/" + name + "_updates", OccupancyGridUpdate, self._store,
+            self.subs.append(rospy.Subscriber("/patched/" + name + "_updates", OccupancyGridUpdate, self._append,
                                               callback_args=self.updates[name], queue_size=100))
         self.subs.append(rospy.Subscriber("/full/predicted_grid", OccupancyGrid, self._store,
                                           callback_args=self.full["predicted_grid"], queue_size=100))
@@ -76,6 +77,10 @@ class TestGridUpdates(unittest.TestCase):
         with self.lock:
             store[msg.header.stamp.to_nsec()] = msg
 
+    def _append(self, msg, store):
+        with self.lock:
+            store.setdefault(msg.header.stamp.to_nsec(), []).append(msg)
+
     def _scan(self, circles):
         dist, _ = cast_rays((0.0, 0.0), self.directions, segments=WALL, circles=circles)
         msg = LaserScan()
@@ -92,6 +97,7 @@ class TestGridUpdates(unittest.TestCase):
         held = {}          # layer -> the grid a receiver of "patched" holds
         full_at = {name: [] for name in LAYERS}
         update_cells = []
+        messages = {name: [] for name in LAYERS}  # updates per scan
         full_cells = None
         predictions_compared = 0
         for k in range(150):  # 6 s: the walker crosses y = -2 .. +4 m at 1 m/s
@@ -104,24 +110,37 @@ class TestGridUpdates(unittest.TestCase):
                 return all(key in self.full[n] and (key in self.patched_full[n] or key in self.updates[n])
                            for n in LAYERS) and key in self.full["predicted_grid"] and key in self.patched_prediction
             self.assertTrue(wait_for(arrived, timeout_s=30), "step %d: not every output arrived" % k)
-            with self.lock:
-                for name in LAYERS:
+            for name in LAYERS:
+                with self.lock:
                     ref = self.full[name].pop(key)
                     w, h = ref.info.width, ref.info.height
                     full_cells = w * h
+                    expect = as_array(ref.data, w, h)
                     if key in self.patched_full[name]:
                         self.assertNotIn(key, self.updates[name], "%s: a full grid and an update for one scan" % name)
                         full = self.patched_full[name].pop(key)
                         held[name] = as_array(full.data, w, h).copy()
                         full_at[name].append(self.t)
-                    else:
-                        u = self.updates[name].pop(key)
-                        self.assertIn(name, held, "%s: an update before any full grid" % name)
-                        if u.width and u.height:
-                            held[name][u.y:u.y + u.height, u.x:u.x + u.width] = as_array(u.data, u.width, u.height)
-                        update_cells.append(u.width * u.height)
-                    np.testing.assert_array_equal(held[name], as_array(ref.data, w, h),
-                                                  "step %d: %s rebuilt from updates differs" % (k, name))
+                        np.testing.assert_array_equal(held[name], expect, "step %d: %s differs" % (k, name))
+                        continue
+                    self.assertIn(name, held, "%s: an update before any full grid" % name)
+                cells = [0, 0]  # cells, messages
+
+                def rebuilt():
+                    # Every update of this scan received so far applied; the bands may still be on the way.
+                    with self.lock:
+                        for u in self.updates[name].pop(key, []):
+                            if u.width and u.height:
+                                held[name][u.y:u.y + u.height, u.x:u.x + u.width] = as_array(u.data, u.width, u.height)
+                            cells[0] += u.width * u.height
+                            cells[1] += 1
+                    return np.array_equal(held[name], expect)
+                rebuilt_in_time = wait_for(rebuilt, timeout_s=30)
+                update_cells.append(cells[0])
+                messages[name].append(cells[1])
+                np.testing.assert_array_equal(held[name], expect, "step %d: %s rebuilt from updates differs%s" % (
+                    k, name, "" if rebuilt_in_time else " after 30 s"))
+            with self.lock:
                 ref = self.full["predicted_grid"].pop(key)
                 got = self.patched_prediction.pop(key)
                 np.testing.assert_array_equal(as_array(got.data, got.info.width, got.info.height),
@@ -135,6 +154,9 @@ class TestGridUpdates(unittest.TestCase):
             self.assertGreaterEqual(len(full_at[name]), 5, name)
             self.assertTrue(np.all(gaps >= FULL_PERIOD_S - 1e-6) and np.all(gaps < FULL_PERIOD_S + SCAN_PERIOD + 1e-6),
                             "%s: full grids at %s" % (name, full_at[name]))
+        # One update per scan for the prediction's input; bands of rows for the others.
+        self.assertEqual(set(messages["dynamic_grid"]), {1})
+        self.assertGreater(max(messages["prob_grid"] + messages["static_grid"]), 1)
         # A pedestrian walking changes a small window: far less than a full grid on average.
         self.assertGreater(len(update_cells), 0)
         self.assertLess(np.mean(update_cells), 0.25 * full_cells, "updates as big as full grids")

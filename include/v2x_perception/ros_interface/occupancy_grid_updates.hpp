@@ -13,18 +13,25 @@ namespace v2x_perception
 {
 /*!
  * Publishes a grid the way costmap_2d does: the full nav_msgs/OccupancyGrid on `topic` (latched)
- * when its geometry changes and every `full_grid_period_s`, and in between only the bounding
- * box of the cells that changed, as map_msgs/OccupancyGridUpdate on `topic`_updates (what rviz's
- * Map display and costmap_2d's StaticLayer apply to the last full grid). Each publish() sends
- * exactly one of the two, so a consumer that listens to both sees one message per update.
- * With full_grid_period_s = 0 every publish() sends the full grid (nothing on _updates).
+ * when its geometry changes and every `full_grid_period_s`, and in between only what changed, as
+ * map_msgs/OccupancyGridUpdate on `topic`_updates (what rviz's Map display and costmap_2d's
+ * StaticLayer apply to the last full grid). With `block_rows` = 0 an update is the bounding box of
+ * all changed cells, one message per publish(), so a consumer that processes every message (the
+ * prediction on dynamic_grid) sees whole grids; with `block_rows` > 0 it is one message per band
+ * of that many rows with changes (the bounding box of the changes in that band; one empty update
+ * when nothing changed), since changes a few cells wide far apart (a static layer) give a
+ * bounding box of a third of the grid. With full_grid_period_s = 0 every publish() sends the
+ * full grid (nothing on _updates).
  */
 class OccupancyGridPublisher
 {
 public:
   OccupancyGridPublisher() = default;
+  //! Rows per band of an update for the layers only viewers and costmaps consume.
+  static constexpr int kViewerBlockRows = 16;
+
   OccupancyGridPublisher(ros::NodeHandle& nh, const std::string& topic, double full_grid_period_s,
-                         uint32_t queue_size = 1);
+                         uint32_t queue_size = 1, int block_rows = kViewerBlockRows);
 
   /*! Anyone listening (full grid or updates)? Callers skip building the data if not. */
   bool wanted() const;
@@ -32,9 +39,13 @@ public:
 
 private:
   bool needFull(const std_msgs::Header& header, const nav_msgs::MapMetaData& info) const;
+  /*! The update of rows [y0, y0 + rows) (empty window if none changed there); sent_ follows. */
+  map_msgs::OccupancyGridUpdatePtr update(const std_msgs::Header& header, const nav_msgs::MapMetaData& info,
+                                          const std::vector<int8_t>& data, int y0, int rows);
 
   ros::Publisher full_pub_, updates_pub_;
   double full_grid_period_s_ = 0.0;
+  int block_rows_ = 0;
   bool have_sent_ = false;  //!< sent_ is what a receiver of every message holds
   std::vector<int8_t> sent_;
   nav_msgs::MapMetaData sent_info_;
