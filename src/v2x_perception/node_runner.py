@@ -105,13 +105,15 @@ def config_from_dict(cls, values, where, **fixed):
     return cls(**kwargs), unknown
 
 
-def config_from_params(cls, ns="~", warn_unknown=True, **fixed):
+def config_from_params(cls, ns="~", also_read_by=(), **fixed):
     """:func:`config_from_dict` on the parameters under ``ns``: a section (``~fusion``) or, by
     default, the node's private parameters (``~``: each field ``x`` from ``~x``, the sections in
-    there left to their own configs). Unknown keys warn, unless ``warn_unknown`` is false (other
-    code of the node reads its own names from the same namespace)."""
+    there left to their own configs). Unknown keys warn, except the fields of the config classes
+    ``also_read_by`` (other code of the node that reads its own names from the same namespace)."""
     where = rospy.get_name() if ns == "~" else rospy.resolve_name(ns)
     config, unknown = config_from_dict(cls, rospy.get_param(ns, {}), where, **fixed)
-    for key in unknown if warn_unknown else ():
-        rospy.logwarn("unknown parameter %s/%s ignored", where, key)
+    known = {f.name for other in also_read_by for f in dataclasses.fields(other)}
+    for key in unknown:
+        if key not in known:
+            rospy.logwarn("unknown parameter %s/%s ignored", where, key)
     return config

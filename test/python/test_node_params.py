@@ -28,6 +28,7 @@ from v2x_perception.coop.recorder import SceneRecorderConfig
 from v2x_perception.dvs.node import DvsEventNodeConfig
 from v2x_perception.launch_check import launch_cases, load_config
 from v2x_perception.link.obu_link_node import ObuLinkConfig
+from v2x_perception.link.ros_link import LinkConfig
 from v2x_perception.node_runner import _field_types, config_from_dict
 from v2x_perception.obu.camera_node import CameraNodeConfig
 from v2x_perception.obu.gps_nodes import GeoNavTransformConfig, GlobalFrameConfig
@@ -42,22 +43,22 @@ from v2x_perception.topic_bandwidth import TopicBandwidthConfig
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-#: Executable (scripts/) -> its config; True: LinkNode reads more names from the namespace.
+#: Executable (scripts/) -> its config and the configs of the other names it reads there (LinkNode's).
 NODE_CONFIGS = {
-    "obu_node": (ObuNodeConfig, False),
-    "ars408_radar_node": (RadarNodeConfig, False),
-    "camera_detector_node": (CameraNodeConfig, False),
-    "geo_nav_transform_node": (GeoNavTransformConfig, False),
-    "global_frame_node": (GlobalFrameConfig, False),
-    "scenario_node": (ScenarioNodeConfig, False),
-    "dvs_event_node": (DvsEventNodeConfig, False),
-    "v2x_scene_recorder": (SceneRecorderConfig, False),
-    "synthetic_obu": (SyntheticObuConfig, False),
-    "carla_bridge": (CarlaBridgeConfig, False),
-    "topic_bandwidth": (TopicBandwidthConfig, False),
-    "soak_monitor": (SoakMonitorConfig, False),
-    "rsu_node": (RsuNodeConfig, True),
-    "obu_link_node": (ObuLinkConfig, True),
+    "obu_node": (ObuNodeConfig, ()),
+    "ars408_radar_node": (RadarNodeConfig, ()),
+    "camera_detector_node": (CameraNodeConfig, ()),
+    "geo_nav_transform_node": (GeoNavTransformConfig, ()),
+    "global_frame_node": (GlobalFrameConfig, ()),
+    "scenario_node": (ScenarioNodeConfig, ()),
+    "dvs_event_node": (DvsEventNodeConfig, ()),
+    "v2x_scene_recorder": (SceneRecorderConfig, ()),
+    "synthetic_obu": (SyntheticObuConfig, ()),
+    "carla_bridge": (CarlaBridgeConfig, ()),
+    "topic_bandwidth": (TopicBandwidthConfig, ()),
+    "soak_monitor": (SoakMonitorConfig, ()),
+    "rsu_node": (RsuNodeConfig, (LinkConfig,)),
+    "obu_link_node": (ObuLinkConfig, (LinkConfig,)),
 }
 #: What a node needs that has no default (set by every launch file that starts it).
 REQUIRED = {
@@ -65,6 +66,7 @@ REQUIRED = {
     SceneRecorderConfig: {"output_prefix": "/tmp/x", "end_time_s": 10.0},
     TopicBandwidthConfig: {"topics": ["scan"], "output": "/tmp/x.json"},
     SoakMonitorConfig: {"output": "/tmp/x.csv"},
+    LinkConfig: {"station_id": 7},  # set per vehicle (launch args)
 }
 
 
@@ -137,7 +139,9 @@ def test_required_fields_and_fixed_fields():
     assert config_from_dict(Needs, {"output": 5}, "/n", output="g")[0].output == "g"
 
 
-@pytest.mark.parametrize("cls", sorted({c for c, _ in NODE_CONFIGS.values()}, key=lambda c: c.__name__),
+@pytest.mark.parametrize("cls", sorted({c for c, _ in NODE_CONFIGS.values()} |
+                                       {o for _, also in NODE_CONFIGS.values() for o in also},
+                                       key=lambda c: c.__name__),
                          ids=lambda c: c.__name__)
 def test_every_node_config_has_valid_defaults_and_refuses_a_wrong_type(cls):
     cfg, unknown = config_from_dict(cls, dict(REQUIRED.get(cls, {})), "/node")
@@ -188,7 +192,12 @@ def test_the_config_files_fill_the_node_configs():
     assert rsu.crossing_polygon == [(-2.0, -4.0), (2.0, -4.0), (2.0, 4.0), (-2.0, 4.0)]
     assert rsu.range["default"] == {"radius_m": 50.0, "fov_deg": 360.0}
     with open(os.path.join(REPO, "config", "obu_link.yaml")) as f:
-        config_from_dict(ObuLinkConfig, yaml.safe_load(f), "/obu_link")
+        obu_link = yaml.safe_load(f)
+    config_from_dict(ObuLinkConfig, obu_link, "/obu_link")
+    for name, values in (("rsu", "rsu.yaml"), ("obu_link", "obu_link.yaml")):
+        with open(os.path.join(REPO, "config", values)) as f:
+            link, _ = config_from_dict(LinkConfig, dict(yaml.safe_load(f), **REQUIRED[LinkConfig]), "/" + name)
+        assert link.max_datagram_bytes == 65000 and link.replay_window == 256, name
 
 
 def _private_params(config, node):
@@ -222,13 +231,16 @@ def test_launch_files_give_each_node_a_valid_config(case):
     for node in list(config.nodes) + list(config.tests):
         if node.package != "v2x_perception" or node.type not in NODE_CONFIGS:
             continue
-        cls, link = NODE_CONFIGS[node.type]
+        cls, also = NODE_CONFIGS[node.type]
         params = _private_params(config, node)
         if str(params.get("global_datum_lat_deg")).lower() == "nan":
             # pioneer3dx's datum args default to nan: the node refuses that (v2x:=true needs them).
             params.update(REQUIRED[GlobalFrameConfig])
         _, unknown = config_from_dict(cls, params, "/" + node.name)
-        assert link or unknown == [], "%s: unknown %s" % (node.name, unknown)
+        for other in also:
+            _, other_unknown = config_from_dict(other, dict(params, **REQUIRED.get(other, {})), "/" + node.name)
+            unknown = sorted(set(unknown) & set(other_unknown))
+        assert unknown == [], "%s: unknown %s" % (node.name, unknown)
 
 
 # --- on a real ROS master ----------------------------------------------------------------------
@@ -276,6 +288,9 @@ def test_a_bad_value_ends_the_node_with_one_fatal_line_and_the_reader_warns_abou
         # A good start: a typo is warned about, a section (a map) is not, the node keeps running.
         good = h.node("dvs_event_node", "dvs_ok", uri, {"window_s": 0.2, "windw_s": 0.1,
                                                         "section": {"a": 1}})
+        # A node with a link: its names and the link's are known, a typo is warned about once.
+        link_ok = h.node("obu_link_node", "obu_link_ok", uri, {"station_id": 7, "port": 0, "rsu_port": 47001,
+                                                               "replay_window": 64, "rsu_prot": 1})
         assert _wait_for(lambda: all(p.poll() is not None for p, _, _ in procs), 60.0), \
             h.log_tails(8)
         for proc, name, expected in procs:
@@ -289,6 +304,10 @@ def test_a_bad_value_ends_the_node_with_one_fatal_line_and_the_reader_warns_abou
         assert "unknown parameter /dvs_ok/windw_s ignored" in text
         assert "section" not in text and "[FATAL]" not in text
         assert good.poll() is None, text
+        assert _wait_for(lambda: "listening on" in _log(log_dir, "obu_link_ok"), 30.0), h.log_tails(8)
+        text = _log(log_dir, "obu_link_ok")
+        assert text.count("unknown parameter") == 1 and "unknown parameter /obu_link_ok/rsu_prot ignored" in text, text
+        assert link_ok.poll() is None, text
     finally:
         h.close()
         shutil.rmtree(log_dir, ignore_errors=True)

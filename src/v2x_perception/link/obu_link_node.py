@@ -7,7 +7,7 @@ import dataclasses
 import rospy
 
 from v2x_perception.link.envelope import MsgType
-from v2x_perception.link.ros_link import LinkNode, preserialised
+from v2x_perception.link.ros_link import LinkConfig, LinkNode, preserialised
 from v2x_perception.link.transport import DEFAULT_PORT, parse_address
 from v2x_perception.node_runner import config_from_params, run_node
 from v2x_perception.v2x import list_writer
@@ -40,8 +40,7 @@ class ObuLinkNode:
     def __init__(self):
         from v2x_perception.msg import Advisory, SignalState, V2XObjectList
 
-        # LinkNode reads its own ~ parameters: no warning about names this config lacks.
-        cfg = config_from_params(ObuLinkConfig, warn_unknown=False)
+        cfg = config_from_params(ObuLinkConfig, also_read_by=(LinkConfig,))
         self.rsu_address = parse_address(cfg.rsu_address, cfg.rsu_port)
         self.rsu_station_id = cfg.rsu_station_id
         self.objects_pub = rospy.Publisher('rsu/objects', V2XObjectList, queue_size=5)

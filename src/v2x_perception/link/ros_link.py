@@ -8,9 +8,11 @@ md5sum so a peer built with a different message definition is rejected as ``bad_
 instead of being misread.
 """
 
+import dataclasses
 import io
 import threading
 import time
+from typing import Optional
 
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -19,6 +21,7 @@ from v2x_perception.link import compact_codec, security
 from v2x_perception.link.envelope import MsgType, Reason, SecurityPolicy
 from v2x_perception.link.link_process import LinkProcess
 from v2x_perception.link.transport import SecureLink, UdpEndpoint
+from v2x_perception.node_runner import config_from_dict
 
 
 def message_classes():
@@ -62,13 +65,36 @@ def preserialised(payload: bytes):
     return msg
 
 
-def _param(name, default, kind):
-    value = rospy.get_param(name, default)
-    try:
-        return kind(value)
-    except (TypeError, ValueError):
-        raise ValueError('parameter %s: expected %s, got %r' % (rospy.resolve_name(name),
-                                                                 kind.__name__, value))
+@dataclasses.dataclass
+class LinkConfig:
+    """The link's private parameters of a bridge node (field = parameter name; README), checked
+    at start. ``port`` None: the node's default port."""
+
+    station_id: int = 0
+    bind_address: str = '127.0.0.1'
+    port: Optional[int] = None
+    max_datagram_bytes: int = 65000
+    private_key: str = ''
+    trust_store: str = ''
+    require_signature: bool = True
+    max_age_s: float = 2.0
+    max_future_s: float = 0.5
+    replay_window: int = 256
+    diagnostics_period_s: float = 1.0
+    # ERROR after this long without an accepted datagram (as the nodelets' "no input"); 0 = never.
+    diagnostics_no_input_error_s: float = 0.0
+
+    def __post_init__(self):
+        if not 0 < self.station_id < 2 ** 32:
+            raise ValueError('~station_id must be set to a station id in 1..2^32-1')
+        if self.port is not None and not 0 <= self.port < 65536:
+            raise ValueError('~port must be in 0..65535, got %r' % self.port)
+        if not 0 < self.max_datagram_bytes <= 65507:
+            raise ValueError('~max_datagram_bytes must be in 1..65507, got %r' % self.max_datagram_bytes)
+        if not (self.max_age_s > 0.0 and self.max_future_s >= 0.0 and self.replay_window > 0):
+            raise ValueError('~max_age_s must be > 0, ~max_future_s >= 0, ~replay_window > 0')
+        if not self.diagnostics_period_s > 0.0 or self.diagnostics_no_input_error_s < 0.0:
+            raise ValueError('~diagnostics_period_s must be > 0, ~diagnostics_no_input_error_s >= 0')
 
 
 class _InProcessBackend:
@@ -134,9 +160,7 @@ class LinkNode:
     """The secure UDP link of a bridge node: parameters, receive thread (or the link process),
     diagnostics.
 
-    Private parameters (see README): ``station_id``, ``bind_address``, ``port``,
-    ``private_key``, ``trust_store``, ``require_signature``, ``max_age_s``, ``max_future_s``,
-    ``replay_window``, ``max_datagram_bytes``, ``diagnostics_period_s``.
+    Private parameters: :class:`LinkConfig` (README).
 
     :param name: diagnostics status name.
     :param handler: called as ``handler(msg_type, msg, envelopes, addr)`` for every complete,
@@ -151,15 +175,12 @@ class LinkNode:
                  link_process: bool = False):
         self.name = name
         self.handler = handler
-        self.station_id = _param('~station_id', 0, int)
-        if not 0 < self.station_id < 2 ** 32:
-            raise ValueError('~station_id must be set to a station id in 1..2^32-1')
-        bind = _param('~bind_address', '127.0.0.1', str)
-        port = _param('~port', default_port, int)
-        max_bytes = _param('~max_datagram_bytes', 65000, int)
-        key_path = _param('~private_key', '', str)
-        trust_path = _param('~trust_store', '', str)
-        require = _param('~require_signature', True, bool)
+        # The owning node warns about unknown names (its reader knows LinkConfig's): not twice.
+        cfg, _ = config_from_dict(LinkConfig, rospy.get_param('~', {}), rospy.get_name())
+        self.station_id = cfg.station_id
+        port = default_port if cfg.port is None else cfg.port
+        max_bytes, key_path, trust_path = cfg.max_datagram_bytes, cfg.private_key, cfg.trust_store
+        require = cfg.require_signature
         signer = security.Signer.from_file(key_path) if key_path else None
         if signer is None:
             rospy.logwarn('%s: no ~private_key: sending UNSIGNED datagrams (receivers that '
@@ -168,12 +189,10 @@ class LinkNode:
         if not len(trust) and require:
             rospy.logwarn('%s: empty trust store (~trust_store=%r): every datagram will be '
                           'rejected', name, trust_path)
-        policy = dict(own_station_id=self.station_id, require_signature=require,
-                      max_age_s=_param('~max_age_s', 2.0, float),
-                      max_future_s=_param('~max_future_s', 0.5, float),
-                      replay_window=_param('~replay_window', 256, int))
+        policy = dict(own_station_id=self.station_id, require_signature=require, max_age_s=cfg.max_age_s,
+                      max_future_s=cfg.max_future_s, replay_window=cfg.replay_window)
         self.policy = SecurityPolicy(trust, **policy)
-        self.endpoint = UdpEndpoint(bind, port, max_bytes)
+        self.endpoint = UdpEndpoint(cfg.bind_address, port, max_bytes)
         self.link = SecureLink(self.endpoint, self.station_id, signer, self.policy, max_bytes)
         self.classes = message_classes()
         self.hashes = {t: type_hash(c) for t, c in self.classes.items()}
@@ -188,9 +207,8 @@ class LinkNode:
         self._lock = threading.Lock()
         self._last_counters = {}
         self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=5)
-        period = _param('~diagnostics_period_s', 1.0, float)
-        # ERROR after this long without an accepted datagram (as the nodelets' "no input"); 0 = never.
-        self.no_input_error_s = _param('~diagnostics_no_input_error_s', 0.0, float)
+        period = cfg.diagnostics_period_s
+        self.no_input_error_s = cfg.diagnostics_no_input_error_s
         self._last_accepted = (0, time.monotonic())
         self._diag_timer = rospy.Timer(rospy.Duration(period), self._publish_diagnostics)
         # One interface, two backends: in this process (a receive thread) or in the link process.

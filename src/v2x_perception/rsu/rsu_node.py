@@ -23,7 +23,7 @@ from v2x_perception.rsu.cycle import RsuCycle
 from v2x_perception.rsu.polar_filter import RangeModel
 from v2x_perception.rsu.recommender import (AdvisoryRepetition, Recommender,
                                             RecommenderConfig)
-from v2x_perception.link.ros_link import LinkNode, preserialised
+from v2x_perception.link.ros_link import LinkConfig, LinkNode, preserialised
 from v2x_perception.link.transport import DEFAULT_PORT, parse_address
 from v2x_perception.rsu.traffic_optimizer import SignalConfig, TrafficOptimizer
 from v2x_perception.v2x import list_writer
@@ -63,8 +63,7 @@ class RsuNodeConfig:
 
 class RsuNode:
     def __init__(self):
-        # LinkNode reads its own ~ parameters: no warning about names this config lacks.
-        cfg = config_from_params(RsuNodeConfig, warn_unknown=False)
+        cfg = config_from_params(RsuNodeConfig, also_read_by=(LinkConfig,))
         self.frame_id = cfg.frame_id
         self.vehicle_frame_id = cfg.vehicle_frame_id
         self.include_ego = cfg.include_ego_objects
