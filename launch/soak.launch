@@ -9,6 +9,7 @@
   <arg name="warmup_s" default="300.0"/>                <!-- RSS growth is counted after this -->
   <arg name="full_grid_period_s" default="0.0"/>        <!-- the grid's: 0 = full grids on every scan -->
   <arg name="grid_only" default="false"/>               <!-- the dynamic grid alone (no conversion, no prediction) -->
+  <arg name="prediction_topic" default="predicted_occupancy"/>  <!-- what soak_monitor subscribes of the prediction -->
 
   <include file="$(find v2x_perception)/launch/scenario.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -36,5 +37,6 @@
     <param name="output" value="$(arg output)"/>
     <param name="sample_period_s" value="$(arg sample_period_s)"/>
     <param name="warmup_s" value="$(arg warmup_s)"/>
+    <param name="prediction_topic" value="$(arg prediction_topic)"/>
   </node>
 </launch>

@@ -7,7 +7,8 @@ sample]; scans sent (``scan``, counted as received here), the dynamic grid's rec
 tf and rejected scans (its /diagnostics totals), the prediction's received grids and published
 updates. At shutdown, ``<output>.json``: per process the RSS at the first sample after
 ``~warmup_s`` and at the end, its growth, the mean CPU; the scans lost between the simulator
-and the grid. It subscribes ``predicted_occupancy`` so that the prediction works as for a user."""
+and the grid. It subscribes ``~prediction_topic`` (``predicted_occupancy``) so that the prediction works as
+for a user."""
 import csv
 import dataclasses
 import json
@@ -106,6 +107,9 @@ class SoakMonitorConfig:
     output: str = ""
     sample_period_s: float = 10.0
     warmup_s: float = 300.0
+    #: What it subscribes of the prediction, so that it predicts: the 31 layers
+    #: (predicted_occupancy, 6.3 MB per update on the soak's grid) or rviz's one (predicted_grid).
+    prediction_topic: str = "predicted_occupancy"
 
     def __post_init__(self):
         if not self.output:
@@ -128,7 +132,7 @@ class SoakMonitor:
         self.rows = []
         rospy.Subscriber("scan", rospy.AnyMsg, self._on_scan, queue_size=200)
         rospy.Subscriber("/diagnostics", DiagnosticArray, self._on_diagnostics, queue_size=50)
-        rospy.Subscriber("predicted_occupancy", rospy.AnyMsg, lambda _m: None, queue_size=1)
+        rospy.Subscriber(cfg.prediction_topic, rospy.AnyMsg, lambda _m: None, queue_size=1)
         # A remote subscriber on two of the grid's layers, as an rviz: the grid serialises them
         # (full grids, and their updates where the grid sends them: full_grid_period_s > 0).
         for topic in ("prob_grid", "dynamic_grid", "prob_grid_updates", "dynamic_grid_updates"):

@@ -8,8 +8,10 @@ the scans lost or dropped. Runs: the grid alone in the manager with full grids o
 (``full_grid_period_s`` 0, the nodelet's default: two 204 kB grids serialised per scan, the
 reference) and with map_msgs updates and a full grid every 5 s (pioneer3dx.launch, for a remote
 rviz); then the same two with the conversion and the prediction in the manager too (on two
-cores they take the CPU the grid's callback would have). The references are the scan period
-(20 ms) and the first run.
+cores they take the CPU the grid's callback would have), with the prediction's 31 layers
+(``predicted_occupancy``, 6.3 MB per update) subscribed from another process; and the updates
+run with only ``predicted_grid`` subscribed, as an rviz would. The references are the scan
+period (20 ms) and the first run.
 
 Run:  source build/ws/devel/setup.bash && /usr/bin/python3 test/bench/bench_nodelet_50hz.py
 """
@@ -21,5 +23,5 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 if __name__ == "__main__":
     soak = os.path.join(REPO, "tools", "soak")
-    runs = [["1", "0", "grid_only"], ["1", "5", "grid_only"], ["1", "0"], ["1", "5"]]
+    runs = [["1", "0", "grid_only"], ["1", "5", "grid_only"], ["1", "0"], ["1", "5"], ["1", "5", "rviz"]]
     sys.exit(max(subprocess.run([soak] + run).returncode for run in runs))
