@@ -8,6 +8,7 @@
   <arg name="rviz" default="false"/>
   <!-- > 0: the grids go out in full every this many s, as map_msgs/OccupancyGridUpdate in between -->
   <arg name="full_grid_period_s" default="0.0"/>
+  <arg name="update_band_rows" default="0"/>  <!-- with full_grid_period_s > 0: updates per band of rows (0 = one box) -->
   <!-- a JSON file: topic_bandwidth measures what an rviz of the grids receives (bench_grid_bandwidth) -->
   <arg name="bandwidth_output" default=""/>
 
@@ -39,6 +40,8 @@
   </include>
   <param name="dynamic_grid/full_grid_period_s" value="$(arg full_grid_period_s)"/>
   <param name="occupancy_prediction/full_grid_period_s" value="$(arg full_grid_period_s)"/>
+  <param name="dynamic_grid/update_band_rows" value="$(arg update_band_rows)"/>
+  <param name="occupancy_prediction/update_band_rows" value="$(arg update_band_rows)"/>
   <param name="dynamic_grid/width_m" value="32.0"/>
   <param name="dynamic_grid/height_m" value="16.0"/>
   <param name="dynamic_grid/origin_x_m" value="-6.0"/>

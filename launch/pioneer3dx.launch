@@ -70,6 +70,9 @@
   <!-- grids to a remote rviz / move_base: in full every this many s, as _updates in between; 0 = in
        full after every scan (costs 5 MB/s per 640 x 320 layer at 25 Hz) -->
   <arg name="full_grid_period_s" default="5.0"/>
+  <!-- updates per band of this many rows for rviz over a network (50x less than one box per scan);
+       0 = one box per scan, which costmap_2d's StaticLayer needs (it applies the last window only) -->
+  <arg name="update_band_rows" default="$(eval 0 if arg('move_base') else 16)"/>
 
   <node if="$(arg rosaria)" pkg="rosaria" type="RosAria" name="RosAria" output="screen">
     <param name="port" value="$(arg robot_port)"/>
@@ -113,6 +116,7 @@
     <arg name="rviz" value="$(eval arg('rviz') and not arg('prediction'))"/>
   </include>
   <param name="dynamic_grid/full_grid_period_s" value="$(arg full_grid_period_s)"/>
+  <param name="dynamic_grid/update_band_rows" value="$(arg update_band_rows)"/>
   <!-- Gmapping's map -> the probabilistic grid (prob_map), the prediction's static layer -->
   <include if="$(arg gmapping)" file="$(find v2x_perception)/launch/binary_grid_conversion.launch">
     <arg name="map" value="map"/>
@@ -126,6 +130,7 @@
     <param name="use_v2x" value="$(arg v2x)"/>
     <param name="v2x_own_station_id" value="$(arg station_id)"/>
     <param name="full_grid_period_s" value="$(arg full_grid_period_s)"/>
+    <param name="update_band_rows" value="$(arg update_band_rows)"/>
   </node>
   <node if="$(eval arg('rviz') and arg('prediction'))" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find v2x_perception)/rviz/prediction.rviz -f $(arg grid_frame)"/>

@@ -28,6 +28,7 @@
   </node>
   </group>
   <param name="dynamic_grid/full_grid_period_s" value="$(arg full_grid_period_s)"/>
+  <param name="dynamic_grid/update_band_rows" value="16"/>  <!-- as pioneer3dx.launch for rviz -->
   <param name="dynamic_grid/width_m" value="32.0"/>
   <param name="dynamic_grid/height_m" value="16.0"/>
   <param name="dynamic_grid/origin_x_m" value="-6.0"/>

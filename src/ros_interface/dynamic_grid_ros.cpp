@@ -79,11 +79,12 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   integrator_ = std::make_unique<ScanIntegrator>(sp);
 
   const double full_grid_period_s = pnh.param("full_grid_period_s", 0.0);
-  prob_pub_ = OccupancyGridPublisher(nh, "prob_grid", full_grid_period_s);
-  static_pub_ = OccupancyGridPublisher(nh, "static_grid", full_grid_period_s);
+  const int band_rows = std::max(0, pnh.param("update_band_rows", 0));
+  prob_pub_ = OccupancyGridPublisher(nh, "prob_grid", full_grid_period_s, 1, band_rows);
+  static_pub_ = OccupancyGridPublisher(nh, "static_grid", full_grid_period_s, 1, band_rows);
   // The prediction runs on every dynamic_grid update: one update per scan, the whole change.
   dynamic_pub_ = OccupancyGridPublisher(nh, "dynamic_grid", full_grid_period_s, 1, 0);
-  binary_pub_ = OccupancyGridPublisher(nh, "binary_grid", full_grid_period_s);
+  binary_pub_ = OccupancyGridPublisher(nh, "binary_grid", full_grid_period_s, 1, band_rows);
   // Run-time tuning: the server starts from the values just declared on the parameter server.
   reconfigure_ = std::make_unique<Reconfigurable<DynamicGridConfig>>(
       pnh, "dynamic_grid", [this](const ros::NodeHandle& p, const DynamicGridConfig& c) { reconfigure(p, c); });

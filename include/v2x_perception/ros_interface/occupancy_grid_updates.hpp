@@ -16,22 +16,20 @@ namespace v2x_perception
  * when its geometry changes and every `full_grid_period_s`, and in between only what changed, as
  * map_msgs/OccupancyGridUpdate on `topic`_updates (what rviz's Map display and costmap_2d's
  * StaticLayer apply to the last full grid). With `block_rows` = 0 an update is the bounding box of
- * all changed cells, one message per publish(), so a consumer that processes every message (the
- * prediction on dynamic_grid) sees whole grids; with `block_rows` > 0 it is one message per band
- * of that many rows with changes (the bounding box of the changes in that band; one empty update
- * when nothing changed), since changes a few cells wide far apart (a static layer) give a
- * bounding box of a third of the grid. With full_grid_period_s = 0 every publish() sends the
- * full grid (nothing on _updates).
+ * all changed cells, one message per publish(): what costmap_2d's StaticLayer expects (it keeps
+ * the window of the last update it got for the master costmap) and what a consumer that
+ * processes every message (the prediction on dynamic_grid) needs. With `block_rows` > 0 it is
+ * one message per band of that many rows with changes (the bounding box of the changes in that
+ * band; one empty update when nothing changed), for viewers over a network: changes a few cells
+ * wide far apart (a static layer) give one bounding box of a third of the grid. With
+ * full_grid_period_s = 0 every publish() sends the full grid (nothing on _updates).
  */
 class OccupancyGridPublisher
 {
 public:
   OccupancyGridPublisher() = default;
-  //! Rows per band of an update for the layers only viewers and costmaps consume.
-  static constexpr int kViewerBlockRows = 16;
-
   OccupancyGridPublisher(ros::NodeHandle& nh, const std::string& topic, double full_grid_period_s,
-                         uint32_t queue_size = 1, int block_rows = kViewerBlockRows);
+                         uint32_t queue_size = 1, int block_rows = 0);
 
   /*! Anyone listening (full grid or updates)? Callers skip building the data if not. */
   bool wanted() const;
