@@ -65,7 +65,14 @@ void OccupancyPredictionPipeline::setParams(const OccupancyPredictionPipelinePar
 
 bool OccupancyPredictionPipeline::due(double stamp_s) const
 {
-  return timeWentBack(stamp_s) || stamp_s - last_update_s_ >= params_.update_period_s - 1e-6;
+  const double period = params_.update_period_s;
+  if (timeWentBack(stamp_s) || period <= 0.0 || !hasUpdate())
+    return true;
+  // The first grid of each period of grid time (k period <= stamp < (k + 1) period), at least half
+  // a period after the last update: two pipelines on the same grids update at the same stamps
+  // whichever grid reached each first (the 1e-6 puts a stamp on a multiple into its own period).
+  const auto slot = [period](double t) { return std::floor(t / period + 1e-6); };
+  return slot(stamp_s) > slot(last_update_s_) && stamp_s - last_update_s_ >= 0.5 * period - 1e-6;
 }
 
 bool OccupancyPredictionPipeline::geometryChanges(const GridGeometry& g) const

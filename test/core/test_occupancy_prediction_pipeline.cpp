@@ -145,6 +145,29 @@ TEST(OccupancyPredictionPipeline, givesTheOutputOfItsPartsChainedByHand)
   EXPECT_GT(occupiedCells(by_hand.back()), 0u);
 }
 
+TEST(OccupancyPredictionPipeline, pipelinesThatStartOnDifferentGridsUpdateAtTheSameStamps)
+{
+  // Grids every 0.1 s, updates every 0.2 s: one pipeline sees the first grid, the other starts a
+  // grid later (its nodelet subscribed late); from then on both use the same grids.
+  const GridGeometry g = grid();
+  OccupancyPredictionPipeline early{ OccupancyPredictionPipelineParams() }, late{ OccupancyPredictionPipelineParams() };
+  std::vector<double> early_stamps, late_stamps;
+  for (int k = 0; k <= 40; ++k)
+  {
+    const double t = 100.0 + 0.1 * k;
+    const std::vector<int8_t> bands = walkerGrid(g, walkerX(0.1 * k), 4.0);
+    if (early.updateFromGrid(t, g, bands, nullptr))
+      early_stamps.push_back(t);
+    if (k >= 1 && late.updateFromGrid(t, g, bands, nullptr))
+      late_stamps.push_back(t);
+  }
+  ASSERT_GE(late_stamps.size(), 19u);
+  EXPECT_EQ(std::vector<double>(early_stamps.end() - 19, early_stamps.end()),
+            std::vector<double>(late_stamps.end() - 19, late_stamps.end()));
+  for (size_t i = 1; i < early_stamps.size(); ++i)
+    EXPECT_NEAR(early_stamps[i] - early_stamps[i - 1], 0.2, 1e-9);  // regular: one per period
+}
+
 TEST(OccupancyPredictionPipeline, aGridOlderThanTheLastUpdateResetsTheTracks)
 {
   const GridGeometry g = grid();

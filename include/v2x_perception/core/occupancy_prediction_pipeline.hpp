@@ -24,7 +24,9 @@ struct OccupancyPredictionPipelineParams
   ObjectTrackerParams tracker;
   OccupancyPredictorParams predictor;
   V2XObjectFusionParams fusion;
-  double update_period_s = 0.2;  //!< grid time between two updates; grids in between are skipped [s]
+  //! Grid time between two updates [s]: the first grid of each period (k update_period_s <= stamp <
+  //! (k + 1) update_period_s) is used, the others are skipped; 0 = every grid.
+  double update_period_s = 0.2;
 
   /*! "" if every part is valid, else the first reason. */
   std::string validate() const;
@@ -36,8 +38,10 @@ struct OccupancyPredictionPipelineParams
  * occupancy at every horizon (OccupancyPredictor). OccupancyPredictionRos only translates
  * messages and tf into these calls.
  *
- * Time is the grids' stamps. A grid within update_period_s of the last update is skipped; a grid
- * older than the last update resets the tracks and the V2X objects (a replayed bag). V2X reports
+ * Time is the grids' stamps. The first grid of each update_period_s of grid time is used (on a
+ * fixed lattice of stamps, so that two pipelines fed the same grids update at the same stamps),
+ * the others are skipped; a grid older than the last update resets the tracks and the V2X objects
+ * (a replayed bag). V2X reports
  * with news give an update of their own at their stamp (updateFromV2X()), with the lidar tracks
  * moved there by the tracker's motion model.
  */
@@ -63,7 +67,8 @@ public:
   void setParams(const OccupancyPredictionPipelineParams& params);
   const OccupancyPredictionPipelineParams& params() const { return params_; }
 
-  /*! False if a grid at stamp_s would be skipped (within update_period_s of the last update). */
+  /*! False if a grid at stamp_s would be skipped (in the period of the last update, or within half
+   * a period of it). */
   bool due(double stamp_s) const;
   /*! True if a grid at stamp_s is older than the last update (updateFromGrid() then resets). */
   bool timeWentBack(double stamp_s) const { return stamp_s < last_update_s_; }
