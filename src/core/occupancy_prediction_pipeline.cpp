@@ -12,15 +12,6 @@
 
 namespace v2x_perception
 {
-namespace
-{
-bool sameGeometry(const GridGeometry& a, const GridGeometry& b)
-{
-  return a.width == b.width && a.height == b.height && a.resolution_m == b.resolution_m &&
-         a.origin_x_m == b.origin_x_m && a.origin_y_m == b.origin_y_m;
-}
-}  // namespace
-
 std::string OccupancyPredictionPipelineParams::validate() const
 {
   for (const std::string& err : { extractor.validate(), tracker.validate(), predictor.validate(), fusion.validate() })
@@ -77,7 +68,7 @@ bool OccupancyPredictionPipeline::due(double stamp_s) const
 
 bool OccupancyPredictionPipeline::geometryChanges(const GridGeometry& g) const
 {
-  return !predictor_ || !sameGeometry(predictor_->geometry(), g);
+  return !predictor_ || predictor_->geometry() != g;
 }
 
 void OccupancyPredictionPipeline::buildPredictors(const GridGeometry& g)

@@ -144,12 +144,6 @@ OccupancyPredictionPipelineParams pipelineParams(const ros::NodeHandle& pnh)
   return p;
 }
 
-bool sameGeometry(const GridGeometry& a, const GridGeometry& b)
-{
-  return a.width == b.width && a.height == b.height && a.resolution_m == b.resolution_m &&
-         a.origin_x_m == b.origin_x_m && a.origin_y_m == b.origin_y_m;
-}
-
 size_t nearestHorizon(const std::vector<double>& horizons, double t_s)
 {
   size_t best = 0;
@@ -282,7 +276,7 @@ void OccupancyPredictionRos::updateStaticLayer(const GridGeometry& g, const std:
     }
     T = planar(tf.transform);
   }
-  if (static_cache_.map == static_grid_ && sameGeometry(static_cache_.geometry, g) &&
+  if (static_cache_.map == static_grid_ && static_cache_.geometry == g &&
       T.isApprox(static_cache_.static_from_grid, 1e-9) && static_p_.size() == g.size())
     return;
   GridGeometry sg;
@@ -388,11 +382,8 @@ void OccupancyPredictionRos::processDynamic(const nav_msgs::OccupancyGrid& grid)
   GridGeometry g;
   fromMapMetaData(grid, g);  // validated on arrival
   const double stamp = grid.header.stamp.toSec();
-  if (pipeline_.timeWentBack(stamp))
-  {
+  if (pipeline_.timeWentBack(stamp))  // (the pipeline resets itself on this grid)
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: time went backwards (to %.3f s): tracks reset", stamp);
-    pipeline_.reset();
-  }
   if (grid.header.frame_id != grid_frame_ && !grid_frame_.empty())
   {
     ROS_WARN_THROTTLE(5.0, "occupancy_prediction: dynamic_grid frame changed (%s -> %s): V2X objects reset",

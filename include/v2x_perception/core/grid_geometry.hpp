@@ -31,6 +31,12 @@ struct GridGeometry
 
   size_t size() const { return static_cast<size_t>(width) * static_cast<size_t>(height); }
   bool valid() const { return resolution_m > 0.0 && std::isfinite(resolution_m) && width > 0 && height > 0; }
+  bool operator==(const GridGeometry& o) const
+  {
+    return width == o.width && height == o.height && resolution_m == o.resolution_m && origin_x_m == o.origin_x_m &&
+           origin_y_m == o.origin_y_m;
+  }
+  bool operator!=(const GridGeometry& o) const { return !(*this == o); }
 
   /*! Continuous grid coordinates (cells) of a world point. */
   double toGridX(double x_m) const { return (x_m - origin_x_m) / resolution_m; }
