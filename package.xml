@@ -54,6 +54,7 @@
   <exec_depend>python3-pyproj</exec_depend>
   <exec_depend>python3-cryptography</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-paho-mqtt</exec_depend>
   <exec_depend>rviz</exec_depend>
   <exec_depend>rosbash</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
@@ -63,6 +64,7 @@
   <test_depend>gtest</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-geographiclib</test_depend>
+  <test_depend>mosquitto</test_depend>
   <test_depend>xvfb</test_depend>
   <test_depend>x11-apps</test_depend>
   <test_depend>imagemagick</test_depend>

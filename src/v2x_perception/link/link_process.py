@@ -78,7 +78,8 @@ def _framed(obj) -> List:
 class LinkProcess:
     """Runs the receive side and the sends of a link in a child process.
 
-    :param endpoint: the bound socket (shared with the child, which receives and sends on it).
+    :param endpoint: the bound socket (shared with the child, which receives and sends on it),
+        or None with ``mqtt``.
     :param trust_store: path the child loads the trust store from ('' = empty).
     :param policy: keyword arguments of :class:`~.envelope.SecurityPolicy` besides the store.
     :param max_bytes: largest datagram accepted or sent.
@@ -86,12 +87,16 @@ class LinkProcess:
         parses (V2XCompactObjectList payloads).
     :param station_id: the envelope ``station_id`` of everything sent (0: receive only).
     :param private_key: PEM key the child signs with ('' = unsigned).
+    :param mqtt: instead of the socket, the child's own broker connection:
+        ``{'broker': BrokerConfig fields, 'subscriptions': [topic filters]}`` (:mod:`.mqtt`).
     """
 
-    def __init__(self, endpoint: UdpEndpoint, trust_store: str, policy: Dict, max_bytes: int,
-                 list_types: Dict[int, int], station_id: int = 0, private_key: str = ''):
+    def __init__(self, endpoint: Optional[UdpEndpoint], trust_store: str, policy: Dict, max_bytes: int,
+                 list_types: Dict[int, int], station_id: int = 0, private_key: str = '',
+                 mqtt: Optional[Dict] = None):
         self.endpoint = endpoint
-        self.config = {'fd': endpoint.sock.fileno(), 'trust_store': trust_store,
+        self.config = {'fd': endpoint.sock.fileno() if mqtt is None else None, 'mqtt': mqtt,
+                       'trust_store': trust_store,
                        'policy': dict(policy), 'max_bytes': max_bytes,
                        'list_types': {str(int(k)): int(v) for k, v in list_types.items()},
                        'station_id': int(station_id), 'private_key': private_key}
@@ -117,7 +122,7 @@ class LinkProcess:
         self.proc = subprocess.Popen(
             [sys.executable, '-m', 'v2x_perception.link.link_process',
              json.dumps(self.config)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-            pass_fds=(self.config['fd'],), env=env, bufsize=0)
+            pass_fds=(self.config['fd'],) if self.config['fd'] is not None else (), env=env, bufsize=0)
         # Written without blocking: a child that stops reading must not stop the RSU's cycle.
         os.set_blocking(self.proc.stdin.fileno(), False)
         for pipe in (self.proc.stdin, self.proc.stdout):
@@ -310,7 +315,13 @@ class LinkServer:
         # Started when the parent spawned this child, not when it got here: datagrams stamped in
         # between wait in the socket and are new (see envelope's module doc on restarts).
         self.policy = SecurityPolicy(store, started_ns=config.get('started_ns'), **config['policy'])
-        self.endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
+        if config.get('mqtt'):
+            from v2x_perception.link.mqtt import BrokerConfig, MqttEndpoint
+
+            self.endpoint = MqttEndpoint(BrokerConfig(**config['mqtt']['broker']),
+                                         config['mqtt']['subscriptions'], config['max_bytes'])
+        else:
+            self.endpoint = UdpEndpoint.from_socket(socket.socket(fileno=config['fd']), config['max_bytes'])
         signer = Signer.from_file(config['private_key']) if config.get('private_key') else None
         self.link = SecureLink(self.endpoint, config.get('station_id', 0), signer, self.policy,
                                config['max_bytes'])
@@ -378,6 +389,8 @@ class LinkServer:
                         sent_datagrams=link.sent_datagrams, sent_bytes=link.sent_bytes,
                         send_errors=link.send_errors, send_failures=self.send_failures,
                         segmented_lists=self.segmented)
+        if hasattr(self.endpoint, 'snapshot'):  # the broker connection's
+            counters.update(self.endpoint.snapshot())
         # One column pass over all lists' records (per list, numpy's call overhead would cost
         # more than the conversion), joined as bytes: np.concatenate would promote the
         # structured dtypes pair by pair (~3 ms here).
@@ -484,7 +497,7 @@ class LinkServer:
         commands = bytearray()
         polled = time.monotonic()
         while True:
-            ready, _, _ = select.select([self.requests, self.endpoint.sock], [], [], 1.0)
+            ready, _, _ = select.select([self.requests, self.endpoint], [], [], 1.0)
             # Commands first: the sends are part of the RSU's cycle, datagrams can wait in the
             # socket's buffer (4 MB) until the parent has handed over all of a cycle's sends; but
             # never for longer than MAX_COMMANDS_FIRST_S, whatever the parent sends.
@@ -492,10 +505,11 @@ class LinkServer:
                 chunk = os.read(self.requests, PIPE_BYTES)
                 if not chunk:
                     self.outbox.put(None)
+                    self.endpoint.close()
                     return
                 commands += chunk
                 del commands[:self._handle(commands)]
-            if self.endpoint.sock in ready and (self.requests not in ready or
+            if self.endpoint in ready and (self.requests not in ready or
                                                 time.monotonic() - polled > MAX_COMMANDS_FIRST_S):
                 polled = time.monotonic()
                 self._receive()

@@ -8,7 +8,7 @@ import rospy
 
 from v2x_perception.link.envelope import MsgType
 from v2x_perception.link.ros_link import LinkConfig, LinkNode, preserialised
-from v2x_perception.link.transport import DEFAULT_PORT, parse_address
+from v2x_perception.link.transport import DEFAULT_PORT, format_address, parse_address
 from v2x_perception.node_runner import config_from_params, run_node
 from v2x_perception.v2x import list_writer
 
@@ -51,7 +51,13 @@ class ObuLinkNode:
                      MsgType.ADVISORY: self.advisory_pub, MsgType.SIGNAL_STATE: self.signal_pub}
         self.sent = self.received = 0
         self.link = LinkNode(rospy.get_name(), self._on_receive)
-        self.link.status_values = lambda: {'rsu': '%s:%d' % self.rsu_address,
+        # UDP: the RSU's address; MQTT: the up topic of each area (the broker's RSUs); with
+        # tiles, those within ~share_radius_m of the vehicle, from its first list on.
+        self.uplinks = self.link.uplink_addresses(self.rsu_address)
+        self.tiles = self.link.config.tiles()
+        self.home = None
+        self.link.status_values = lambda: {'rsu': ', '.join(format_address(a) for a in self.uplinks),
+                                           'home_tile': self.home or '-',
                                            'lists_sent': self.sent,
                                            'messages_received': self.received}
         self.sub = rospy.Subscriber('obu/object_list', V2XObjectList, self._on_list,
@@ -62,8 +68,26 @@ class ObuLinkNode:
         if msg.station_id and msg.station_id != self.link.station_id:
             rospy.logwarn_throttle(10.0, 'obu_link: list of station %d sent as %d (~station_id)'
                                    % (msg.station_id, self.link.station_id))
-        if self.link.send(MsgType.OBJECT_LIST_UP, msg, self.rsu_address, self.rsu_station_id):
-            self.sent += 1
+        if self.tiles is not None:
+            self._follow_tiles(msg.ego_pose.pose.position)
+        for addr in self.uplinks:
+            if self.link.send(MsgType.OBJECT_LIST_UP, msg, addr, self.rsu_station_id):
+                self.sent += 1
+
+    def _follow_tiles(self, position):
+        """Home tile and the tiles to send to, from the vehicle's position in the list (the
+        global frame the tiles are laid in)."""
+        try:
+            near = self.tiles.tiles_within(position.x, position.y, self.link.config.share_radius_m)
+        except ValueError as e:  # a non-finite ego position: keep the tiles of the last list
+            self.link.count('bad_ego_position')
+            rospy.logwarn_throttle(10.0, 'obu_link: %s; tiles unchanged' % e)
+            return
+        if near[0] != self.home:
+            rospy.loginfo('obu_link: home tile %s (was %s), sending to %s', near[0], self.home, near)
+            self.home = near[0]
+            self.link.set_areas([self.home])  # served by the home tile's RSU only
+        self.uplinks = self.link.uplink_addresses(None, near)
 
     def _on_receive(self, msg_type, msg, envelopes, addr):
         sender = envelopes[0].station_id

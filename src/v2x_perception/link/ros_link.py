@@ -12,15 +12,15 @@ import dataclasses
 import io
 import threading
 import time
-from typing import Optional
+from typing import List, Optional
 
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from v2x_perception.link import compact_codec, security
+from v2x_perception.link import compact_codec, mqtt, security, tiles
 from v2x_perception.link.envelope import MsgType, Reason, SecurityPolicy
 from v2x_perception.link.link_process import LinkProcess
-from v2x_perception.link.transport import SecureLink, UdpEndpoint
+from v2x_perception.link.transport import SecureLink, UdpEndpoint, format_address
 from v2x_perception.node_runner import config_from_dict
 
 
@@ -83,6 +83,26 @@ class LinkConfig:
     diagnostics_period_s: float = 1.0
     # ERROR after this long without an accepted datagram (as the nodelets' "no input"); 0 = never.
     diagnostics_no_input_error_s: float = 0.0
+    # 'udp' (direct, bind_address/port) or 'mqtt' (through the broker below; issue 22).
+    transport: str = 'udp'
+    broker_host: str = '127.0.0.1'
+    broker_port: int = mqtt.DEFAULT_BROKER_PORT
+    broker_username: str = ''
+    broker_password_file: str = ''
+    broker_tls_ca_file: str = ''
+    broker_tls_cert_file: str = ''
+    broker_tls_key_file: str = ''
+    broker_keepalive_s: int = 10
+    topic_prefix: str = 'v2x'
+    # The areas this station works with: an RSU receives the vehicles' lists of these, a
+    # vehicle sends to and receives from these (with tiles: its start areas; rsu_tiles).
+    areas: List[str] = dataclasses.field(default_factory=lambda: ['default'])
+    # > 0: the areas are the tiles of this size of the global frame (link/tiles.py): an RSU owns
+    # ~areas and serves the vehicles in them, a vehicle is served by the RSU of its home tile
+    # and sends to every tile within share_radius_m [m].
+    tile_size_m: float = 0.0
+    tile_origin_m: List[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
+    share_radius_m: float = 100.0
 
     def __post_init__(self):
         if not 0 < self.station_id < 2 ** 32:
@@ -95,6 +115,43 @@ class LinkConfig:
             raise ValueError('~max_age_s must be > 0, ~max_future_s >= 0, ~replay_window > 0')
         if not self.diagnostics_period_s > 0.0 or self.diagnostics_no_input_error_s < 0.0:
             raise ValueError('~diagnostics_period_s must be > 0, ~diagnostics_no_input_error_s >= 0')
+        if self.transport not in ('udp', 'mqtt'):
+            raise ValueError("~transport must be 'udp' or 'mqtt', got %r" % self.transport)
+        for name in [self.topic_prefix] + list(self.areas):
+            if not name or any(c in name for c in '+#') or name.startswith('/') or name.endswith('/'):
+                raise ValueError('~topic_prefix and ~areas must be MQTT topic levels without '
+                                 "'+', '#' or a leading/trailing '/', got %r" % name)
+        if any('/' in a for a in self.areas):
+            raise ValueError('an area is one topic level (no /), got %r' % self.areas)
+        if self.transport == 'mqtt':
+            self.broker()  # its checks (port, keepalive, files)
+        if self.tile_size_m:
+            if self.transport != 'mqtt':
+                raise ValueError('~tile_size_m needs ~transport mqtt')
+            if len(self.tile_origin_m) != 2:
+                raise ValueError('~tile_origin_m must be [x, y], got %r' % self.tile_origin_m)
+            self.tiles()
+            if not 0.0 <= self.share_radius_m <= 50.0 * self.tile_size_m:
+                raise ValueError('~share_radius_m must be in [0, 50 ~tile_size_m], got %r' % self.share_radius_m)
+
+    def tiles(self):
+        """The tile grid, or None without tiles."""
+        return tiles.TileGrid(self.tile_size_m, *self.tile_origin_m) if self.tile_size_m else None
+
+    def broker(self) -> mqtt.BrokerConfig:
+        return mqtt.BrokerConfig(
+            host=self.broker_host, port=self.broker_port, username=self.broker_username,
+            password_file=self.broker_password_file, tls_ca_file=self.broker_tls_ca_file,
+            tls_cert_file=self.broker_tls_cert_file, tls_key_file=self.broker_tls_key_file,
+            keepalive_s=self.broker_keepalive_s)
+
+    def subscriptions(self, role: str, areas=None) -> List[str]:
+        """The topics a station receives on: an RSU the vehicles' lists of its areas, a vehicle
+        what the RSUs send it."""
+        areas = self.areas if areas is None else areas
+        if role == 'rsu':
+            return [mqtt.up_topic(self.topic_prefix, a, '+') for a in areas]
+        return [mqtt.down_topic(self.topic_prefix, a, self.station_id) for a in areas]
 
 
 class _InProcessBackend:
@@ -169,14 +226,18 @@ class LinkNode:
         receive thread, or with ``link_process`` from :meth:`drain`.
     :param link_process: receive, authenticate and sign and send in a child process
         (:mod:`.link_process`) instead of a thread; the owner calls :meth:`drain`.
+    :param role: 'rsu' or 'obu': with ``~transport`` mqtt, what the station subscribes
+        (:meth:`LinkConfig.subscriptions`).
     """
 
     def __init__(self, name: str, handler, default_port: int = 0,
-                 link_process: bool = False):
+                 link_process: bool = False, role: str = 'obu'):
         self.name = name
         self.handler = handler
         # The owning node warns about unknown names (its reader knows LinkConfig's): not twice.
         cfg, _ = config_from_dict(LinkConfig, rospy.get_param('~', {}), rospy.get_name())
+        self.config = cfg
+        self.role = role
         self.station_id = cfg.station_id
         port = default_port if cfg.port is None else cfg.port
         max_bytes, key_path, trust_path = cfg.max_datagram_bytes, cfg.private_key, cfg.trust_store
@@ -192,7 +253,17 @@ class LinkNode:
         policy = dict(own_station_id=self.station_id, require_signature=require, max_age_s=cfg.max_age_s,
                       max_future_s=cfg.max_future_s, replay_window=cfg.replay_window)
         self.policy = SecurityPolicy(trust, **policy)
-        self.endpoint = UdpEndpoint(cfg.bind_address, port, max_bytes)
+        self.mqtt = cfg.transport == 'mqtt'
+        child_mqtt = None
+        if not self.mqtt:
+            self.endpoint = UdpEndpoint(cfg.bind_address, port, max_bytes)
+        elif link_process:  # the child holds the broker connection
+            self.endpoint = None
+            child_mqtt = {'broker': dataclasses.asdict(cfg.broker()),
+                          'subscriptions': cfg.subscriptions(role)}
+        else:
+            self.endpoint = mqtt.MqttEndpoint(cfg.broker(), cfg.subscriptions(role), max_bytes)
+            rospy.on_shutdown(self.endpoint.close)
         self.link = SecureLink(self.endpoint, self.station_id, signer, self.policy, max_bytes)
         self.classes = message_classes()
         self.hashes = {t: type_hash(c) for t, c in self.classes.items()}
@@ -201,7 +272,7 @@ class LinkNode:
         if link_process:
             self.process = LinkProcess(self.endpoint, trust_path, policy, max_bytes,
                                        {t: self.hashes[t] for t in LIST_TYPES},
-                                       self.station_id, key_path)
+                                       self.station_id, key_path, mqtt=child_mqtt)
             rospy.on_shutdown(self.process.close)
         self.extra_counters = {}
         self._lock = threading.Lock()
@@ -214,8 +285,27 @@ class LinkNode:
         # One interface, two backends: in this process (a receive thread) or in the link process.
         self.backend = (_ChildProcessBackend(self.process) if self.process is not None else
                         _InProcessBackend(self.link, self._receive_loop))
-        rospy.loginfo('%s: station %d listening on %s:%d (udp), %d trusted station(s)', name,
-                      self.station_id, *self.endpoint.address, len(trust))
+        if self.mqtt:
+            rospy.loginfo('%s: station %d on the MQTT broker %s:%d, topics %s, %d trusted station(s)',
+                          name, self.station_id, cfg.broker_host, cfg.broker_port,
+                          cfg.subscriptions(role), len(trust))
+        else:
+            rospy.loginfo('%s: station %d listening on %s:%d (udp), %d trusted station(s)', name,
+                          self.station_id, *self.endpoint.address, len(trust))
+
+    def uplink_addresses(self, udp_address, areas=None):
+        """Where a vehicle sends its lists: the RSU's UDP address, or with MQTT its up topic
+        of each area (``areas``, default ``~areas``)."""
+        if not self.mqtt:
+            return [udp_address]
+        cfg = self.config
+        return [mqtt.address(mqtt.up_topic(cfg.topic_prefix, a, self.station_id))
+                for a in (cfg.areas if areas is None else areas)]
+
+    def set_areas(self, areas):
+        """With MQTT, in this process: receive the messages of ``areas`` from now on."""
+        if self.mqtt and self.endpoint is not None:
+            self.endpoint.set_subscriptions(self.config.subscriptions(self.role, areas))
 
     def start(self):
         self.backend.start()
@@ -327,8 +417,8 @@ class LinkNode:
             self.name, MsgType(msg_type).name, addr, e))
 
     def _on_reject(self, reason: Reason, detail: str, addr):
-        rospy.logwarn_throttle(5.0, '%s: rejected datagram from %s:%d: %s %s' % (
-            self.name, addr[0], addr[1], reason.value, detail))
+        rospy.logwarn_throttle(5.0, '%s: rejected datagram from %s: %s %s' % (
+            self.name, format_address(addr), reason.value, detail))
 
     def _receive_loop(self):
         while not rospy.is_shutdown():
@@ -377,6 +467,8 @@ class LinkNode:
                  receive_errors=self.link.receive_errors,
                  sent_datagrams=self.link.sent_datagrams, sent_bytes=self.link.sent_bytes,
                  send_errors=self.link.send_errors)
+        if self.mqtt and self.endpoint is not None:
+            c.update(self.endpoint.snapshot())
         with self._lock:
             extra = dict(self.extra_counters)
         for counts in (self._remote_counters, extra):  # the link process's, this process's
@@ -400,6 +492,10 @@ class LinkNode:
         if accepted != self._last_accepted[0]:
             self._last_accepted = (accepted, since)
         silent_s = since - self._last_accepted[1]
+        if self.mqtt and not counters.get('broker_connected', 0):
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            problems.insert(0, 'not connected to the broker %s:%d' % (
+                self.config.broker_host, self.config.broker_port))
         if self.no_input_error_s > 0.0 and silent_s >= self.no_input_error_s:
             status.level = DiagnosticStatus.ERROR
             problems.insert(0, 'no datagram accepted for %.0f s' % silent_s)

@@ -1,5 +1,6 @@
 """UDP transport of the OBU<->RSU link: socket endpoint, secure link, segment reassembly, and
-the link's addresses (``host:port``, the RSU's default port).
+the link's addresses (``host:port``, the RSU's default port). The secure link runs over the MQTT
+endpoint of :mod:`.mqtt` just as well.
 
 Nothing here imports rospy; payloads are opaque bytes.
 """
@@ -19,6 +20,16 @@ Address = Tuple[str, int]
 
 #: The RSU's UDP port unless configured.
 DEFAULT_PORT = 47000
+
+
+def format_address(addr) -> str:
+    """"host:port" of a UDP address, "mqtt:topic" of an MQTT one (:mod:`.mqtt`)."""
+    try:
+        if isinstance(addr[1], int):
+            return '%s:%d' % (addr[0], addr[1])
+        return '%s:%s' % (addr[0], addr[1])
+    except (TypeError, IndexError, KeyError):
+        return str(addr)
 
 
 def parse_address(text, default_port=DEFAULT_PORT) -> Address:
@@ -68,6 +79,9 @@ class UdpEndpoint:
     @property
     def address(self) -> Address:
         return self.sock.getsockname()
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
 
     def send(self, data: bytes, addr: Address) -> bool:
         """Send one datagram; False (never an exception) if the OS refused it."""
@@ -259,9 +273,10 @@ class FailureBudget:
 
 
 class SecureLink:
-    """Signs, sends, receives and authenticates envelopes over one :class:`UdpEndpoint`.
+    """Signs, sends, receives and authenticates envelopes over one :class:`UdpEndpoint` (or
+    :class:`~.mqtt.MqttEndpoint`).
 
-    :param endpoint: the bound socket.
+    :param endpoint: the bound socket (or the broker connection).
     :param station_id: this station's id (envelope ``station_id`` of everything sent).
     :param signer: this station's key, None to send unsigned (tests only).
     :param policy: receive-side checks and counters.

@@ -16,7 +16,7 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import numpy as np  # noqa: E402
 import rospy
 
-from v2x_perception.link import compact_codec
+from v2x_perception.link import compact_codec, mqtt
 from v2x_perception.link.envelope import MsgType
 from v2x_perception.rsu.fusion import Fuser, FusionConfig, StationStore
 from v2x_perception.rsu.cycle import RsuCycle
@@ -112,8 +112,13 @@ class RsuNode:
         self.source_ids = list_writer.SourceIdTails()
         # Receiving, verifying, signing and sending a hundred lists per cycle each way needs
         # a core of its own: the link runs in a child process.
-        self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT, link_process=True)
+        self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT, link_process=True,
+                             role='rsu')
         self.link.status_values = self._status_values
+        # With tiles: this RSU serves the vehicles whose home tile is one of its ~areas.
+        self.tiles = self.link.config.tiles()
+        self.own_tiles = set(self.link.config.areas)
+        self.not_home = 0
         self.link.start()
         self._loop_thread = threading.Thread(target=self._loop, name='rsu-cycle', daemon=True)
         self._loop_thread.start()
@@ -203,6 +208,8 @@ class RsuNode:
         offsets, advice = plan.offsets, plan.advice
         for k, e in enumerate(entries):
             addr = self.static_addresses.get(e.station_id, e.address)
+            if self.tiles is not None:
+                addr = self._home_address(e)
             if addr is None:
                 continue
             receivers.append((addr, e.station_id, (offsets[k], offsets[k + 1])))
@@ -222,6 +229,19 @@ class RsuNode:
             self.link.prefetch()
         self.cycles += 1
         self.last_cycle_ms = (rospy.get_time() - wall) * 1e3
+
+    def _home_address(self, e):
+        """The down topic of the vehicle's home tile if that is one of ours, else None (its home
+        RSU serves it: one list per vehicle, whatever the tiles it sends to)."""
+        try:
+            home = self.tiles.tile_of(float(e.ego.position[0]), float(e.ego.position[1]))
+        except ValueError:
+            home = None
+        if home not in self.own_tiles:
+            self.not_home += 1
+            return None
+        cfg = self.link.config
+        return mqtt.address(mqtt.down_topic(cfg.topic_prefix, home, e.station_id))
 
     def _signal_msg(self, stamp, s):
         msg = self.SignalState(phase=int(s.phase), remaining=s.remaining_s,
@@ -256,7 +276,7 @@ class RsuNode:
                 'station_count': len(stations), 'expired_stations': expired,
                 'out_of_order_lists': ooo, 'address_kept': kept, 'cycles': self.cycles,
                 'sent_object_lists': self.sent_lists, 'missed_cycles': self.missed_cycles,
-                'last_cycle_ms': '%.1f' % self.last_cycle_ms}
+                'last_cycle_ms': '%.1f' % self.last_cycle_ms, 'not_home_lists': self.not_home}
 
 
 def main():
