@@ -12,11 +12,20 @@
   <arg name="private_key" default=""/>
   <arg name="trust_store" default=""/>
   <arg name="config" default="$(find v2x_perception)/config/obu_link.yaml"/>
+  <!-- udp (direct) or mqtt (through the broker: config/link_mqtt.yaml, README) -->
+  <arg name="transport" default="udp"/>
+  <arg name="broker_host" default="127.0.0.1"/>
+  <arg name="broker_port" default="1883"/>
+  <arg name="mqtt_config" default="$(find v2x_perception)/config/link_mqtt.yaml"/>
   <arg name="output" default="screen"/>
 
   <node pkg="v2x_perception" type="obu_link_node" name="obu_link" output="$(arg output)"
         required="true">
     <rosparam command="load" file="$(arg config)"/>
+    <rosparam command="load" file="$(arg mqtt_config)"/>
+    <param name="transport" value="$(arg transport)"/>
+    <param name="broker_host" value="$(arg broker_host)"/>
+    <param name="broker_port" type="int" value="$(arg broker_port)"/>
     <param name="station_id" value="$(arg station_id)"/>
     <param name="rsu_address" value="$(arg rsu_address)"/>
     <param name="rsu_port" value="$(arg rsu_port)"/>

@@ -12,10 +12,19 @@
   <arg name="trust_store" default=""/>
   <arg name="expiry_s" default="1.0"/>
   <arg name="config" default="$(find v2x_perception)/config/rsu.yaml"/>
+  <!-- udp (direct) or mqtt (through the broker: config/link_mqtt.yaml, README) -->
+  <arg name="transport" default="udp"/>
+  <arg name="broker_host" default="127.0.0.1"/>
+  <arg name="broker_port" default="1883"/>
+  <arg name="mqtt_config" default="$(find v2x_perception)/config/link_mqtt.yaml"/>
   <arg name="output" default="screen"/>
 
   <node pkg="v2x_perception" type="rsu_node" name="rsu" output="$(arg output)" required="true">
     <rosparam command="load" file="$(arg config)"/>
+    <rosparam command="load" file="$(arg mqtt_config)"/>
+    <param name="transport" value="$(arg transport)"/>
+    <param name="broker_host" value="$(arg broker_host)"/>
+    <param name="broker_port" type="int" value="$(arg broker_port)"/>
     <param name="station_id" value="$(arg station_id)"/>
     <param name="bind_address" value="$(arg bind_address)"/>
     <param name="port" value="$(arg port)"/>

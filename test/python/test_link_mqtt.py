@@ -175,6 +175,32 @@ def test_a_broker_restart_is_reconnected_and_loses_only_what_was_sent_meanwhile(
         car.endpoint.close()
 
 
+def test_a_broker_with_passwords_takes_the_right_credentials_only(tmp_path):
+    import subprocess
+
+    passwords = str(tmp_path / 'passwd')
+    subprocess.run(['mosquitto_passwd', '-c', '-b', passwords, 'rsu', 's3cret'], check=True)
+    b = Mosquitto(str(tmp_path / 'broker'), password_file=passwords)
+    good, bad = tmp_path / 'good', tmp_path / 'bad'
+    good.write_text('s3cret\n')
+    bad.write_text('guess\n')
+    endpoints = []
+    try:
+        right = mqtt.MqttEndpoint(mqtt.BrokerConfig(port=b.port, username='rsu', password_file=str(good)), [], 1000)
+        wrong = mqtt.MqttEndpoint(mqtt.BrokerConfig(port=b.port, username='rsu', password_file=str(bad)), [], 1000)
+        anonymous = mqtt.MqttEndpoint(mqtt.BrokerConfig(port=b.port), [], 1000)
+        endpoints = [right, wrong, anonymous]
+        wait(lambda: right.ready, what='the right password accepted')
+        wait(lambda: 'refused' in wrong.last_error and 'refused' in anonymous.last_error,
+             what='the wrong password and no password refused')
+        assert not wrong.connected and not anonymous.connected
+        assert not anonymous.send(b'x', mqtt.address('v2x/a/up/1'))  # nothing goes out unconnected
+    finally:
+        for e in endpoints:
+            e.close()
+        b.close()
+
+
 def test_the_rsu_link_process_on_the_broker(keys, broker):
     from v2x_perception.link.link_process import LinkProcess
 

@@ -12,8 +12,9 @@ that order: all of the station's datagrams then come from one sequence counter, 
 receiver's replay window would reject the numbers of a second counter).
 
 Parent side: :class:`LinkProcess` (no rospy). Child: ``python3 -m
-v2x_perception.link.link_process CONFIG`` with the bound socket inherited as a file descriptor;
-the child exits when its stdin closes (the parent ended).
+v2x_perception.link.link_process CONFIG`` with the bound socket inherited as a file descriptor,
+or (MQTT, :mod:`.mqtt`) its own connection to the broker; the child exits when its stdin closes
+(the parent ended).
 
 Protocol. Messages are framed pickles (protocol 5, the arrays' memory out of band): the pickle's
 length (uint64) and the number of buffers (uint32), the buffers' lengths (uint64 each), the pickle,

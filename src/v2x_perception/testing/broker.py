@@ -4,6 +4,7 @@ with its own configuration file, stopped and started again on the same port (a b
 :func:`mosquitto_path` is None where mosquitto is not installed: tests skip with a message then.
 """
 
+import getpass
 import os
 import shutil
 import socket
@@ -36,6 +37,9 @@ class Mosquitto:
         with open(self.conf, 'w') as f:
             f.write('listener %d 127.0.0.1\n' % self.port)
             f.write('persistence false\n')
+            # Started as root, mosquitto would become user "mosquitto" and could not read files
+            # in the test's directory; as another user this has no effect.
+            f.write('user %s\n' % getpass.getuser())
             f.write('max_queued_messages 100000\n')
             if password_file:
                 f.write('allow_anonymous false\npassword_file %s\n' % password_file)
