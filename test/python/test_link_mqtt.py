@@ -201,6 +201,28 @@ def test_a_broker_with_passwords_takes_the_right_credentials_only(tmp_path):
         b.close()
 
 
+def test_tls_to_the_broker_with_its_ca(keys, tmp_path):
+    from v2x_perception.testing.broker import self_signed_tls
+
+    ca, cert, key = self_signed_tls(str(tmp_path / 'tls'))
+    b = Mosquitto(str(tmp_path / 'broker'), tls=(ca, cert, key))
+    endpoints = []
+    try:
+        rsu = mqtt.MqttEndpoint(mqtt.BrokerConfig(port=b.port, tls_ca_file=ca), [mqtt.up_topic(PREFIX, AREA, '+')],
+                                1000)
+        plain = mqtt.MqttEndpoint(mqtt.BrokerConfig(port=b.port), [], 1000)  # no TLS: no connection
+        car = mqtt.MqttEndpoint(mqtt.BrokerConfig(port=b.port, tls_ca_file=ca), [], 1000)
+        endpoints = [rsu, plain, car]
+        wait(lambda: rsu.ready and car.ready, what='TLS connections')
+        assert car.send(b'over tls', mqtt.address(mqtt.up_topic(PREFIX, AREA, CAR)))
+        assert wait(lambda: rsu.recv(0.1), what='a message over TLS')[0] == b'over tls'
+        assert not plain.connected
+    finally:
+        for e in endpoints:
+            e.close()
+        b.close()
+
+
 def test_the_rsu_link_process_on_the_broker(keys, broker):
     from v2x_perception.link.link_process import LinkProcess
 

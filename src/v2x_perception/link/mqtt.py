@@ -143,8 +143,10 @@ class MqttEndpoint:
         if broker.username:
             client.username_pw_set(broker.username, broker.password())
         if broker.tls_ca_file:
+            import ssl
+
             client.tls_set(ca_certs=broker.tls_ca_file, certfile=broker.tls_cert_file or None,
-                           keyfile=broker.tls_key_file or None)
+                           keyfile=broker.tls_key_file or None, tls_version=ssl.PROTOCOL_TLS_CLIENT)
         client.reconnect_delay_set(min_delay=1, max_delay=30)
         client.on_connect = self._on_connect
         client.on_disconnect = self._on_disconnect

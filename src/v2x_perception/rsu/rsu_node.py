@@ -104,6 +104,7 @@ class RsuNode:
         self.sent_lists = 0
         self.last_cycle_ms = 0.0
         self.missed_cycles = 0
+        self.not_home = 0  # lists fused of vehicles another RSU serves (tiles)
         self.period_s = 1.0 / cfg.cycle_hz
         # A cycle as soon as a list arrives (not sooner than min_cycle_interval_s, nor than
         # twice the last cycle's duration, after the last one), and at least every period.
@@ -114,11 +115,10 @@ class RsuNode:
         # a core of its own: the link runs in a child process.
         self.link = LinkNode(rospy.get_name(), self._on_receive, DEFAULT_PORT, link_process=True,
                              role='rsu')
-        self.link.status_values = self._status_values
         # With tiles: this RSU serves the vehicles whose home tile is one of its ~areas.
         self.tiles = self.link.config.tiles()
         self.own_tiles = set(self.link.config.areas)
-        self.not_home = 0
+        self.link.status_values = self._status_values
         self.link.start()
         self._loop_thread = threading.Thread(target=self._loop, name='rsu-cycle', daemon=True)
         self._loop_thread.start()
