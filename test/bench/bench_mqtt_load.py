@@ -44,7 +44,7 @@ import numpy as np  # noqa: E402
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from bench_rsu_node import MARKER_BASE, PCT, children_cpu_seconds, cpu_seconds, markers  # noqa: E402
+from bench_rsu_node import MARKER_BASE, PCT, children_cpu_seconds, cpu_seconds, marker_records, markers  # noqa: E402
 from v2x_perception.link import compact_codec, envelope, mqtt, security  # noqa: E402
 from v2x_perception.link.envelope import HEADER_BYTES, MsgType  # noqa: E402
 from v2x_perception.link.tiles import TileGrid  # noqa: E402
@@ -88,7 +88,6 @@ def cam_rates(speeds):
 def sender(args):
     """The vehicles: every list built and signed first, then published when due."""
     import paho.mqtt.client as paho
-    from v2x_perception.v2x.batch import ObjectBatch
     from v2x_perception.v2x.objects import EgoState, StationType
 
     rng = np.random.default_rng(args.seed)
@@ -103,14 +102,7 @@ def sender(args):
         sid = s + 1
         near = np.argsort(np.hypot(*(truth_pos - obus[s]).T))[:m]
         var = rng.uniform(0.05, 0.3, m)
-        batch = ObjectBatch(
-            station=np.full(m + 1, sid, dtype=np.int64), object_id=np.r_[near, MARKER_BASE].astype(np.int64),
-            stamp=np.zeros(m + 1), cls=np.r_[truth_cls[near], 0].astype(np.int64), cls_conf=np.full(m + 1, 0.9),
-            pos=np.zeros((m + 1, 2)), pos_cov=np.eye(2)[None] * np.r_[var, 0.1][:, None, None],
-            vel=np.r_[truth_vel[near], [[0.0, 0.0]]], vel_cov=np.eye(2)[None].repeat(m + 1, 0) * 0.04,
-            yaw=np.zeros(m + 1), z=np.zeros(m + 1), dims=np.ones((m + 1, 3)),
-            sensors=np.full(m + 1, 4, dtype=np.int64), existence=np.full(m + 1, 0.9))
-        records = compact_codec.object_records(batch)
+        records = marker_records(sid, near, truth_cls, truth_vel, var)
         records['x'][-1], records['y'][-1] = obus[s] + (1.0, 0.0)  # the marker, next to the vehicle
         ego = EgoState(position=obus[s], yaw=float(yaws[s]))
         head_tail = compact_codec.encode_head(0, 0, 'map', sid, int(StationType.PASSENGER_CAR), ego)[12:]

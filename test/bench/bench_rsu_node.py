@@ -65,13 +65,27 @@ MARKER_BASE = 2 ** 31  # marker object ids: MARKER_BASE + list number
 PCT = (50, 95, 99, 100)
 
 
+def marker_records(sid, near, truth_cls, truth_vel, var):
+    """The compact records of a vehicle's list: its detections of the true objects ``near`` (the
+    positions are set per list) and, last, the marker object (id MARKER_BASE; the caller sets
+    its position and number)."""
+    m = len(near)
+    return compact_codec.object_records(ObjectBatch(
+        station=np.full(m + 1, sid, dtype=np.int64),
+        object_id=np.r_[near, MARKER_BASE].astype(np.int64), stamp=np.zeros(m + 1),
+        cls=np.r_[truth_cls[near], 0].astype(np.int64), cls_conf=np.full(m + 1, 0.9),
+        pos=np.zeros((m + 1, 2)), pos_cov=np.eye(2)[None] * np.r_[var, 0.1][:, None, None],
+        vel=np.r_[truth_vel[near], [[0.0, 0.0]]], vel_cov=np.eye(2)[None].repeat(m + 1, 0) * 0.04,
+        yaw=np.zeros(m + 1), z=np.zeros(m + 1), dims=np.ones((m + 1, 3)),
+        sensors=np.full(m + 1, 4, dtype=np.int64), existence=np.full(m + 1, 0.9)))
+
+
 def sender(args):
     """The N OBUs: one signed list per OBU and period, at evenly spread phases. Unless
     ``--live-senders``, every list is built and signed before the first is sent (stamped with
     the time it is due), so that during the run each costs one sendto; the start time, chosen
     once they are ready, goes to stdout."""
     from bench_rsu import make_world
-    from v2x_perception.v2x.batch import ObjectBatch
     from v2x_perception.link.envelope import Envelope
     from v2x_perception.link.transport import UdpEndpoint
     from v2x_perception.v2x.objects import EgoState, StationType
@@ -88,15 +102,7 @@ def sender(args):
         sid = s + 1
         near = np.argsort(np.hypot(*(truth_pos - obus[s]).T))[:m]
         var = rng.uniform(0.05, 0.3, m)
-        template = ObjectBatch(
-            station=np.full(m + 1, sid, dtype=np.int64),
-            object_id=np.r_[near, MARKER_BASE].astype(np.int64), stamp=np.zeros(m + 1),
-            cls=np.r_[truth_cls[near], 0].astype(np.int64), cls_conf=np.full(m + 1, 0.9),
-            pos=np.zeros((m + 1, 2)), pos_cov=np.eye(2)[None] * np.r_[var, 0.1][:, None, None],
-            vel=np.r_[truth_vel[near], [[0.0, 0.0]]], vel_cov=np.eye(2)[None].repeat(m + 1, 0) *
-            0.04, yaw=np.zeros(m + 1), z=np.zeros(m + 1), dims=np.ones((m + 1, 3)),
-            sensors=np.full(m + 1, 4, dtype=np.int64), existence=np.full(m + 1, 0.9))
-        records = compact_codec.object_records(template)
+        records = marker_records(sid, near, truth_cls, truth_vel, var)
         signer = security.Signer.from_file(security.private_key_path(args.keys, sid))
         ego = EgoState(position=obus[s], yaw=float(yaws[s]))
         # The head after the stamp never changes: packed once.
