@@ -28,6 +28,8 @@ static_free_threshold: 0.12        # a hit is dynamic only where the static laye
 static_neighbourhood_cells: 1      # ... and no cell within this many cells has P_s > 0.5 (wall flicker); 0 = off
 structure_by_segment: true         # echoes judged with their scan segment (>= 3 consecutive echoes): >= 1 m and mostly not
                                    # motion -> static hits (kerbs, walls while driving); shorter, mostly motion -> dynamic
+isolated_echoes_static: true       # isolated echoes (alone in their segment, or a line of echoes far apart: a kerb seen at
+                                   # grazing incidence from afar) are static hits unless their cell is dynamic already
 clear_between_beams: true          # a dynamic cell no beam crossed, between two beams whose echoes lie beyond it, is seen free
 dropout_hold_s: 0.5                # s; a no-return beam stops at static structure only if it had an echo this recently
                                    # (near it): older, the object that stood there has gone; 0 = always stop

@@ -145,10 +145,10 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
       if (!inside)
         ++stats.hits_outside_grid;
       const size_t n = hits_.size();
-      bool continues = false;
+      bool continues = false, close = false;
       if (n >= 1 && hits_[n - 1].beam + 1 == i)
       {
-        continues = std::abs(r - previous_range) <= previous_range * break_per_m + kSegmentNoiseM;
+        continues = close = std::abs(r - previous_range) <= previous_range * break_per_m + kSegmentNoiseM;
         if (!continues && n >= 2 && hits_[n - 2].beam + 2 == i && collinear(hits_[n - 2], hits_[n - 1], ex, ey, inv_res))
         {
           // A surface at grazing incidence: its echoes lie farther apart than the breakpoint
@@ -159,8 +159,10 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
         }
       }
       const uint32_t segment = continues ? hits_.back().segment : static_cast<uint32_t>(n);
+      if (close && continues)
+        hits_[segment].close_join = true;
       hits_.push_back({ inside ? g.linear(cx, cy) : kOutside, segment, static_cast<uint32_t>(i),
-                        static_cast<float>(ex), static_cast<float>(ey) });
+                        static_cast<float>(ex), static_cast<float>(ey), false });
       previous_range = r;
       reach_[i] = static_cast<float>(r * inv_res);
       ++stats.hits;
@@ -212,6 +214,25 @@ void ScanIntegrator::clearBetweenBeams(const LaserScanView& scan, double sx, dou
     grid.observeFree(cell);
 }
 
+bool ScanIntegrator::isolated(size_t first, size_t end) const
+{
+  // A line of echoes each farther from the next than an object's outline allows: a surface at
+  // grazing incidence.
+  if (end - first >= 3)
+    return !hits_[first].close_join;
+  if (end - first != 1)
+    return false;
+  // Alone, unless a neighbouring beam's echo lies in front of it on an object (a segment with
+  // close echoes): then it may be the visible sliver of something that object hides.
+  const Hit& h = hits_[first];
+  auto hides = [&](size_t k) {
+    const Hit& o = hits_[k];
+    return (o.beam + 1 == h.beam || h.beam + 1 == o.beam) && reach_[o.beam] < reach_[h.beam] &&
+           hits_[o.segment].close_join;
+  };
+  return !(first > 0 && hides(first - 1)) && !(first + 1 < hits_.size() && hides(first + 1));
+}
+
 void ScanIntegrator::applyHits(DynamicOccupancyGrid& grid)
 {
   const size_t n = hits_.size();
@@ -223,7 +244,9 @@ void ScanIntegrator::applyHits(DynamicOccupancyGrid& grid)
     // Judged on the grid as it was before this scan's hits.
     using Context = DynamicOccupancyGrid::EchoContext;
     Context context = Context::kCellOnly;
-    if (params_.structure_by_segment && end - first >= 3)
+    if (params_.isolated_echoes_static && isolated(first, end))
+      context = Context::kLone;
+    else if (params_.structure_by_segment && end - first >= 3)
     {
       size_t inside = 0, motion = 0;
       for (size_t k = first; k < end; ++k)

@@ -43,6 +43,7 @@ ScanIntegratorParams integratorParams(const ros::NodeHandle& pnh)
   sp.max_hit_range_m = declared(pnh, "max_hit_range_m", sp.max_hit_range_m);
   sp.zero_range_is_no_return = declared(pnh, "zero_range_is_no_return", sp.zero_range_is_no_return);
   sp.structure_by_segment = declared(pnh, "structure_by_segment", sp.structure_by_segment);
+  sp.isolated_echoes_static = declared(pnh, "isolated_echoes_static", sp.isolated_echoes_static);
   sp.clear_between_beams = declared(pnh, "clear_between_beams", sp.clear_between_beams);
   return sp;
 }

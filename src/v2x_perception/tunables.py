@@ -32,6 +32,7 @@ DYNAMIC_GRID = [
     _t("static_free_threshold", 0.12, 0.001, 0.499, "p below which a cell counts as seen free; > static_min_probability"),
     _t("static_neighbourhood_cells", 1, 0, 5, "cells; no dynamic evidence next to static structure; 0 = off"),
     _t("structure_by_segment", True, None, None, "echoes judged with their scan segment (structure / mover)"),
+    _t("isolated_echoes_static", True, None, None, "isolated echoes (alone, or a grazing line) static unless their cell is dynamic"),
     _t("clear_between_beams", True, None, None, "a dynamic cell between two beams that pass it is seen free"),
     _t("dropout_hold_s", 0.5, 0.0, 10.0, "s a no-return beam stops at static structure seen this recently"),
     _t("dynamic_hit_probability", 0.8, 0.001, 0.999, "p of a dynamic hit"),

@@ -115,6 +115,7 @@ TEST(ScanIntegrator, driversThatSendZeroForNoEchoClearWithTheParameter)
     ScanIntegratorParams params;
     params.no_return_clear_range_m = 5.0;
     params.zero_range_is_no_return = zero_clears;
+    params.isolated_echoes_static = false;  // a one-beam "pedestrian", judged by its cell
     DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
     ScanIntegrator integrator(params);
     const Pose2D pose{ 0.01, 0.01, 0.0 };
@@ -395,6 +396,7 @@ TEST(ScanIntegrator, aDynamicCellBetweenTwoBeamsThatPassItIsCleared)
   {
     ScanIntegratorParams params;
     params.clear_between_beams = clear_between;
+    params.isolated_echoes_static = false;  // a one-beam object, judged by its cell
     DynamicOccupancyGrid grid(geometry(), DynamicGridParams());
     ScanIntegrator integrator(params);
     const size_t c = cellAt(grid, 3.025, 0.025);
@@ -519,6 +521,91 @@ TEST(ScanIntegrator, aKerbSeenWhileDrivingStaysOutOfTheDynamicLayer)
 
 namespace
 {
+// Issue 17, false motion while driving, the case the segments leave: the start of a kerb seen from
+// 12-18 m at 5-8 deg. As in the simulator's moving_ego scene: the sensor drives at 1.5 m/s along
+// y = 0; a kerb at y = -1.75 m (a cell boundary) up to x = 7 m, lowered to x = 10 m (a crossing),
+// then on to x = 40 m; beams through the crossing and beyond the kerb's 20 m of range have no
+// echo. At this range the kerb's echoes lie 1-1.5 m apart with no-return beams between them, each
+// alone in its segment, and the cells they fall in were seen free through the crossing. A walker on
+// the other side (y = +1.5 m) comes towards the sensor at 1 m/s. Range noise 10 mm, seeded.
+KerbRun driveTowardsAKerbStart(bool isolated_echoes_static)
+{
+  std::mt19937 rng(17);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  ScanIntegratorParams params;
+  params.isolated_echoes_static = isolated_echoes_static;
+  GridGeometry g;
+  g.resolution_m = 0.05;
+  g.width = 800;  // x -10 .. 30 m, y -5 .. 5 m
+  g.height = 200;
+  g.origin_x_m = -10.0;
+  g.origin_y_m = -5.0;
+  DynamicOccupancyGrid grid(g, DynamicGridParams());
+  ScanIntegrator integrator(params);
+  const int n = 541;
+  const double inc = 1.5 * M_PI / (n - 1), kerb_y = -1.75, walker_y = 1.5;
+  std::vector<float> ranges(n);
+  KerbRun run;
+  for (int k = 0; 0.04 * k < 8.0; ++k)
+  {
+    const double t = 0.04 * k;
+    const Pose2D pose{ -8.0 + 1.5 * t, 0.0, 0.0 };
+    const double wx = 14.0 - 1.0 * t;
+    for (int i = 0; i < n; ++i)
+    {
+      const double a = -0.75 * M_PI + i * inc, dx = std::cos(a), dy = std::sin(a);
+      double r = kInf;
+      if (dy < -1e-9)
+      {
+        const double tk = kerb_y / dy, xk = pose.x + tk * dx;
+        if (xk <= 7.0 || xk >= 10.0)
+          r = tk;
+      }
+      const double px = wx - pose.x, py = walker_y, b = px * dx + py * dy;
+      const double disc = b * b - (px * px + py * py - 0.0625);
+      if (disc >= 0.0 && b - std::sqrt(disc) > 0.0)
+        r = std::min(r, b - std::sqrt(disc));
+      ranges[i] = r < 20.0 ? static_cast<float>(r + noise(rng)) : kInf;
+    }
+    integrator.integrate(scanOf(ranges, -0.75 * M_PI, inc, 1.0 + t), pose, grid);
+    for (int cx = 0; cx < g.width; ++cx)
+      for (int cy = 0; cy < g.height; ++cy)
+      {
+        const size_t c = g.linear(cx, cy);
+        if (grid.dynamicBands()[c] >= 70 && g.centreX(cx) >= 9.95 && std::abs(g.centreY(cy) - kerb_y) <= 0.1)
+          ++run.kerb_dynamic;
+      }
+    if (wx > pose.x + 0.5 && wx - pose.x < 19.0 && k >= 2)
+    {
+      ++run.walker_scans;
+      bool seen = false;
+      for (double x = wx - 0.35; x <= wx + 0.35 && !seen; x += 0.05)
+        for (double y = walker_y - 0.35; y <= walker_y + 0.35 && !seen; y += 0.05)
+          seen = std::hypot(x - wx, y - walker_y) <= 0.35 && grid.dynamicBands()[cellAt(grid, x, y)] >= 70;
+      run.walker_detected += seen;
+    }
+  }
+  return run;
+}
+}  // namespace
+
+TEST(ScanIntegrator, theStartOfAKerbSeenFromAfarStaysOutOfTheDynamicLayer)
+{
+  const KerbRun before = driveTowardsAKerbStart(false);
+  const KerbRun now = driveTowardsAKerbStart(true);
+  std::printf("kerb start seen from 12-18 m while driving at 1.5 m/s: dynamic kerb cell-scans %zu (isolated echoes "
+              "judged by their cell), %zu (static unless dynamic); walker detected in %zu / %zu and %zu / %zu scans\n",
+              before.kerb_dynamic, now.kerb_dynamic, before.walker_detected, before.walker_scans, now.walker_detected,
+              now.walker_scans);
+  EXPECT_GT(before.kerb_dynamic, 0u) << "the scene no longer shows the failure it is for";
+  EXPECT_EQ(now.kerb_dynamic, 0u);
+  ASSERT_GT(now.walker_scans, 100u);
+  EXPECT_GE(now.walker_detected, before.walker_detected);
+  EXPECT_GE(now.walker_detected, static_cast<size_t>(0.99 * now.walker_scans));
+}
+
+namespace
+{
 // The integration as it was written before the fast path: traverseRay() and one observeFree() per
 // cell. ScanIntegrator must give bit-identical grids.
 void referenceIntegrate(const LaserScanView& scan, const Pose2D& pose, DynamicOccupancyGrid& grid,
@@ -600,6 +687,7 @@ TEST(ScanIntegrator, fastPathGivesTheReferenceGridBitForBit)
   ScanIntegratorParams params;
   params.no_return_clear_range_m = 6.0;
   params.structure_by_segment = false;  // the traversal is compared here; these rules have their own tests
+  params.isolated_echoes_static = false;
   params.clear_between_beams = false;
   DynamicOccupancyGrid fast(geometry(), DynamicGridParams()), ref(geometry(), DynamicGridParams());
   ScanIntegrator integrator(params);

@@ -106,6 +106,7 @@ public:
     kCellOnly,     //!< judged by the cell alone
     kOnStructure,  //!< on a segment of the scan that is mostly structure
     kOnMover,      //!< on a short segment (an object) with motion in it
+    kLone,         //!< the only echo of its segment: motion only where the cell is dynamic already
   };
   inline void observeHit(size_t cell, EchoContext context = EchoContext::kCellOnly);
   /*!
@@ -274,7 +275,9 @@ inline void DynamicOccupancyGrid::observeHit(size_t cell, EchoContext context)
   // (On a mover, a cell never observed is still judged alone: what emerges from a shadow may be
   // structure as well as the mover.)
   const bool on_mover = context == EchoContext::kOnMover && c.observed;
-  if (on_mover || (context != EchoContext::kOnStructure && hitIsMotion(cell)))
+  const bool motion = context == EchoContext::kLone ? c.dynamic_prob >= params_.dynamic_keep_threshold :
+                                                      context != EchoContext::kOnStructure && hitIsMotion(cell);
+  if (on_mover || motion)
   {
     if (c.dynamic_prob == 0.0f)
       dynamic_stamp_s_[cell] = stamp_s_;

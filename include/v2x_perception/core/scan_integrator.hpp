@@ -63,6 +63,15 @@ struct ScanIntegratorParams
   //! also where it stood (an object walking out of the static layer moves as a whole). false:
   //! every echo is judged by its cell alone.
   bool structure_by_segment = true;
+  //! An isolated echo is a static hit unless its cell is dynamic already: one alone in its
+  //! segment (a thin pole, an object beyond the range at which it gives two echoes, the end of a
+  //! kerb seen from afar), except next to a beam whose echo lies in front of it on an object (the
+  //! visible sliver of something that object hides), and the echoes of a line of three or more
+  //! each farther from the next than the breakpoint distance (a kerb or wall seen at grazing
+  //! incidence from afar, whose echoes lie a metre and more apart). An object's outline gives
+  //! close echoes; on its own an isolated echo cannot tell an object from the end of a surface
+  //! whose cells were seen free from elsewhere (through a crossing, past its end).
+  bool isolated_echoes_static = true;
   //! A dynamic cell that no beam crossed, lying between two neighbouring beams whose echoes both
   //! lie beyond it, is seen free: at range the beams pass more than a cell apart and would leave the
   //! cells a walker left in stripes between them.
@@ -110,10 +119,13 @@ private:
     uint32_t segment;  // index of its segment's first hit in hits_
     uint32_t beam;     // index of its beam in the scan
     float x, y;        // echo point, continuous grid coordinates [cells]
+    bool close_join;   // on a segment's first hit: some echo of it joined within the breakpoint distance
   };
   static bool collinear(const Hit& a, const Hit& b, double px, double py, double inv_res);
   static constexpr size_t kOutside = static_cast<size_t>(-1);
   void applyHits(DynamicOccupancyGrid& grid);
+  //! The segment hits_[first, end) is of isolated echoes (isolated_echoes_static).
+  bool isolated(size_t first, size_t end) const;
   void clearBetweenBeams(const LaserScanView& scan, double sx, double sy, double yaw, DynamicOccupancyGrid& grid);
   ScanIntegratorParams params_;
   std::vector<Beam> beams_;
