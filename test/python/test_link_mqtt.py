@@ -175,6 +175,25 @@ def test_a_broker_restart_is_reconnected_and_loses_only_what_was_sent_meanwhile(
         car.endpoint.close()
 
 
+def test_a_broker_that_is_not_up_yet_is_connected_to_once_it_is(tmp_path):
+    from v2x_perception.testing.multimaster import free_port
+
+    port = free_port()
+    endpoint = mqtt.MqttEndpoint(mqtt.BrokerConfig(port=port), [mqtt.up_topic(PREFIX, AREA, '+')], 1000)
+    b = None
+    try:
+        time.sleep(0.3)
+        assert not endpoint.connected and endpoint.recv(0.1) is None
+        assert not endpoint.send(b'x', mqtt.address(mqtt.up_topic(PREFIX, AREA, CAR)))
+        b = Mosquitto(str(tmp_path / 'broker'), port=port)
+        wait(lambda: endpoint.ready, timeout_s=40.0, what='connected once the broker is up')
+        assert endpoint.snapshot()['broker_connects'] == 1
+    finally:
+        endpoint.close()
+        if b is not None:
+            b.close()
+
+
 def test_a_broker_with_passwords_takes_the_right_credentials_only(tmp_path):
     import subprocess
 
