@@ -290,3 +290,19 @@ def test_tiles_home_and_share_radius():
         g.tile_of(float('nan'), 0.0)
     with pytest.raises(ValueError):
         TileGrid(0.0)
+
+
+def test_the_link_parameters_of_the_broker_and_tiles_are_checked():
+    from v2x_perception.link.ros_link import LinkConfig
+
+    for bad in ({'transport': 'tcp'}, {'transport': 'mqtt', 'areas': ['a/b']}, {'transport': 'mqtt', 'areas': []},
+                {'transport': 'mqtt', 'topic_prefix': 'v2x/#'}, {'tile_size_m': 100.0},  # tiles need mqtt
+                {'transport': 'mqtt', 'tile_size_m': 100.0, 'share_radius_m': 1e6},
+                {'transport': 'mqtt', 'tile_size_m': 100.0, 'tile_origin_m': [0.0]},
+                {'transport': 'mqtt', 'broker_port': 0}, {'transport': 'mqtt', 'broker_password_file': '/no/such'}):
+        with pytest.raises(ValueError):
+            LinkConfig(station_id=1, **bad)
+    cfg = LinkConfig(station_id=7, transport='mqtt', topic_prefix='city/v2x', areas=['x0y0'], tile_size_m=100.0)
+    assert cfg.tiles().tile_of(50.0, 50.0) == 'x0y0'
+    assert cfg.subscriptions('rsu') == ['city/v2x/x0y0/up/+']
+    assert cfg.subscriptions('obu', ['x1y0']) == ['city/v2x/x1y0/down/7']

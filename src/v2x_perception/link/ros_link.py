@@ -95,7 +95,8 @@ class LinkConfig:
     broker_keepalive_s: int = 10
     topic_prefix: str = 'v2x'
     # The areas this station works with: an RSU receives the vehicles' lists of these, a
-    # vehicle sends to and receives from these (with tiles: its start areas; rsu_tiles).
+    # vehicle sends to and receives from these (with tiles: an RSU's own tiles; a vehicle's areas
+    # until its first list places it).
     areas: List[str] = dataclasses.field(default_factory=lambda: ['default'])
     # > 0: the areas are the tiles of this size of the global frame (link/tiles.py): an RSU owns
     # ~areas and serves the vehicles in them, a vehicle is served by the RSU of its home tile
@@ -117,12 +118,13 @@ class LinkConfig:
             raise ValueError('~diagnostics_period_s must be > 0, ~diagnostics_no_input_error_s >= 0')
         if self.transport not in ('udp', 'mqtt'):
             raise ValueError("~transport must be 'udp' or 'mqtt', got %r" % self.transport)
-        for name in [self.topic_prefix] + list(self.areas):
-            if not name or any(c in name for c in '+#') or name.startswith('/') or name.endswith('/'):
-                raise ValueError('~topic_prefix and ~areas must be MQTT topic levels without '
-                                 "'+', '#' or a leading/trailing '/', got %r" % name)
-        if any('/' in a for a in self.areas):
-            raise ValueError('an area is one topic level (no /), got %r' % self.areas)
+        p = self.topic_prefix
+        if not p or any(c in p for c in '+#') or p.startswith('/') or p.endswith('/'):
+            raise ValueError("~topic_prefix must be MQTT topic levels without '+', '#' or a "
+                             "leading/trailing '/', got %r" % p)
+        if not self.areas or any(not a or any(c in a for c in '+#/') for a in self.areas):
+            raise ValueError("~areas must be one or more topic levels without '+', '#' or '/', got %r"
+                             % self.areas)
         if self.transport == 'mqtt':
             self.broker()  # its checks (port, keepalive, files)
         if self.tile_size_m:
