@@ -110,7 +110,9 @@ def test_three_obus_one_rsu_over_the_broker(tmp_path):
         # 2. Injected straight into the broker: a replay of a real list, the same re-signed with
         # an untrusted key, unsigned, garbage.
         assert tapped, 'the tap saw no list of vehicle 2'
-        real = decode(tapped[-1])
+        genuine = list(tapped[-10:])  # (the tap also hears what the intruder publishes next)
+        intruder.unsubscribe(mqtt.up_topic('v2x', AREA, 2))
+        real = decode(genuine[-1])
         signer = security.Signer.from_file(security.private_key_path(rogue, 2))
         up = mqtt.up_topic('v2x', AREA, 2)
         n = 10
@@ -118,7 +120,7 @@ def test_three_obus_one_rsu_over_the_broker(tmp_path):
             fake = Envelope(msg_type=real.msg_type, station_id=2, sequence=real.sequence + 10**6 + i,
                             timestamp_ns=time.time_ns(), payload=real.payload,
                             destination_id=real.destination_id, type_hash=real.type_hash)
-            intruder.publish(up, tapped[-1 - (i % len(tapped))])
+            intruder.publish(up, genuine[-1 - (i % len(genuine))])
             intruder.publish(up, encode(fake, signer))
             fake.sequence += 10**5
             intruder.publish(up, encode(fake))
@@ -128,9 +130,16 @@ def test_three_obus_one_rsu_over_the_broker(tmp_path):
             v = values(rec)
             return all(int(v.get(k, 0)) >= n for k in ('forged', 'unsigned', 'garbage', 'replayed'))
 
-        diag = next((rec for rec in h.records(10.0) if rec['probe'] == 'rsu_probe' and counted(rec)),
-                    diag)
-        assert counted(diag), values(diag)
+        for rec in h.records(15.0):
+            if rec['probe'] == 'rsu_probe':
+                diag = rec
+                if counted(rec):
+                    break
+        h.check_alive()
+        assert counted(diag), 'RSU counters %s\n%s' % (
+            {k: v for k, v in values(diag).items() if k in ('accepted', 'forged', 'unsigned', 'garbage', 'replayed',
+                                                             'stale', 'verify_budget', 'receive_errors')},
+            h.log_tails(8))
 
         # 3. The broker goes away and comes back on the same port.
         before = int(values(diag)['broker_connects'])
