@@ -159,7 +159,7 @@ ScanStats ScanIntegrator::integrate(const LaserScanView& scan, const Pose2D& pos
         }
       }
       const uint32_t segment = continues ? hits_.back().segment : static_cast<uint32_t>(n);
-      if (close && continues)
+      if (close)
         hits_[segment].close_join = true;
       hits_.push_back({ inside ? g.linear(cx, cy) : kOutside, segment, static_cast<uint32_t>(i),
                         static_cast<float>(ex), static_cast<float>(ey), false });

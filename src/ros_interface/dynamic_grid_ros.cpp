@@ -80,7 +80,7 @@ DynamicGridRos::DynamicGridRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   integrator_ = std::make_unique<ScanIntegrator>(sp);
 
   const double full_grid_period_s = pnh.param("full_grid_period_s", 0.0);
-  const int band_rows = std::max(0, pnh.param("update_band_rows", 0));
+  const int band_rows = pnh.param("update_band_rows", 0);  // (< 0 taken for 0 by the publisher)
   prob_pub_ = OccupancyGridPublisher(nh, "prob_grid", full_grid_period_s, 1, band_rows);
   static_pub_ = OccupancyGridPublisher(nh, "static_grid", full_grid_period_s, 1, band_rows);
   // The prediction runs on every dynamic_grid update: one update per scan, the whole change.

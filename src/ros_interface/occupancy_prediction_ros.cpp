@@ -177,7 +177,7 @@ OccupancyPredictionRos::OccupancyPredictionRos(ros::NodeHandle nh, ros::NodeHand
   markers_pub_ = nh.advertise<visualization_msgs::MarkerArray>("tracked_objects_markers", 5);
   prediction_pub_ = nh.advertise<PredictedOccupancy>("predicted_occupancy", 2);
   const double full_grid_period_s = pnh.param("full_grid_period_s", 0.0);
-  const int band_rows = std::max(0, pnh.param("update_band_rows", 0));
+  const int band_rows = pnh.param("update_band_rows", 0);  // (< 0 taken for 0 by the publisher)
   grid_pub_ = OccupancyGridPublisher(nh, "predicted_grid", full_grid_period_s, 2, band_rows);
   v2x_grid_pub_ = OccupancyGridPublisher(nh, "v2x_grid", full_grid_period_s, 2, band_rows);
   reconfigure_ = std::make_unique<Reconfigurable<OccupancyPredictionConfig>>(

@@ -275,9 +275,9 @@ inline void DynamicOccupancyGrid::observeHit(size_t cell, EchoContext context)
   // (On a mover, a cell never observed is still judged alone: what emerges from a shadow may be
   // structure as well as the mover.)
   const bool on_mover = context == EchoContext::kOnMover && c.observed;
-  const bool motion = context == EchoContext::kLone ? c.dynamic_prob >= params_.dynamic_keep_threshold :
-                                                      context != EchoContext::kOnStructure && hitIsMotion(cell);
-  if (on_mover || motion)
+  // (Short-circuited: hitIsMotion() looks at the neighbours, only where it decides.)
+  if (on_mover || (context == EchoContext::kLone ? c.dynamic_prob >= params_.dynamic_keep_threshold :
+                                                   context != EchoContext::kOnStructure && hitIsMotion(cell)))
   {
     if (c.dynamic_prob == 0.0f)
       dynamic_stamp_s_[cell] = stamp_s_;
