@@ -15,6 +15,7 @@ from v2x_perception.link import mqtt, security
 from v2x_perception.link.envelope import Envelope, MsgType, Reason, SecurityPolicy, decode, encode
 from v2x_perception.link.transport import SecureLink, format_address
 from v2x_perception.testing.broker import Mosquitto, mosquitto_path
+from v2x_perception.testing.wait import wait_for
 
 paho = pytest.importorskip('paho.mqtt.client', reason='python3-paho-mqtt is not installed')
 pytestmark = pytest.mark.skipif(mosquitto_path() is None, reason='mosquitto is not installed')
@@ -24,13 +25,7 @@ PREFIX, AREA = 'v2x', 'a0'
 
 
 def wait(condition, timeout_s=10.0, what='condition'):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.02)
-    raise AssertionError('%s not met within %.0f s' % (what, timeout_s))
+    assert wait_for(condition, timeout_s), '%s not met within %.0f s' % (what, timeout_s)
 
 
 @pytest.fixture
@@ -72,7 +67,6 @@ def test_topics_and_reply_addresses():
     assert mqtt.reply_address('v2x/x3y5/up/7') == ('mqtt', 'v2x/x3y5/down/7')
     assert mqtt.reply_address('city/v2x/a/down/12') == ('mqtt', 'city/v2x/a/up/12')
     assert mqtt.reply_address('v2x/a/sideways/7') is None
-    assert mqtt.topic_area('v2x/x3y5/up/7') == 'x3y5'
     assert format_address(('mqtt', 'v2x/a/up/7')) == 'mqtt:v2x/a/up/7'
     assert format_address(('127.0.0.1', 47000)) == '127.0.0.1:47000'
     with pytest.raises(ValueError):
@@ -234,7 +228,8 @@ def test_tls_to_the_broker_with_its_ca(keys, tmp_path):
         endpoints = [rsu, plain, car]
         wait(lambda: rsu.ready and car.ready, what='TLS connections')
         assert car.send(b'over tls', mqtt.address(mqtt.up_topic(PREFIX, AREA, CAR)))
-        assert wait(lambda: rsu.recv(0.1), what='a message over TLS')[0] == b'over tls'
+        got = rsu.recv(10.0)
+        assert got is not None and got[0] == b'over tls'
         assert not plain.connected
     finally:
         for e in endpoints:

@@ -67,12 +67,6 @@ def reply_address(topic: str) -> Optional[MqttAddress]:
     return address('/'.join(parts))
 
 
-def topic_area(topic: str) -> Optional[str]:
-    """The area of ``<prefix>/<area>/(up|down)/<station>`` (None for another shape)."""
-    parts = topic.split('/')
-    return parts[-3] if len(parts) >= 4 and parts[-2] in ('up', 'down') else None
-
-
 @dataclasses.dataclass
 class BrokerConfig:
     """Where the broker is and how to log in. Empty strings: not used."""
@@ -136,6 +130,7 @@ class MqttEndpoint:
         self.connected = False
         self.subscribed = False  # the broker acknowledged the current subscriptions
         self._subscribe_mid = None
+        self._acked = set()  # message ids of the acknowledged subscriptions
         self.counters: Dict[str, int] = {'broker_connects': 0, 'broker_disconnects': 0,
                                          'broker_unsent': 0, 'broker_queue_dropped': 0}
         self.last_error = ''
@@ -175,10 +170,15 @@ class MqttEndpoint:
             return
         with self._lock:
             self.subscribed = False
-            _, self._subscribe_mid = self.client.subscribe([(t, 0) for t in topics])
+        # (Not under our lock: paho holds its own while it calls _on_message, which takes ours.)
+        _, mid = self.client.subscribe([(t, 0) for t in topics])
+        with self._lock:  # the acknowledgement may have come first
+            self._subscribe_mid = mid
+            self.subscribed = mid in self._acked
 
     def _on_subscribe(self, _client, _userdata, mid, _granted_qos):
         with self._lock:
+            self._acked.add(mid)
             if mid == self._subscribe_mid:
                 self.subscribed = True
 
@@ -222,10 +222,6 @@ class MqttEndpoint:
             self._subscribe(new)
 
     # --- the endpoint interface ---
-    @property
-    def address(self):
-        return (self.broker.host, self.broker.port)
-
     def fileno(self) -> int:
         """Readable while messages are queued (for select())."""
         return self._wake_r

@@ -24,12 +24,7 @@ DEFAULT_PORT = 47000
 
 def format_address(addr) -> str:
     """"host:port" of a UDP address, "mqtt:topic" of an MQTT one (:mod:`.mqtt`)."""
-    try:
-        if isinstance(addr[1], int):
-            return '%s:%d' % (addr[0], addr[1])
-        return '%s:%s' % (addr[0], addr[1])
-    except (TypeError, IndexError, KeyError):
-        return str(addr)
+    return '%s:%s' % tuple(addr) if isinstance(addr, (tuple, list)) and len(addr) == 2 else str(addr)
 
 
 def parse_address(text, default_port=DEFAULT_PORT) -> Address:

@@ -207,9 +207,8 @@ class RsuNode:
         receivers = []  # (address, station id, rows of its list in records)
         offsets, advice = plan.offsets, plan.advice
         for k, e in enumerate(entries):
-            addr = self.static_addresses.get(e.station_id, e.address)
-            if self.tiles is not None:
-                addr = self._home_address(e)
+            addr = (self._home_address(e) if self.tiles is not None else
+                    self.static_addresses.get(e.station_id, e.address))
             if addr is None:
                 continue
             receivers.append((addr, e.station_id, (offsets[k], offsets[k + 1])))

@@ -61,12 +61,11 @@ class Mosquitto:
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
                 raise RuntimeError('mosquitto exited with %s:\n%s' % (self.proc.returncode, self.log_tail()))
-            try:
+            try:  # (a TLS listener accepts the TCP connection too)
                 socket.create_connection(('127.0.0.1', self.port), timeout=0.5).close()
                 return
             except OSError:
                 time.sleep(0.05)
-            # (A TLS listener also accepts the TCP connection: the same test.)
         raise RuntimeError('mosquitto did not listen on %d within %.0f s' % (self.port, timeout_s))
 
     def stop(self):
